@@ -1,0 +1,80 @@
+"""Delta-LiDAR: register the previous scan into the current ego frame (SE(2)) and subtract.
+
+A static world seen from a moving vehicle changes between two scans only because the vehicle moved.
+Transforming the previous returns by the odometry increment removes that part, so what is left in
+``current - registered_previous`` is, away from occlusion edges, the motion of the obstacles themselves.
+
+Conventions: a pose is (x, y, yaw) in a world frame; a scan's beam i points at
+``angle_min + i * angle_increment`` in the sensor frame; ranges follow REP 117 (+inf: no return).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ScanGeometry:
+    """The angular layout shared by both scans."""
+
+    num_beams: int = 360
+    angle_min: float = -math.pi
+    angle_increment: float = 2.0 * math.pi / 360
+    range_max: float = 5.0
+
+    def angles(self) -> np.ndarray:
+        return self.angle_min + self.angle_increment * np.arange(self.num_beams)
+
+
+def ego_motion(previous_pose: np.ndarray, current_pose: np.ndarray) -> np.ndarray:
+    """The SE(2) increment (dx, dy, dyaw) of the current pose expressed in the previous pose's frame."""
+    x0, y0, th0 = (float(v) for v in previous_pose)
+    x1, y1, th1 = (float(v) for v in current_pose)
+    c, s = math.cos(th0), math.sin(th0)
+    dx, dy = x1 - x0, y1 - y0
+    dth = (th1 - th0 + math.pi) % (2.0 * math.pi) - math.pi
+    return np.array([c * dx + s * dy, -s * dx + c * dy, dth])
+
+
+def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, geometry: ScanGeometry) -> np.ndarray:
+    """Re-express the previous scan's returns in the current sensor frame and re-bin them to beams.
+
+    Each finite return of the previous scan becomes a point, is moved by the inverse of ``increment``,
+    and lands in the beam nearest to its new bearing; when several land in one beam the nearest wins
+    (it would occlude the others). Beams that receive no point are +inf.
+    """
+    r = np.asarray(previous_ranges, dtype=np.float64)
+    ok = np.isfinite(r) & (r > 0.0)
+    ang = geometry.angles()[ok]
+    px, py = r[ok] * np.cos(ang), r[ok] * np.sin(ang)
+    dx, dy, dth = (float(v) for v in increment)
+    c, s = math.cos(dth), math.sin(dth)
+    qx, qy = px - dx, py - dy  # into the current frame: p' = R(-dth) (p - t)
+    cx, cy = c * qx + s * qy, -s * qx + c * qy
+    rng_new = np.hypot(cx, cy)
+    bins = np.rint((np.arctan2(cy, cx) - geometry.angle_min) / geometry.angle_increment).astype(np.int64)
+    bins %= geometry.num_beams
+    registered = np.full(geometry.num_beams, np.inf)
+    np.minimum.at(registered, bins, rng_new)
+    return registered
+
+
+def clip_ranges(ranges: np.ndarray, range_max: float) -> np.ndarray:
+    """Ranges as the network sees them: no return (+inf) -> range_max, too close (-inf) or NaN -> 0."""
+    r = np.asarray(ranges, dtype=np.float64)
+    r = np.where(np.isposinf(r), range_max, r)
+    r = np.where(np.isfinite(r), r, 0.0)
+    return np.clip(r, 0.0, range_max)
+
+
+def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
+               geometry: ScanGeometry) -> np.ndarray:
+    """``clip(current) - clip(registered previous)`` in metres; zeros when there is no previous scan."""
+    cur = clip_ranges(current_ranges, geometry.range_max)
+    if previous_ranges is None:
+        return np.zeros_like(cur)
+    prev = clip_ranges(register_previous_scan(previous_ranges, increment, geometry), geometry.range_max)
+    return cur - prev

@@ -1,0 +1,93 @@
+"""A reactive, hand-written controller: follow the widest safe gap towards the goal. No learning.
+
+It reads the same observation as the learned policies (the LiDAR and goal parts), so it runs wherever they
+run, and it is a row of the comparison table: it tells whether learning beats a few lines of geometry.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uav_sim.observation import ActionLimits, observation_layout
+
+
+@dataclass
+class FollowTheGapConfig:
+    safety_radius: float = 0.75
+    """Vehicle radius (0.25) plus margin (m): obstacles are inflated by this much."""
+    min_free_distance: float = 0.9
+    """A heading whose free distance is shorter than this is not taken (m)."""
+    lookahead: float = 3.0
+    """Free distance beyond this earns no extra score (m)."""
+    goal_weight: float = 1.0
+    clearance_weight: float = 0.8
+    cruise_speed: float = 1.6
+    yaw_gain: float = 1.0
+    goal_scale: tuple[float, float, float] = (30.0, 6.0, 3.0)
+    """How the env scaled the goal vector (the corridor's); only its direction matters here."""
+    range_max: float = 5.0
+
+
+class FollowTheGapPolicy:
+    """Policy protocol: ``reset()``, ``act(obs) -> action in [-1, 1]^4``."""
+
+    name = "baseline"
+
+    def __init__(self, cfg: FollowTheGapConfig | None = None, delta_lidar: bool = False, num_beams: int = 360):
+        self.cfg = cfg or FollowTheGapConfig()
+        self.env_kwargs = {"delta_lidar": delta_lidar}
+        self.layout = observation_layout(delta_lidar, num_beams)
+        self.angles = -math.pi + 2.0 * math.pi / num_beams * np.arange(num_beams)
+        self.limits = ActionLimits()
+
+    def reset(self) -> None:
+        pass
+
+    def _part(self, obs: np.ndarray, name: str) -> np.ndarray:
+        i = 0
+        for n, size in self.layout:
+            if n == name:
+                return obs[i:i + size]
+            i += size
+        raise KeyError(name)
+
+    def free_distance(self, ranges: np.ndarray) -> np.ndarray:
+        """For each candidate bearing (the beam angles), how far the inflated vehicle can fly straight."""
+        c = self.cfg
+        r = np.maximum(ranges, 1e-3)
+        near = r < c.range_max - 1e-3
+        half_width = np.where(near, np.arcsin(np.clip(c.safety_radius / r, 0.0, 1.0)), 0.0)
+        diff = np.abs((self.angles[:, None] - self.angles[None, :] + math.pi) % (2 * math.pi) - math.pi)
+        blocked = near[None, :] & (diff <= half_width[None, :])
+        # along bearing i, obstacle j (at range r_j) stops the vehicle about r_j * cos(diff) - safety ahead
+        stop = np.where(blocked, r[None, :] * np.cos(np.minimum(diff, math.pi / 2)) - c.safety_radius, np.inf)
+        return np.minimum(stop.min(axis=1), c.range_max)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        c = self.cfg
+        obs = np.asarray(obs, dtype=np.float64)
+        ranges = self._part(obs, "lidar") * c.range_max
+        goal = self._part(obs, "goal") * np.asarray(c.goal_scale)
+        yaw = self._part(obs, "attitude")[2] * math.pi
+        goal_bearing = math.atan2(goal[1], goal[0])
+        goal_dist = math.hypot(goal[0], goal[1])
+        free = self.free_distance(ranges)
+        ok = free >= min(c.min_free_distance, goal_dist)
+        score = c.goal_weight * np.cos(self.angles - goal_bearing) + c.clearance_weight * np.minimum(free, c.lookahead) / c.lookahead
+        if not ok.any():
+            # boxed in: back away from the nearest return
+            nearest = self.angles[int(np.argmin(ranges))]
+            heading, speed = nearest + math.pi, 0.5
+        else:
+            best = int(np.argmax(np.where(ok, score, -np.inf)))
+            heading = self.angles[best]
+            speed = min(c.cruise_speed, 0.8 * free[best], 1.2 * goal_dist + 0.2)
+        vx, vy = speed * math.cos(heading), speed * math.sin(heading)
+        vz = -goal[2] * 1.0
+        yaw_rate = -c.yaw_gain * yaw
+        a = np.array([vx / self.limits.max_speed_xy, vy / self.limits.max_speed_xy, vz / self.limits.max_speed_z,
+                      yaw_rate / self.limits.max_yaw_rate])
+        return np.clip(a, -1.0, 1.0).astype(np.float32)

@@ -1,0 +1,259 @@
+"""Checkpoints: one safetensors file = weights + normaliser (+ optimiser state) + JSON metadata.
+
+* Format: safetensors (tensors only, never a pickle). The JSON metadata lives in the safetensors header
+  under the key ``deltanav`` (so one file, one atomic ``os.replace``); a readable copy is written next to
+  it as ``<name>.json`` for humans (it is never read back).
+* Tensor keys: ``model.<param>`` (RecurrentActorCritic state dict), ``obs_norm.mean`` / ``obs_norm.var``
+  (float64), and in training checkpoints ``optim.<param index>.<exp_avg|exp_avg_sq|step>``.
+* Integrity: the metadata holds a SHA-256 over every tensor's name, dtype, shape and bytes; loading
+  refuses a file whose header or data is truncated or corrupt, whose tensors do not match the model the
+  metadata describes, or whose values are not finite, with a :class:`CheckpointError`.
+* Atomic save: write ``<path>.tmp-<pid>``, flush + fsync, ``os.replace`` onto the target, fsync the directory.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load as st_load
+from safetensors.torch import save as st_save
+
+from .model import ModelConfig, RecurrentActorCritic
+from .normalizer import RunningNormalizer
+
+FORMAT = "deltanav-ppo-gru/1"
+META_KEY = "deltanav"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint could not be read or does not describe a valid policy."""
+
+
+def _digest(tensors: dict[str, torch.Tensor]) -> str:
+    h = hashlib.sha256()
+    for k in sorted(tensors):
+        t = tensors[k].detach().contiguous().cpu()
+        h.update(f"{k}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    return h.hexdigest()
+
+
+def to_bytes(tensors: dict[str, torch.Tensor], meta: dict[str, Any]) -> bytes:
+    """Serialise tensors + metadata (adds ``format`` and ``sha256``) to safetensors bytes."""
+    tensors = {k: v.detach().contiguous().cpu() for k, v in tensors.items()}
+    meta = dict(meta, format=FORMAT, sha256=_digest(tensors))
+    return st_save(tensors, metadata={META_KEY: json.dumps(meta, sort_keys=True, default=_json_default)})
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, (np.ndarray,)):
+        return o.tolist()
+    if isinstance(o, (tuple, set)):
+        return list(o)
+    if isinstance(o, Path):
+        return str(o)
+    return repr(o)
+
+
+def atomic_write(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that a reader sees the old file or the new one, never a mix."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    try:
+        fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError:
+        pass
+
+
+def save_checkpoint(path: str | os.PathLike, model: RecurrentActorCritic, obs_norm: RunningNormalizer,
+                    meta: dict[str, Any], optimizer: torch.optim.Optimizer | None = None) -> None:
+    """Atomically save a policy (and optionally the optimiser state for ``--resume``)."""
+    tensors: dict[str, torch.Tensor] = {f"model.{k}": v for k, v in model.state_dict().items()}
+    arr = obs_norm.arrays()
+    tensors["obs_norm.mean"] = torch.as_tensor(arr["mean"])
+    tensors["obs_norm.var"] = torch.as_tensor(arr["var"])
+    meta = dict(meta)
+    meta["model"] = model.cfg.to_dict()
+    meta["obs_norm"] = obs_norm.state_dict()
+    meta["param_count"] = sum(p.numel() for p in model.parameters())
+    if optimizer is not None:
+        sd = optimizer.state_dict()
+        for pid, st in sd["state"].items():
+            for k, v in st.items():
+                tensors[f"optim.{pid}.{k}"] = torch.as_tensor(v).reshape(-1) if k == "step" else v
+        meta["optim_param_groups"] = sd["param_groups"]
+    data = to_bytes(tensors, meta)
+    atomic_write(path, data)
+    side = Path(path).with_suffix(".json")
+    atomic_write(side, json.dumps(json.loads(st_meta_of(data)), indent=2, sort_keys=True).encode())
+
+
+def st_meta_of(data: bytes) -> str:
+    n = int.from_bytes(data[:8], "little")
+    return json.loads(data[8:8 + n])["__metadata__"][META_KEY]
+
+
+def from_bytes(data: bytes, source: str = "<bytes>") -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Parse and verify checkpoint bytes. Returns ``(tensors, meta)``; raises :class:`CheckpointError`."""
+    if len(data) < 8:
+        raise CheckpointError(f"{source}: truncated checkpoint ({len(data)} bytes)")
+    n = int.from_bytes(data[:8], "little")
+    if n <= 0 or 8 + n > len(data):
+        raise CheckpointError(f"{source}: truncated or corrupt checkpoint header (header {n} B, file {len(data)} B)")
+    try:
+        header = json.loads(data[8:8 + n])
+        meta = json.loads(header["__metadata__"][META_KEY])
+    except Exception as e:
+        raise CheckpointError(f"{source}: not a deltanav checkpoint (bad header: {e})") from None
+    if meta.get("format") != FORMAT:
+        raise CheckpointError(f"{source}: unknown checkpoint format {meta.get('format')!r} (want {FORMAT})")
+    ends = [v["data_offsets"][1] for k, v in header.items() if k != "__metadata__"]
+    if 8 + n + (max(ends) if ends else 0) != len(data):
+        raise CheckpointError(f"{source}: truncated checkpoint: expected {8 + n + max(ends or [0])} bytes, "
+                              f"found {len(data)}")
+    try:
+        tensors = st_load(data)
+    except Exception as e:
+        raise CheckpointError(f"{source}: corrupt checkpoint data: {e}") from None
+    if _digest(tensors) != meta.get("sha256"):
+        raise CheckpointError(f"{source}: checksum mismatch (corrupt checkpoint)")
+    return tensors, meta
+
+
+def load_checkpoint(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Read and verify a checkpoint file (see :func:`from_bytes`)."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise CheckpointError(f"{path}: cannot read checkpoint: {e}") from None
+    return from_bytes(data, str(path))
+
+
+def build_model(tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: str = "checkpoint"
+                ) -> tuple[RecurrentActorCritic, RunningNormalizer]:
+    """Instantiate the model and normaliser a verified checkpoint describes; refuse any shape mismatch."""
+    try:
+        cfg = ModelConfig.from_dict(meta["model"])
+        model = RecurrentActorCritic(cfg)
+    except Exception as e:
+        raise CheckpointError(f"{source}: bad model description: {e}") from None
+    want = model.state_dict()
+    got = {k[len("model."):]: v for k, v in tensors.items() if k.startswith("model.")}
+    missing, extra = sorted(set(want) - set(got)), sorted(set(got) - set(want))
+    if missing or extra:
+        raise CheckpointError(f"{source}: tensors do not match the model (missing {missing}, unexpected {extra})")
+    for k, v in want.items():
+        if tuple(got[k].shape) != tuple(v.shape):
+            raise CheckpointError(f"{source}: wrong shape for {k}: {tuple(got[k].shape)} != expected {tuple(v.shape)}")
+        if not torch.isfinite(got[k]).all():
+            raise CheckpointError(f"{source}: non-finite values in {k}")
+    model.load_state_dict({k: got[k].to(v.dtype) for k, v in want.items()})
+    model.eval()
+    try:
+        nm = meta["obs_norm"]
+        mean, var = tensors["obs_norm.mean"].numpy(), tensors["obs_norm.var"].numpy()
+        if mean.shape != (cfg.obs_dim,) or var.shape != (cfg.obs_dim,) or int(nm["dim"]) != cfg.obs_dim:
+            raise ValueError(f"normaliser shape {mean.shape}/{var.shape} != ({cfg.obs_dim},)")
+        if not (np.isfinite(mean).all() and np.isfinite(var).all() and (var >= 0).all()):
+            raise ValueError("non-finite or negative normaliser statistics")
+        norm = RunningNormalizer.from_state(nm, mean, var)
+    except Exception as e:
+        raise CheckpointError(f"{source}: bad normaliser: {e}") from None
+    return model, norm
+
+
+def load_optimizer_state(optimizer: torch.optim.Optimizer, tensors: dict[str, torch.Tensor],
+                         meta: dict[str, Any]) -> None:
+    """Restore Adam state saved by :func:`save_checkpoint` (raises CheckpointError if absent/mismatched)."""
+    if "optim_param_groups" not in meta:
+        raise CheckpointError("checkpoint has no optimiser state (not a training checkpoint)")
+    state: dict[int, dict[str, torch.Tensor]] = {}
+    for k, v in tensors.items():
+        if k.startswith("optim."):
+            _, pid, name = k.split(".", 2)
+            state.setdefault(int(pid), {})[name] = v.reshape(()) if name == "step" else v.clone()
+    try:
+        optimizer.load_state_dict({"state": state, "param_groups": meta["optim_param_groups"]})
+    except Exception as e:
+        raise CheckpointError(f"optimiser state does not match: {e}") from None
+
+
+class LearnedPolicy:
+    """A trained policy behind the shared Policy protocol (``reset()``, ``act(obs)``).
+
+    Step-by-step use: keeps the recurrent state between ``act`` calls; ``reset()`` clears it at an episode
+    start. ``act`` returns the deterministic action ``clip(mean, -1, 1)`` unless ``deterministic=False``
+    (then a Gaussian sample, clipped). ``step`` also returns value and log-prob (for the ROS policy node)."""
+
+    def __init__(self, model: RecurrentActorCritic, obs_norm: RunningNormalizer, meta: dict[str, Any],
+                 deterministic: bool = True, source: str = ""):
+        self.model, self.obs_norm, self.meta = model.eval(), obs_norm, meta
+        self.deterministic = deterministic
+        self.variant: str = meta.get("variant", "unknown")
+        self.name: str = meta.get("name") or self.variant
+        self.rnn_type: str = model.cfg.rnn_type
+        self.obs_dim: int = model.cfg.obs_dim
+        self.action_dim: int = model.cfg.action_dim
+        self.policy_version: int = int(meta.get("policy_version", 0))
+        self.observation_layout = meta.get("observation_layout")
+        self.action_layout = meta.get("action_layout")
+        #: env kwargs that define the observation / action spaces this policy was trained on
+        self.env_kwargs: dict[str, Any] = dict(meta.get("policy_env_kwargs", {}))
+        self.source = source
+        self._gen = torch.Generator().manual_seed(int(meta.get("seed", 0)))
+        self.reset()
+
+    @classmethod
+    def from_checkpoint(cls, path: str | os.PathLike, deterministic: bool = True) -> "LearnedPolicy":
+        tensors, meta = load_checkpoint(path)
+        model, norm = build_model(tensors, meta, str(path))
+        return cls(model, norm, meta, deterministic, source=str(path))
+
+    @classmethod
+    def from_bytes(cls, data: bytes, deterministic: bool = True) -> "LearnedPolicy":
+        """From ``PolicyWeights.data`` (format ``safetensors``)."""
+        tensors, meta = from_bytes(bytes(data), "<policy weights>")
+        model, norm = build_model(tensors, meta, "<policy weights>")
+        return cls(model, norm, meta, deterministic, source="<bytes>")
+
+    def reset(self) -> None:
+        self._state = self.model.initial_state(1)
+
+    @torch.no_grad()
+    def step(self, obs: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Advance one step. Returns ``(action in [-1,1]^A, value, log_prob of the unclipped action)``."""
+        obs = np.asarray(obs, np.float32).reshape(-1)
+        if obs.shape[0] != self.obs_dim:
+            raise ValueError(f"observation has {obs.shape[0]} values, policy {self.name!r} expects {self.obs_dim}"
+                             f" (env kwargs {self.env_kwargs})")
+        x = torch.as_tensor(self.obs_norm(obs)).unsqueeze(0)
+        mean, value, self._state = self.model.step(x, self._state)
+        dist = self.model.distribution(mean)
+        if self.deterministic:
+            a = mean
+        else:
+            a = mean + dist.stddev * torch.randn(mean.shape, generator=self._gen)
+        logp = float(dist.log_prob(a).sum())
+        return a.clamp(-1.0, 1.0)[0].numpy().astype(np.float32), float(value[0]), logp
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.step(obs)[0]

@@ -1,0 +1,96 @@
+"""``evaluate``: Table 2 metrics of a policy (design.md sections 1 and 6).
+
+    evaluate --policy gru_delta --world tunnel --episodes 50 --seed 0 --json out.json [--plot traj.png]
+    evaluate --policy runs/train/gru_delta_s0/best.safetensors --world corridor --env-arg lidar_noise_std=0.03
+
+``--policy`` is a checkpoint path, a shipped name (gru_delta, gru, lstm: ``checkpoints/<name>.safetensors``
+beside this module or in the package's ament share directory) or ``baseline`` (follow-the-gap).
+The episodes are run by ``ppo_gru_agent.evaluation.evaluate_policy``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from . import VARIANTS
+from .checkpoint import CheckpointError, LearnedPolicy
+from .train import parse_env_args
+
+SHIPPED_DIR = Path(__file__).resolve().parent / "checkpoints"
+
+
+def shipped_checkpoint(name: str) -> Path:
+    """Path of a shipped checkpoint: next to the module first, then the ament share directory."""
+    candidates = [SHIPPED_DIR / f"{name}.safetensors"]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory("ppo_gru_agent")) / "checkpoints" / f"{name}.safetensors")
+    except Exception:
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise CheckpointError(f"no shipped checkpoint {name!r}; looked in: " + ", ".join(map(str, candidates)))
+
+
+def load_policy(spec: str):
+    """``baseline`` | shipped variant name | checkpoint path -> a Policy (reset(), act(obs))."""
+    if spec == "baseline":
+        from .baseline import FollowTheGapPolicy
+        return FollowTheGapPolicy()
+    if spec in VARIANTS and not Path(spec).exists():
+        path = shipped_checkpoint(spec)
+    else:
+        path = Path(spec)
+    return LearnedPolicy.from_checkpoint(path)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="evaluate", description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", required=True,
+                   help="checkpoint path, shipped name (gru_delta, gru, lstm) or 'baseline'")
+    p.add_argument("--world", choices=["corridor", "tunnel"], default="corridor")
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (episode i uses seed+i)")
+    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
+                   help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval")
+    p.add_argument("--json", dest="json_path", default=None, help="write the metrics here")
+    p.add_argument("--plot", default=None, help="write a trajectory plot (PNG) here")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        policy = load_policy(args.policy)
+    except (CheckpointError, OSError) as e:
+        print(f"evaluate: {e}", file=sys.stderr)
+        return 2
+    from .evaluation import evaluate_policy, plot_trajectories
+
+    env_kwargs: dict[str, Any] = {**getattr(policy, "env_kwargs", {}), **parse_env_args(args.env_arg)}
+    result = evaluate_policy(policy, world=args.world, episodes=args.episodes, seed=args.seed,
+                             env_kwargs=env_kwargs)
+    result.setdefault("policy", getattr(policy, "name", args.policy))
+    if args.json_path:
+        Path(args.json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json_path).write_text(json.dumps(result, indent=2, default=str))
+    if args.plot:
+        plot_trajectories(result, args.plot)
+    keys = ["success_rate", "avg_distance_to_goal_m", "avg_collisions", "trajectory_length_m", "smoothness",
+            "frac_high_curvature"]
+    print(f"evaluate: policy={result.get('policy')} world={args.world} episodes={args.episodes} seed={args.seed}")
+    for k in keys:
+        if k in result:
+            std = result.get(f"{k}_std")
+            print(f"  {k:24s} {result[k]:10.4g}" + (f"  (std {std:.3g})" if isinstance(std, (int, float)) else ""))
+    if args.json_path:
+        print(f"  -> {args.json_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,291 @@
+"""Recurrent PPO (GRU / LSTM), CleanRL-style: config, GAE, rollout, update -- read top to bottom.
+
+Algorithm per update (paper Algorithm 1 + the standard PPO implementation details):
+
+1. ``collect_rollout``: ``num_envs`` envs (in subprocess workers) run ``rollout_steps`` steps each with the
+   current policy. For each step we store the normalised observation, the episode-start flag, the recurrent
+   state *before* the step, the action (unclipped Gaussian sample), its log-prob and the value. Rewards are
+   multiplied by ``reward_scale``. At a time-limit truncation the value of the final observation (computed
+   with the recurrent state the episode had reached) is bootstrapped into the reward: r += gamma * V(s_T).
+2. ``compute_gae``: GAE(gamma, lambda) over the rollout, with the value of the next observation as the tail.
+3. ``update``: the rollout is cut into ``seq_len``-step chunks per env (truncated BPTT); each chunk starts
+   from the recurrent state stored at its first step, and the state is zeroed where an episode starts inside
+   the chunk. ``update_epochs`` epochs over shuffled minibatches of ``minibatch_sequences`` chunks:
+   clipped surrogate + (optionally clipped) value loss - entropy bonus, per-minibatch advantage
+   normalisation, global gradient-norm clipping, Adam, then log_std projected into its range.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import asdict, dataclass
+from typing import Callable, Optional
+
+import numpy as np
+import torch
+from torch import nn
+
+from .model import ModelConfig, RecurrentActorCritic
+from .normalizer import RunningNormalizer
+from .vec_env import SubprocVecEnv
+
+
+@dataclass
+class PPOConfig:
+    """Hyper-parameters of recurrent PPO (defaults: paper Table 1 + learning-notes.md fixes)."""
+
+    total_steps: int = 3_000_000
+    """Total environment steps to train for (paper: 1M-3M)."""
+    num_envs: int = 16
+    """Parallel environments (spread over ``num_workers`` subprocesses)."""
+    num_workers: int = 2
+    """Subprocesses stepping envs (0 = step in the learner process)."""
+    rollout_steps: int = 512
+    """Steps per env per rollout; ``num_envs * rollout_steps`` steps per update (a multiple of seq_len)."""
+    seq_len: int = 32
+    """Truncated-BPTT chunk length (steps)."""
+    minibatch_sequences: int = 64
+    """Chunks per minibatch (paper 'batch size 64'); default rollout gives 4 minibatches per epoch."""
+    update_epochs: int = 4
+    """Passes over the rollout per update (paper: 4)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip_coef: float = 0.2
+    """PPO ratio clip epsilon."""
+    learning_rate: float = 3e-4
+    """Adam learning rate (initial value when annealing)."""
+    anneal_lr: bool = True
+    """Linearly anneal the learning rate to 0 over ``total_steps``."""
+    adam_eps: float = 1e-5
+    """Adam epsilon."""
+    ent_coef: float = 0.01
+    """Entropy bonus coefficient c2."""
+    vf_coef: float = 0.5
+    """Value loss coefficient c1."""
+    clip_vloss: bool = False
+    """Clip the value loss around the rollout's values (PPO2-style), with ``clip_coef``."""
+    max_grad_norm: float = 0.5
+    """Global gradient-norm clip."""
+    target_kl: Optional[float] = None
+    """Stop the epochs of an update early when the approximate KL exceeds this (None: never)."""
+    reward_scale: float = 0.01
+    """Multiplier on env rewards seen by the learner (goal +1500 -> +15)."""
+    norm_obs: bool = True
+    """Normalise observations with running mean/var (stored in the checkpoint)."""
+    obs_clip: float = 10.0
+    """Clip of normalised observations."""
+    obs_std_floor: float = 0.1
+    """Floor of the normaliser's std (a near-constant channel is amplified at most 1/floor times)."""
+    torch_threads: int = 1
+    """torch.set_num_threads for the learner (1 was as fast as 2 in the prototype)."""
+
+    def steps_per_update(self) -> int:
+        return self.num_envs * self.rollout_steps
+
+    def validate(self) -> None:
+        if self.rollout_steps % self.seq_len:
+            raise ValueError(f"rollout_steps ({self.rollout_steps}) must be a multiple of seq_len ({self.seq_len})")
+        if self.num_envs < 1 or self.total_steps < 1:
+            raise ValueError("num_envs and total_steps must be positive")
+
+
+def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_value: np.ndarray,
+                gamma: float, gae_lambda: float) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimation over a ``[T, N]`` rollout.
+
+    ``dones[t]`` is 1 when the episode ended at step t (terminated or truncated; a truncation's bootstrap is
+    already in ``rewards[t]``), ``last_value [N]`` is V of the observation after the last step.
+    Returns ``(advantages, returns)``, both ``[T, N]``."""
+    T = rewards.shape[0]
+    adv = np.zeros_like(rewards, dtype=np.float64)
+    last_gae = np.zeros(rewards.shape[1:], np.float64)
+    for t in reversed(range(T)):
+        next_value = last_value if t == T - 1 else values[t + 1]
+        not_done = 1.0 - dones[t]
+        delta = rewards[t] + gamma * next_value * not_done - values[t]
+        last_gae = delta + gamma * gae_lambda * not_done * last_gae
+        adv[t] = last_gae
+    return adv, adv + values
+
+
+class RecurrentPPO:
+    """Learner state: model, optimiser, normaliser, envs, the rollout buffer and the step counters."""
+
+    def __init__(self, cfg: PPOConfig, model_cfg: ModelConfig, env_fns: list[Callable], seed: int = 0):
+        cfg.validate()
+        assert len(env_fns) == cfg.num_envs
+        self.cfg, self.seed = cfg, seed
+        torch.set_num_threads(max(1, cfg.torch_threads))
+        torch.manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        # training episodes use seeds below 1_000_000 (held-out evaluation uses seeds >= 1_000_000)
+        self.env_seeds = [(seed * 1009 + i) % 1_000_000 for i in range(cfg.num_envs)]
+        self.envs = SubprocVecEnv(env_fns, cfg.num_workers, self.env_seeds)
+        obs_dim = int(np.prod(self.envs.observation_space.shape))
+        act_dim = int(np.prod(self.envs.action_space.shape))
+        if model_cfg.obs_dim != obs_dim or model_cfg.action_dim != act_dim:
+            model_cfg = ModelConfig(**{**model_cfg.__dict__, "obs_dim": obs_dim, "action_dim": act_dim})
+        self.model_cfg = model_cfg
+        self.model = RecurrentActorCritic(model_cfg)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps)
+        self.obs_norm = RunningNormalizer(obs_dim, cfg.obs_clip, cfg.obs_std_floor, cfg.norm_obs)
+        self.global_step = 0
+        self.num_updates = 0
+        self.episodes_done = 0
+        self.recent = deque(maxlen=100)  # stats of the last finished training episodes
+        self._started = False
+
+        T, N, S = cfg.rollout_steps, cfg.num_envs, self.model.state_size
+        self.buf_obs = torch.zeros(T, N, obs_dim)
+        self.buf_starts = torch.zeros(T, N)
+        self.buf_states = torch.zeros(T, N, S)
+        self.buf_actions = torch.zeros(T, N, act_dim)
+        self.buf_logprobs = torch.zeros(T, N)
+        self.buf_values = np.zeros((T, N))
+        self.buf_rewards = np.zeros((T, N))
+        self.buf_dones = np.zeros((T, N))
+
+    # ---------------------------------------------------------------------------------------- rollout
+    def _start(self) -> None:
+        """First reset of all envs (also after a resume: episodes restart, counters do not)."""
+        seeds = [(s + 7919 * self.num_updates) % 1_000_000 for s in self.env_seeds]
+        raw = self.envs.reset(seeds)
+        self.obs_norm.update(raw)
+        self.next_obs = torch.as_tensor(self.obs_norm(raw))
+        self.next_start = torch.ones(self.cfg.num_envs)
+        self.state = self.model.initial_state(self.cfg.num_envs)
+        self._started = True
+
+    @torch.no_grad()
+    def collect_rollout(self) -> dict:
+        """Run ``rollout_steps`` steps in every env; fill the buffer; return episode statistics."""
+        if not self._started:
+            self._start()
+        cfg, model = self.cfg, self.model
+        finished: list[dict] = []
+        t0 = time.perf_counter()
+        for t in range(cfg.rollout_steps):
+            self.buf_obs[t] = self.next_obs
+            self.buf_starts[t] = self.next_start
+            self.buf_states[t] = self.state
+            mean, value, new_state = model.step(self.next_obs, self.state, self.next_start)
+            dist = model.distribution(mean)
+            action = dist.sample()
+            self.buf_actions[t] = action
+            self.buf_logprobs[t] = dist.log_prob(action).sum(-1)
+            self.buf_values[t] = value.numpy()
+
+            env_action = action.clamp(-1.0, 1.0).numpy()
+            raw_obs, reward, terminated, truncated, final = self.envs.step(env_action)
+            reward = reward * cfg.reward_scale
+            # time-limit truncation: bootstrap V(final obs) with the state the episode had reached
+            boot = [i for i in final if truncated[i] and not terminated[i]]
+            if boot:
+                f_obs = torch.as_tensor(self.obs_norm(np.stack([final[i][0] for i in boot])))
+                _, f_val, _ = model.step(f_obs, new_state[boot])
+                reward[boot] += cfg.gamma * f_val.numpy()
+            done = np.logical_or(terminated, truncated)
+            self.buf_rewards[t] = reward
+            self.buf_dones[t] = done
+            finished += [stats for _, stats in final.values()]
+
+            self.obs_norm.update(raw_obs)
+            self.next_obs = torch.as_tensor(self.obs_norm(raw_obs))
+            self.next_start = torch.as_tensor(done, dtype=torch.float32)
+            self.state = new_state
+        _, last_value, _ = model.step(self.next_obs, self.state, self.next_start)
+        self.advantages, self.returns = compute_gae(self.buf_rewards, self.buf_values, self.buf_dones,
+                                                    last_value.numpy(), cfg.gamma, cfg.gae_lambda)
+        self.global_step += cfg.steps_per_update()
+        self.episodes_done += len(finished)
+        self.recent.extend(finished)
+        return {"episodes": finished, "rollout_time": time.perf_counter() - t0}
+
+    # ---------------------------------------------------------------------------------------- update
+    def update(self) -> dict:
+        """PPO epochs over sequence minibatches of the last rollout. Returns mean losses and diagnostics."""
+        cfg, model = self.cfg, self.model
+        t0 = time.perf_counter()
+        if cfg.anneal_lr:
+            frac = max(0.0, 1.0 - (self.global_step - cfg.steps_per_update()) / cfg.total_steps)
+            self.optimizer.param_groups[0]["lr"] = frac * cfg.learning_rate
+
+        # [T, N, ...] -> [L, num_seq, ...]: chunk c of env n is sequence (c * N + n)
+        L, N = cfg.seq_len, cfg.num_envs
+        C = cfg.rollout_steps // L
+
+        def seqs(x: torch.Tensor) -> torch.Tensor:
+            return x.reshape(C, L, N, *x.shape[2:]).transpose(0, 1).reshape(L, C * N, *x.shape[2:])
+
+        obs, starts, actions = seqs(self.buf_obs), seqs(self.buf_starts), seqs(self.buf_actions)
+        old_logprobs = seqs(self.buf_logprobs)
+        old_values = seqs(torch.as_tensor(self.buf_values, dtype=torch.float32))
+        advantages = seqs(torch.as_tensor(self.advantages, dtype=torch.float32))
+        returns = seqs(torch.as_tensor(self.returns, dtype=torch.float32))
+        init_states = self.buf_states[0::L].reshape(C * N, -1)  # state before each chunk's first step
+        num_seq = C * N
+        mb = min(cfg.minibatch_sequences, num_seq)
+
+        log = {k: [] for k in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm")}
+        stop = False
+        for _epoch in range(cfg.update_epochs):
+            perm = torch.as_tensor(self.rng.permutation(num_seq))
+            for s in range(0, num_seq, mb):
+                idx = perm[s:s + mb]
+                mean, new_value, _ = model.forward_sequence(obs[:, idx], init_states[idx], starts[:, idx])
+                dist = model.distribution(mean)
+                new_logprob = dist.log_prob(actions[:, idx]).sum(-1)
+                entropy = dist.entropy().sum(-1).mean()
+                log_ratio = new_logprob - old_logprobs[:, idx]
+                ratio = log_ratio.exp()
+                with torch.no_grad():
+                    approx_kl = ((ratio - 1.0) - log_ratio).mean()
+                    clip_frac = ((ratio - 1.0).abs() > cfg.clip_coef).float().mean()
+
+                adv = advantages[:, idx]
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                pg_loss = torch.max(-adv * ratio,
+                                    -adv * ratio.clamp(1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef)).mean()
+
+                ret = returns[:, idx]
+                if cfg.clip_vloss:
+                    v_old = old_values[:, idx]
+                    v_clipped = v_old + (new_value - v_old).clamp(-cfg.clip_coef, cfg.clip_coef)
+                    v_loss = 0.5 * torch.max((new_value - ret) ** 2, (v_clipped - ret) ** 2).mean()
+                else:
+                    v_loss = 0.5 * ((new_value - ret) ** 2).mean()
+
+                loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                grad_norm = nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+                self.optimizer.step()
+                model.project_log_std()
+
+                for k, v in (("policy_loss", pg_loss), ("value_loss", v_loss), ("entropy", entropy),
+                             ("approx_kl", approx_kl), ("clip_frac", clip_frac), ("grad_norm", grad_norm)):
+                    log[k].append(float(v.detach()) if torch.is_tensor(v) else float(v))
+                if cfg.target_kl is not None and float(approx_kl) > cfg.target_kl:
+                    stop = True
+                    break
+            if stop:
+                break
+
+        y_pred, y_true = self.buf_values.ravel(), self.returns.ravel()
+        var_y = np.var(y_true)
+        out = {k: float(np.mean(v)) if v else float("nan") for k, v in log.items()}
+        out["explained_variance"] = float("nan") if var_y == 0 else float(1 - np.var(y_true - y_pred) / var_y)
+        out["learning_rate"] = float(self.optimizer.param_groups[0]["lr"])
+        out["std"] = float(model.log_std().detach().exp().mean())
+        out["update_time"] = time.perf_counter() - t0
+        out["early_stop"] = stop
+        self.num_updates += 1
+        return out
+
+    def close(self) -> None:
+        self.envs.close()
+
+    def config_dict(self) -> dict:
+        return asdict(self.cfg)

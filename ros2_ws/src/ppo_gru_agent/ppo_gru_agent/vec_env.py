@@ -1,0 +1,219 @@
+"""Vectorised envs in subprocesses (no torch import here, so workers start light).
+
+Each worker process owns several envs and steps them one after the other; the learner talks to all
+workers at once, so with W workers W cores step envs in parallel. Envs auto-reset: when an episode ends the
+worker returns the episode's final observation (for the time-limit bootstrap) and a statistics dict, and
+the observation it sends for that env is the first one of the next episode.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import traceback
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+
+def make_env(env_id: str, env_kwargs: dict | None = None):
+    """Create one env. ``deltanav/*`` ids import ``uav_sim`` (which registers them); ``module:id`` ids are
+    handled by gymnasium (it imports ``module`` first)."""
+    import gymnasium as gym
+
+    if env_id.startswith("deltanav/"):
+        import uav_sim  # noqa: F401  (registers deltanav/Corridor-v0, deltanav/Tunnel-v0)
+    return gym.make(env_id, **(env_kwargs or {}))
+
+
+def path_curvature(xy: np.ndarray, min_seg: float = 1e-3) -> float:
+    """Total absolute turning angle (rad) of a polyline: the integral of |kappa| over arc length.
+    Segments shorter than ``min_seg`` metres are merged (hovering jitter is not turning)."""
+    if len(xy) < 3:
+        return 0.0
+    pts = [xy[0]]
+    for p in xy[1:]:
+        if np.hypot(*(p - pts[-1])) >= min_seg:
+            pts.append(p)
+    if len(pts) < 3:
+        return 0.0
+    d = np.diff(np.asarray(pts), axis=0)
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.diff(heading)
+    turn = (turn + math.pi) % (2 * math.pi) - math.pi
+    return float(np.abs(turn).sum())
+
+
+@dataclass
+class EpisodeTracker:
+    """Accumulates one env's episode statistics from the env's ``info`` dicts."""
+
+    ret: float = 0.0
+    length: int = 0
+    smooth_penalty: float = 0.0
+    xy: list = field(default_factory=list)
+
+    def add(self, reward: float, info: dict) -> None:
+        self.ret += float(reward)
+        self.length += 1
+        terms = info.get("reward_terms") or {}
+        if "smoothness" in terms:
+            self.smooth_penalty += float(terms["smoothness"])
+        if "position" in info:
+            self.xy.append(np.asarray(info["position"], np.float64)[:2])
+
+    def finish(self, info: dict, terminated: bool, truncated: bool) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "return": self.ret,
+            "length": self.length,
+            "success": float(bool(info.get("goal_reached", info.get("is_success", False)))),
+            "terminated": bool(terminated),
+            "truncated": bool(truncated),
+        }
+        if "collisions" in info:
+            out["collisions"] = float(info["collisions"])
+        if "path_length" in info:
+            out["path_length"] = float(info["path_length"])
+        if "distance_to_goal" in info:
+            out["distance_to_goal"] = float(info["distance_to_goal"])
+        if self.xy:
+            out["smoothness"] = path_curvature(np.asarray(self.xy))
+            out["smoothness_penalty"] = self.smooth_penalty
+        self.ret, self.length, self.smooth_penalty, self.xy = 0.0, 0, 0.0, []
+        return out
+
+
+def _worker(remote, env_fns: list[Callable], seeds: list[int]) -> None:
+    try:
+        envs = [fn() for fn in env_fns]
+        trackers = [EpisodeTracker() for _ in envs]
+        while True:
+            cmd, data = remote.recv()
+            if cmd == "reset":
+                obs = [env.reset(seed=int(s))[0] for env, s in zip(envs, data)]
+                for t in trackers:
+                    t.__init__()
+                remote.send(np.stack(obs).astype(np.float32))
+            elif cmd == "step":
+                obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
+                for i, (env, tr, a) in enumerate(zip(envs, trackers, data)):
+                    obs, r, term, trunc, info = env.step(a)
+                    tr.add(r, info)
+                    if term or trunc:
+                        final[i] = (np.asarray(obs, np.float32), tr.finish(info, term, trunc))
+                        obs, _ = env.reset()
+                    obs_l.append(obs)
+                    rew_l.append(r)
+                    term_l.append(term)
+                    trunc_l.append(trunc)
+                remote.send((np.stack(obs_l).astype(np.float32), np.asarray(rew_l, np.float64),
+                             np.asarray(term_l, bool), np.asarray(trunc_l, bool), final))
+            elif cmd == "spaces":
+                e = envs[0].unwrapped
+                remote.send((envs[0].observation_space, envs[0].action_space,
+                             getattr(e, "observation_layout", None)))
+            elif cmd == "close":
+                for env in envs:
+                    env.close()
+                remote.send(None)
+                break
+    except (KeyboardInterrupt, EOFError, BrokenPipeError):
+        pass
+    except Exception:  # report to the learner instead of dying silently
+        try:
+            remote.send(("__error__", traceback.format_exc()))
+        except Exception:
+            pass
+    finally:
+        remote.close()
+
+
+class SubprocVecEnv:
+    """``num_envs`` envs split over ``num_workers`` processes (``num_workers=0``: in this process)."""
+
+    def __init__(self, env_fns: list[Callable], num_workers: int, seeds: list[int] | None = None):
+        self.num_envs = len(env_fns)
+        self.seeds = list(seeds) if seeds is not None else list(range(self.num_envs))
+        self.num_workers = max(0, min(int(num_workers), self.num_envs))
+        if self.num_workers == 0:
+            self._local = [fn() for fn in env_fns]
+            self._trackers = [EpisodeTracker() for _ in self._local]
+            e = self._local[0]
+            self.observation_space, self.action_space = e.observation_space, e.action_space
+            self.observation_layout = getattr(e.unwrapped, "observation_layout", None)
+            return
+        self._local = None
+        ctx = mp.get_context("spawn")
+        chunks = np.array_split(np.arange(self.num_envs), self.num_workers)
+        self._slices = [(int(c[0]), int(c[-1]) + 1) for c in chunks]
+        self._remotes, self._procs = [], []
+        for a, b in self._slices:
+            parent, child = ctx.Pipe()
+            p = ctx.Process(target=_worker, args=(child, env_fns[a:b], self.seeds[a:b]), daemon=True)
+            p.start()
+            child.close()
+            self._remotes.append(parent)
+            self._procs.append(p)
+        self._remotes[0].send(("spaces", None))
+        self.observation_space, self.action_space, self.observation_layout = self._recv(self._remotes[0])
+
+    @staticmethod
+    def _recv(remote):
+        msg = remote.recv()
+        if isinstance(msg, tuple) and len(msg) == 2 and msg[0] == "__error__":
+            raise RuntimeError("env worker failed:\n" + msg[1])
+        return msg
+
+    def reset(self, seeds: list[int] | None = None) -> np.ndarray:
+        seeds = list(seeds) if seeds is not None else self.seeds
+        if self._local is not None:
+            for t in self._trackers:
+                t.__init__()
+            return np.stack([e.reset(seed=int(s))[0] for e, s in zip(self._local, seeds)]).astype(np.float32)
+        for r, (a, b) in zip(self._remotes, self._slices):
+            r.send(("reset", seeds[a:b]))
+        return np.concatenate([self._recv(r) for r in self._remotes])
+
+    def step(self, actions: np.ndarray):
+        """Returns ``obs [N, D], reward [N], terminated [N], truncated [N], final`` where ``final`` maps an
+        env index whose episode just ended to ``(final_obs, episode_stats)``."""
+        if self._local is not None:
+            return self._step_local(actions)
+        for r, (a, b) in zip(self._remotes, self._slices):
+            r.send(("step", actions[a:b]))
+        obs, rew, term, trunc, final = [], [], [], [], {}
+        for r, (a, _) in zip(self._remotes, self._slices):
+            o, rw, te, tr, fi = self._recv(r)
+            obs.append(o), rew.append(rw), term.append(te), trunc.append(tr)
+            final.update({a + i: v for i, v in fi.items()})
+        return np.concatenate(obs), np.concatenate(rew), np.concatenate(term), np.concatenate(trunc), final
+
+    def _step_local(self, actions):
+        obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
+        for i, (env, tr, a) in enumerate(zip(self._local, self._trackers, actions)):
+            obs, r, term, trunc, info = env.step(a)
+            tr.add(r, info)
+            if term or trunc:
+                final[i] = (np.asarray(obs, np.float32), tr.finish(info, term, trunc))
+                obs, _ = env.reset()
+            obs_l.append(obs), rew_l.append(r), term_l.append(term), trunc_l.append(trunc)
+        return (np.stack(obs_l).astype(np.float32), np.asarray(rew_l, np.float64), np.asarray(term_l, bool),
+                np.asarray(trunc_l, bool), final)
+
+    def close(self) -> None:
+        if self._local is not None:
+            for e in self._local:
+                e.close()
+            self._local = []
+            return
+        for r in self._remotes:
+            try:
+                r.send(("close", None))
+                r.recv()
+            except (EOFError, BrokenPipeError, OSError):
+                pass
+        for p in self._procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.terminate()
+        self._remotes, self._procs = [], []

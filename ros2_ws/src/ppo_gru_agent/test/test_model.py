@@ -1,0 +1,68 @@
+import pytest
+import torch
+
+from ppo_gru_agent.model import ModelConfig, RecurrentActorCritic, count_parameters, parameter_table
+
+
+@pytest.mark.parametrize("rnn", ["gru", "lstm"])
+def test_shapes(rnn):
+    m = RecurrentActorCritic(ModelConfig(obs_dim=729, rnn_type=rnn))
+    s = m.initial_state(5)
+    assert s.shape == (5, 128 * (2 if rnn == "lstm" else 1))
+    mean, v, s2 = m.step(torch.randn(5, 729), s)
+    assert mean.shape == (5, 4) and v.shape == (5,) and s2.shape == s.shape
+    mean, v, s3 = m.forward_sequence(torch.randn(7, 5, 729), s, torch.zeros(7, 5))
+    assert mean.shape == (7, 5, 4) and v.shape == (7, 5) and s3.shape == s.shape
+    std = m.log_std().exp()
+    assert torch.all(std <= 1.0) and torch.all(std >= 0.049)
+    # actor gain 0.01: initial means are tiny
+    assert mean.abs().max() < 0.2
+
+
+def test_parameter_counts():
+    t = parameter_table()
+    # MLP 256-128 + GRU 128 + heads on the 729-d delta observation: ~0.32 M
+    assert t["gru_delta"]["total"] == 729 * 256 + 256 + 256 * 128 + 128 + 3 * (2 * 128 * 128 + 2 * 128) + 4 * 129 + 4 + 129
+    assert t["gru_delta"]["total"] == 319_497
+    assert t["gru"]["total"] == 227_337
+    assert t["lstm"]["total"] == 260_361
+    m = RecurrentActorCritic(ModelConfig(obs_dim=729))
+    assert count_parameters(m)["total"] == sum(p.numel() for p in m.parameters())
+
+
+@pytest.mark.parametrize("rnn", ["gru", "lstm"])
+def test_reset_inside_sequence_equals_separate_runs(rnn):
+    torch.manual_seed(0)
+    m = RecurrentActorCritic(ModelConfig(obs_dim=6, rnn_type=rnn, mlp_hidden=(16, 16), rnn_hidden=8))
+    T, B = 12, 3
+    obs = torch.randn(T, B, 6)
+    starts = torch.zeros(T, B)
+    starts[5, 0] = 1  # env 0: new episode at step 5
+    starts[9, 2] = 1  # env 2: new episode at step 9
+    s0 = torch.randn(B, m.state_size)  # state carried in from an earlier chunk
+    mean, val, final = m.forward_sequence(obs, s0, starts)
+
+    # reference: each episode separately, from zero state after a start
+    for b, cut in ((0, 5), (1, None), (2, 9)):
+        segs = [(0, cut, s0[b:b + 1]), (cut, T, m.initial_state(1))] if cut else [(0, T, s0[b:b + 1])]
+        for a, e, st in segs:
+            mm, vv, fin = m.forward_sequence(obs[a:e, b:b + 1], st, torch.zeros(e - a, 1))
+            torch.testing.assert_close(mean[a:e, b:b + 1], mm, atol=1e-6, rtol=1e-5)
+            torch.testing.assert_close(val[a:e, b:b + 1], vv, atol=1e-6, rtol=1e-5)
+        torch.testing.assert_close(final[b:b + 1], fin, atol=1e-6, rtol=1e-5)
+
+    # and the stepwise API gives the same numbers
+    st = s0.clone()
+    for t in range(T):
+        mt, vt, st = m.step(obs[t], st, starts[t])
+        torch.testing.assert_close(mt, mean[t], atol=1e-6, rtol=1e-5)
+        torch.testing.assert_close(vt, val[t], atol=1e-6, rtol=1e-5)
+
+
+def test_log_std_projection():
+    m = RecurrentActorCritic(ModelConfig(obs_dim=4))
+    with torch.no_grad():
+        m.actor_logstd.fill_(3.0)
+    assert torch.allclose(m.log_std(), torch.zeros(4))
+    m.project_log_std()
+    assert torch.all(m.actor_logstd == 0.0)

@@ -1,0 +1,142 @@
+"""The gymnasium environment: the simulator, the reward, Delta-LiDAR and the observation, in one process.
+
+Registered on ``import uav_sim`` as ``deltanav/Corridor-v0`` (training world) and ``deltanav/Tunnel-v0``
+(the unseen, noisier test world). The ROS graph steps the same :class:`~uav_sim.simulator.Simulator`
+and :class:`~uav_sim.reward.RewardFunction`, and the policy node builds the same observation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lidar_delta.registration import ScanGeometry, clip_ranges, ego_motion, scan_delta
+
+from .lidar import LidarConfig
+from .observation import (ACTION_LAYOUTS, ActionLimits, action_to_velocity_command, build_observation,
+                          observation_layout, observation_space)
+from .vehicle import OffboardVehicle
+from .reward import RewardConfig, RewardFunction
+from .simulator import SimConfig, Simulator
+from .world import WorldConfig
+
+DEFAULT_NOISE = {"corridor": 0.01, "tunnel": 0.03}
+"""LiDAR range noise sigma per world (m): the paper's sensor, and the tunnel's extra noise (paper 3.7)."""
+
+
+class UavNavEnv(gym.Env):
+    """Fly from x = 1.5 to the goal at x = 28.5 through static and moving obstacles.
+
+    Episodes end when the goal is reached (terminated) or after ``max_episode_steps`` (truncated);
+    collisions are penalised and counted but do not end the episode, as in the paper.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, world: str = "corridor", layout: int | None = None, seed: int | None = None,
+                 lidar_noise_std: float | None = None, obstacle_speed_scale: float = 1.0,
+                 num_dynamic_obstacles: int = 7, max_episode_steps: int = 600, delta_lidar: bool = True,
+                 action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
+                 reward: dict[str, float] | None = None, render_mode: str | None = None):
+        if action_layout not in ACTION_LAYOUTS:
+            raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
+        if world not in DEFAULT_NOISE:
+            raise ValueError(f"unknown world {world!r}; expected one of {tuple(DEFAULT_NOISE)}")
+        noise = DEFAULT_NOISE[world] if lidar_noise_std is None else lidar_noise_std
+        if not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0.0):
+            raise ValueError(f"lidar_noise_std must be a finite number >= 0, got {lidar_noise_std!r}")
+        if not (isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps > 0):
+            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps!r}")
+        self.sim_cfg = SimConfig(
+            world=WorldConfig(world=world, layout=layout, num_dynamic_obstacles=num_dynamic_obstacles,
+                              obstacle_speed_scale=float(obstacle_speed_scale)),
+            lidar=LidarConfig(noise_std=float(noise)), caster=caster, physics_hz=physics_hz)
+        self.sim_cfg.validate()
+        self.sim = Simulator(self.sim_cfg)
+        self.vehicle = OffboardVehicle(self.sim)
+        self.reward_fn = RewardFunction(RewardConfig(**(reward or {})))
+        self.delta_lidar = bool(delta_lidar)
+        self.action_layout = action_layout
+        self.max_episode_steps = int(max_episode_steps)
+        self.limits = ActionLimits()
+        lc = self.sim_cfg.lidar
+        self.geometry = ScanGeometry(lc.num_beams, lc.angle_min, lc.angle_increment, lc.range_max)
+        self.observation_layout = observation_layout(self.delta_lidar, lc.num_beams)
+        self.observation_space = observation_space(self.observation_layout)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_LAYOUTS[action_layout],), dtype=np.float32)
+        self.render_mode = render_mode
+        self._initial_seed = seed
+        self._prev_ranges: np.ndarray | None = None
+        self._prev_pose: np.ndarray | None = None
+        self._steps = 0
+        self.spec_world = None
+
+    # ------------------------------------------------------------------------------------------ api
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is None and self._initial_seed is not None:
+            seed, self._initial_seed = self._initial_seed, None
+        super().reset(seed=seed)
+        self.spec_world = self.sim.reset(self.np_random)
+        self.vehicle.start_offboard()
+        st = self.sim.state
+        self.reward_fn.reset(st.velocity, self.sim.distance_to_goal())
+        self._steps = 0
+        self._prev_ranges = None
+        obs = self._observe()
+        return obs, self._info(None, {k: 0.0 for k in ("goal", "collision", "stability", "smoothness", "progress")})
+
+    def step(self, action):
+        if self.spec_world is None:
+            raise RuntimeError("call reset() before step()")
+        velocity, yaw_rate = action_to_velocity_command(action, self.sim.state.yaw, self.action_layout, self.limits)
+        outcome = self.vehicle.step_velocity(velocity, yaw_rate)
+        st = self.sim.state
+        reward, terms = self.reward_fn(velocity=st.velocity, roll=st.roll, pitch=st.pitch,
+                                       distance_to_goal=outcome.distance_to_goal,
+                                       collision_onset=outcome.collision_onset, goal_reached=outcome.goal_reached)
+        self._steps += 1
+        terminated = bool(outcome.goal_reached)
+        truncated = bool(not terminated and self._steps >= self.max_episode_steps)
+        obs = self._observe()
+        return obs, float(reward), terminated, truncated, self._info(outcome, terms)
+
+    def close(self):
+        self.sim.close()
+
+    # -------------------------------------------------------------------------------------- internals
+    def _observe(self) -> np.ndarray:
+        st = self.sim.state
+        ranges = self.sim.scan(self.np_random)
+        pose = np.array([st.position[0], st.position[1], st.yaw])
+        delta = None
+        if self.delta_lidar:
+            inc = ego_motion(self._prev_pose, pose) if self._prev_ranges is not None else np.zeros(3)
+            delta = scan_delta(ranges, self._prev_ranges, inc, self.geometry)
+        self._prev_ranges, self._prev_pose = ranges, pose
+        self.last_ranges = ranges
+        return build_observation(lidar_clipped=clip_ranges(ranges, self.geometry.range_max), delta=delta,
+                                 range_max=self.geometry.range_max, velocity_world=st.velocity, roll=st.roll,
+                                 pitch=st.pitch, yaw=st.yaw, position=st.position, goal=self.spec_world.goal,
+                                 goal_scale=self.spec_world.goal_scale, limits=self.limits)
+
+    def _info(self, outcome, terms: dict[str, float]) -> dict[str, Any]:
+        st = self.sim.state
+        return {
+            "reward_terms": terms,
+            "collision": bool(outcome.collision_onset) if outcome else False,
+            "in_contact": bool(outcome.in_contact) if outcome else False,
+            "collisions": self.sim.collisions,
+            "goal_reached": bool(outcome.goal_reached) if outcome else False,
+            "distance_to_goal": self.sim.distance_to_goal(),
+            "position": st.position.copy(),
+            "velocity": st.velocity.copy(),
+            "attitude": np.array([st.roll, st.pitch, st.yaw]),
+            "path_length": self.sim.path_length,
+            "layout": self.spec_world.layout,
+            "episode_step": self._steps,
+            "flight_mode": self.vehicle.mode_name,
+        }

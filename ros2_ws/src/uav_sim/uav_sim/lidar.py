@@ -1,0 +1,148 @@
+"""The 360-beam 2D LiDAR: an analytic caster over the world's primitives, and pybullet's as the reference.
+
+Both casters share :class:`LidarConfig` and the same range model (REP 117: ``+inf`` when nothing is
+within range_max, ``-inf`` for a return closer than range_min). The scan plane is horizontal at the
+vehicle's height with beam 0 along the vehicle's heading: the LiDAR is modelled as yaw-fixed and
+roll/pitch-stabilised, so a tilt of the airframe does not sweep the beams into the floor.
+
+The analytic caster exists because pybullet's ``rayTestBatch`` caps one core near 1-2 k scans/s
+(learning-notes.md); a test holds it to pybullet's ranges beam by beam on every layout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .world import Box, Cylinder, Shape, Sphere
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """The paper's sensor (section 2.2 and its SDF): 360 samples, 1 degree, 0.06-5 m, 20 Hz."""
+
+    num_beams: int = 360
+    range_min: float = 0.06
+    range_max: float = 5.0
+    noise_std: float = 0.01
+    """Gaussian range noise (m) added to every finite return."""
+    rate_hz: float = 20.0
+
+    @property
+    def angle_min(self) -> float:
+        return -math.pi
+
+    @property
+    def angle_increment(self) -> float:
+        return 2.0 * math.pi / self.num_beams
+
+    def beam_angles(self) -> np.ndarray:
+        """Beam bearings in the sensor frame (rad), beam i at angle_min + i * increment."""
+        return self.angle_min + self.angle_increment * np.arange(self.num_beams)
+
+
+def plane_section(shapes: list[Shape], z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cut the shapes with the horizontal plane at height z.
+
+    Returns circles (centres (M, 2), radii (M,)) and oriented rectangles (centres (B, 2),
+    half extents (B, 2), yaws (B,)). Shapes the plane misses are left out.
+    """
+    cc, cr, bc, bh, by = [], [], [], [], []
+    for s in shapes:
+        if isinstance(s, Cylinder):
+            if abs(z - s.center[2]) <= s.height / 2:
+                cc.append(s.center[:2])
+                cr.append(s.radius)
+        elif isinstance(s, Sphere):
+            dz = z - s.center[2]
+            if abs(dz) < s.radius:
+                cc.append(s.center[:2])
+                cr.append(math.sqrt(s.radius * s.radius - dz * dz))
+        elif isinstance(s, Box):
+            if abs(z - s.center[2]) <= s.half_extents[2]:
+                bc.append(s.center[:2])
+                bh.append(s.half_extents[:2])
+                by.append(s.yaw)
+    f = np.float64
+    return (np.asarray(cc, f).reshape(-1, 2), np.asarray(cr, f), np.asarray(bc, f).reshape(-1, 2),
+            np.asarray(bh, f).reshape(-1, 2), np.asarray(by, f))
+
+
+def cast_analytic(origin_xy: np.ndarray, yaw: float, section, cfg: LidarConfig) -> np.ndarray:
+    """Distance to the first primitive along every beam (inf where nothing is hit), vectorised over beams x shapes."""
+    angles = cfg.beam_angles() + yaw
+    d = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (N, 2)
+    o = np.asarray(origin_xy, dtype=np.float64)
+    best = np.full(cfg.num_beams, np.inf)
+    circ_c, circ_r, box_c, box_h, box_yaw = section
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if len(circ_r):
+            f = o - circ_c  # (M, 2)
+            b = d @ f.T  # (N, M)
+            c = np.einsum("ij,ij->i", f, f) - circ_r ** 2  # (M,)
+            disc = b * b - c
+            t = -b - np.sqrt(disc)
+            t = np.where((disc >= 0.0) & (t >= 0.0), t, np.inf)
+            best = np.minimum(best, t.min(axis=1))
+        if len(box_yaw):
+            cs, sn = np.cos(box_yaw), np.sin(box_yaw)
+            rel = o - box_c  # (B, 2)
+            ox = cs * rel[:, 0] + sn * rel[:, 1]  # origin in each box's frame
+            oy = -sn * rel[:, 0] + cs * rel[:, 1]
+            dx = d[:, :1] * cs + d[:, 1:] * sn  # (N, B) directions in each box's frame
+            dy = -d[:, :1] * sn + d[:, 1:] * cs
+            tx1, tx2 = (-box_h[:, 0] - ox) / dx, (box_h[:, 0] - ox) / dx
+            ty1, ty2 = (-box_h[:, 1] - oy) / dy, (box_h[:, 1] - oy) / dy
+            tmin = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
+            tmax = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
+            t = np.where((tmax >= tmin) & (tmin >= 0.0), tmin, np.inf)
+            best = np.minimum(best, t.min(axis=1))
+    return best
+
+
+def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Generator | None) -> np.ndarray:
+    """Turn true distances into a LaserScan's ranges: noise, clipping and the REP 117 infinities."""
+    r = np.asarray(distances, dtype=np.float64).copy()
+    hit = r <= cfg.range_max
+    if rng is not None and cfg.noise_std > 0.0:
+        r[hit] += rng.normal(0.0, cfg.noise_std, size=int(hit.sum()))
+        r[hit] = np.clip(r[hit], cfg.range_min, cfg.range_max)
+    out = np.where(hit, r, np.inf)
+    out[hit & (np.asarray(distances) < cfg.range_min)] = -np.inf
+    return out.astype(np.float32)
+
+
+class AnalyticLidar:
+    """The fast caster: the world's primitives cut at the scan plane, rays intersected in closed form."""
+
+    def __init__(self, cfg: LidarConfig):
+        self.cfg = cfg
+
+    def distances(self, shapes: list[Shape], origin: np.ndarray, yaw: float) -> np.ndarray:
+        return cast_analytic(np.asarray(origin[:2]), yaw, plane_section(shapes, float(origin[2])), self.cfg)
+
+
+class PybulletLidar:
+    """The reference: pybullet's ``rayTestBatch`` against the bodies of the scene, skipping the vehicle."""
+
+    def __init__(self, cfg: LidarConfig, client: int, exclude_body: int | None = None):
+        self.cfg = cfg
+        self.client = client
+        self.exclude_body = exclude_body
+
+    def distances(self, origin: np.ndarray, yaw: float) -> np.ndarray:
+        import pybullet as p
+
+        angles = self.cfg.beam_angles() + yaw
+        dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
+        o = np.asarray(origin, dtype=np.float64)
+        frm = np.broadcast_to(o, dirs.shape)
+        to = o + dirs * self.cfg.range_max
+        hits = p.rayTestBatch(frm.tolist(), to.tolist(), physicsClientId=self.client, collisionFilterMask=1 | 2)
+        out = np.full(self.cfg.num_beams, np.inf)
+        for i, (body, _link, frac, _pos, _n) in enumerate(hits):
+            if body >= 0 and body != self.exclude_body:
+                out[i] = frac * self.cfg.range_max
+        return out

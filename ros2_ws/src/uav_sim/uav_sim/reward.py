@@ -1,0 +1,64 @@
+"""The reward of the paper's equations 4-8, plus a documented progress term. One implementation, used by the
+gymnasium env and by ``sim_node`` (which publishes every term on ``sim/episode``)."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+REWARD_TERMS = ("goal", "collision", "stability", "smoothness", "progress")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of each term. The first four are the paper's; ``progress_per_metre`` is ours (not in eq. 8)."""
+
+    goal_reward: float = 1500.0
+    """Eq. 4: once, on reaching the goal (within 0.5 m); the episode then ends."""
+    collision_penalty: float = 200.0
+    """Eq. 5: at each collision onset; the episode goes on, as in the paper's collision counts."""
+    stability_weight: float = 1.0
+    """Eq. 6: -(|roll| + |pitch|) per step, radians."""
+    smoothness_weight: float = 1.0
+    """Eq. 7 (a penalty, though printed without a minus): mean squared change of the *measured* velocity."""
+    smoothness_window: int = 5
+    """K of eq. 7."""
+    progress_per_metre: float = 10.0
+    """Reward per metre of reduced distance to the goal; without it the sparse terms are too rare to learn from."""
+
+
+class RewardFunction:
+    """Stateful (eq. 7 needs the last K+1 velocities): ``reset`` at every episode start."""
+
+    def __init__(self, cfg: RewardConfig | None = None):
+        self.cfg = cfg or RewardConfig()
+        self._velocities: deque[np.ndarray] = deque(maxlen=self.cfg.smoothness_window + 1)
+        self._last_distance = 0.0
+
+    def reset(self, velocity: np.ndarray, distance_to_goal: float) -> None:
+        self._velocities.clear()
+        self._velocities.append(np.asarray(velocity, dtype=np.float64).copy())
+        self._last_distance = float(distance_to_goal)
+
+    def __call__(self, *, velocity: np.ndarray, roll: float, pitch: float, distance_to_goal: float,
+                 collision_onset: bool, goal_reached: bool) -> tuple[float, dict[str, float]]:
+        """Reward of one step and each term separately (keys ``REWARD_TERMS``)."""
+        c = self.cfg
+        self._velocities.append(np.asarray(velocity, dtype=np.float64).copy())
+        v = np.asarray(self._velocities)
+        if len(v) >= 2:
+            diffs = np.diff(v, axis=0)
+            smooth = float(np.sum(diffs * diffs) / c.smoothness_window)
+        else:
+            smooth = 0.0
+        terms = {
+            "goal": c.goal_reward if goal_reached else 0.0,
+            "collision": -c.collision_penalty if collision_onset else 0.0,
+            "stability": -c.stability_weight * (abs(float(roll)) + abs(float(pitch))),
+            "smoothness": -c.smoothness_weight * smooth,
+            "progress": c.progress_per_metre * (self._last_distance - float(distance_to_goal)),
+        }
+        self._last_distance = float(distance_to_goal)
+        return float(sum(terms.values())), terms

@@ -1,0 +1,292 @@
+"""The worlds: the paper's corridor (six static layouts) and the unseen tunnel, with moving obstacles.
+
+A world is first described as plain geometry (:class:`WorldSpec`, a list of primitives with a motion law),
+drawn deterministically from a seed. The same description feeds both the pybullet scene (physics,
+contacts, the reference ray cast) and the fast analytic LiDAR, so the two can never disagree about
+where an obstacle is.
+
+Frames: ENU world, x along the corridor, y to the left, z up; metres and seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+WORLDS = ("corridor", "tunnel")
+NUM_CORRIDOR_LAYOUTS = 6
+FLIGHT_ALTITUDE = 1.5
+"""Nominal altitude of start, goal and the LiDAR plane (m)."""
+
+
+@dataclass(frozen=True)
+class Box:
+    """A vertical box (yawed about z). Walls are boxes too."""
+
+    center: tuple[float, float, float]
+    half_extents: tuple[float, float, float]
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A vertical cylinder standing on z = center_z - height / 2."""
+
+    center: tuple[float, float, float]
+    radius: float
+    height: float
+
+
+@dataclass(frozen=True)
+class Sphere:
+    center: tuple[float, float, float]
+    radius: float
+
+
+Shape = Box | Cylinder | Sphere
+
+
+@dataclass(frozen=True)
+class Mover:
+    """A dynamic obstacle shuttling along y between ``y_low`` and ``y_high`` at constant ``speed``.
+
+    The motion is a closed-form triangle wave of time, so the simulator, the sim node and any test
+    agree on where a mover is at time t without integrating anything.
+    """
+
+    kind: Literal["human", "ball", "cylinder"]
+    shape: Cylinder | Sphere  # the shape at phase 0; its y is replaced by position_y(t)
+    y_low: float
+    y_high: float
+    speed: float
+    phase: float  # metres already travelled along the back-and-forth path at t = 0
+
+    def position_y(self, t: float) -> float:
+        span = self.y_high - self.y_low
+        if span <= 0.0:
+            return self.y_low
+        s = (self.phase + self.speed * t) % (2.0 * span)
+        return self.y_low + (s if s <= span else 2.0 * span - s)
+
+    def velocity_y(self, t: float) -> float:
+        span = self.y_high - self.y_low
+        if span <= 0.0:
+            return 0.0
+        s = (self.phase + self.speed * t) % (2.0 * span)
+        return self.speed if s <= span else -self.speed
+
+    def shape_at(self, t: float) -> Cylinder | Sphere:
+        x, _, z = self.shape.center
+        center = (x, self.position_y(t), z)
+        if isinstance(self.shape, Sphere):
+            return Sphere(center, self.shape.radius)
+        return Cylinder(center, self.shape.radius, self.shape.height)
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """Everything about one episode's world that is fixed at reset."""
+
+    world: str
+    layout: int
+    static: tuple[Shape, ...]
+    movers: tuple[Mover, ...]
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    bounds_x: tuple[float, float]
+    goal_scale: tuple[float, float, float]
+    """Per-axis range used to scale the relative goal in the observation (learning-notes: dy/30 is invisible)."""
+
+    def shapes_at(self, t: float) -> list[Shape]:
+        return list(self.static) + [m.shape_at(t) for m in self.movers]
+
+
+@dataclass
+class WorldConfig:
+    """Parameters of world generation (design.md section 4)."""
+
+    world: str = "corridor"
+    """'corridor' (training, paper section 2) or 'tunnel' (unseen generalisation test, paper 3.7)."""
+    layout: int | None = None
+    """Corridor static layout 0-5; None draws one per episode. The tunnel has a single layout (0)."""
+    num_dynamic_obstacles: int = 7
+    """Movers per episode (the authors' world has 7: 5 walking people, 2 balls)."""
+    obstacle_speed_scale: float = 1.0
+    """Multiplies every mover's speed (drawn in 0.3-1.0 m/s)."""
+    mover_clearance: float = 0.4
+    """Minimum gap between a mover's path and any static obstacle (m)."""
+    start_lateral_range: float = 1.5
+    """Start and goal get a uniform lateral offset in +-this (m)."""
+
+    def validate(self) -> None:
+        if self.world not in WORLDS:
+            raise ValueError(f"unknown world {self.world!r}; expected one of {WORLDS}")
+        if self.layout is not None:
+            n = NUM_CORRIDOR_LAYOUTS if self.world == "corridor" else 1
+            if not (isinstance(self.layout, (int, np.integer)) and 0 <= int(self.layout) < n):
+                raise ValueError(f"unknown layout {self.layout!r} for world {self.world!r}; expected 0..{n - 1} or None")
+        if not (isinstance(self.num_dynamic_obstacles, (int, np.integer)) and 0 <= self.num_dynamic_obstacles <= 20):
+            raise ValueError(f"num_dynamic_obstacles must be an integer in 0..20, got {self.num_dynamic_obstacles!r}")
+        if not (math.isfinite(self.obstacle_speed_scale) and 0.0 <= self.obstacle_speed_scale <= 5.0):
+            raise ValueError(f"obstacle_speed_scale must be in [0, 5], got {self.obstacle_speed_scale!r}")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# geometry helpers
+
+def shape_footprint_radius(shape: Shape) -> float:
+    """Radius of a circle around the shape's xy centre that contains its footprint."""
+    if isinstance(shape, Box):
+        return math.hypot(shape.half_extents[0], shape.half_extents[1])
+    return shape.radius
+
+
+def _wall(x0: float, y0: float, x1: float, y1: float, thickness: float = 0.2, height: float = 6.5) -> Box:
+    """A wall box whose inner face runs along the segment (x0, y0)-(x1, y1) on its left... centred on it."""
+    length = math.hypot(x1 - x0, y1 - y0)
+    return Box(((x0 + x1) / 2, (y0 + y1) / 2, height / 2), (length / 2, thickness / 2, height / 2),
+               math.atan2(y1 - y0, x1 - x0))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the corridor
+
+CORRIDOR_LENGTH = 30.0
+CORRIDOR_HALF_WIDTH = 3.0
+
+
+def corridor_static(layout: int) -> tuple[Shape, ...]:
+    """Walls plus the static obstacles of one of the six layouts (fixed by the layout id alone)."""
+    t = 0.2
+    shapes: list[Shape] = [
+        Box((CORRIDOR_LENGTH / 2, CORRIDOR_HALF_WIDTH + t / 2, 3.25), (CORRIDOR_LENGTH / 2 + t, t / 2, 3.25)),
+        Box((CORRIDOR_LENGTH / 2, -CORRIDOR_HALF_WIDTH - t / 2, 3.25), (CORRIDOR_LENGTH / 2 + t, t / 2, 3.25)),
+        Box((-t / 2, 0.0, 3.25), (t / 2, CORRIDOR_HALF_WIDTH, 3.25)),
+        Box((CORRIDOR_LENGTH + t / 2, 0.0, 3.25), (t / 2, CORRIDOR_HALF_WIDTH, 3.25)),
+    ]
+    rng = np.random.default_rng(7_000 + layout)
+    slots = np.array([4.5, 8.5, 12.5, 16.5, 20.5, 24.5])
+    for x in slots + rng.uniform(-1.0, 1.0, size=len(slots)):
+        y = float(rng.uniform(-2.1, 2.1))
+        if rng.random() < 0.5:
+            r = float(rng.uniform(0.25, 0.5))
+            shapes.append(Cylinder((float(x), y, 1.5), r, 3.0))
+        else:
+            hx, hy = (float(v) for v in rng.uniform(0.2, 0.5, size=2))
+            shapes.append(Box((float(x), y, 1.5), (hx, hy, 1.5), float(rng.uniform(-math.pi, math.pi))))
+    return tuple(shapes)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the tunnel: a chicane, narrower (3.6 m) than the corridor, with pillars
+
+TUNNEL_HALF_WIDTH = 1.8
+TUNNEL_CENTRELINE = ((0.0, 0.0), (6.0, 0.0), (10.0, 0.9), (14.0, 0.9), (18.0, -0.9), (22.0, -0.9),
+                     (25.0, 0.0), (30.0, 0.0))
+
+
+def tunnel_centre_y(x: float) -> float:
+    xs, ys = zip(*TUNNEL_CENTRELINE)
+    return float(np.interp(x, xs, ys))
+
+
+def tunnel_static() -> tuple[Shape, ...]:
+    shapes: list[Shape] = []
+    pts = TUNNEL_CENTRELINE
+    for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+        # extend each wall segment a little so the chicane's joints leave no gap for rays
+        ang = math.atan2(y1 - y0, x1 - x0)
+        ex, ey = 0.15 * math.cos(ang), 0.15 * math.sin(ang)
+        for side in (+1.0, -1.0):
+            nx, ny = -math.sin(ang) * side, math.cos(ang) * side
+            off = TUNNEL_HALF_WIDTH + 0.1
+            shapes.append(_wall(x0 - ex + nx * off, y0 - ey + ny * off, x1 + ex + nx * off, y1 + ey + ny * off))
+    shapes.append(Box((-0.1, 0.0, 3.25), (0.1, 2.5, 3.25)))
+    shapes.append(Box((30.1, 0.0, 3.25), (0.1, 2.5, 3.25)))
+    for x, dy in ((7.5, -0.9), (15.0, 0.8), (21.0, 0.7)):
+        shapes.append(Cylinder((x, tunnel_centre_y(x) + dy, 1.5), 0.25, 3.0))
+    return tuple(shapes)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# movers
+
+def _free_interval(x: float, radius: float, static: tuple[Shape, ...], clearance: float,
+                   y_min: float, y_max: float) -> tuple[float, float]:
+    """Longest y interval at this x where a mover of this radius keeps ``clearance`` from every static shape."""
+    blocked: list[tuple[float, float]] = []
+    for s in static:
+        if isinstance(s, Box) and max(s.half_extents[:2]) > 2.0:
+            continue  # walls: handled by y_min / y_max
+        r = shape_footprint_radius(s) + radius + clearance
+        dx = abs(s.center[0] - x)
+        if dx < r:
+            half = math.sqrt(r * r - dx * dx)
+            blocked.append((s.center[1] - half, s.center[1] + half))
+    edges = [y_min]
+    best = (y_min, y_min)
+    for lo, hi in sorted(blocked):
+        if lo > edges[-1] and lo - edges[-1] > best[1] - best[0]:
+            best = (edges[-1], min(lo, y_max))
+        edges.append(max(edges[-1], hi))
+    if y_max - edges[-1] > best[1] - best[0]:
+        best = (edges[-1], y_max)
+    return best
+
+
+def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldConfig,
+                lateral_limit) -> tuple[Mover, ...]:
+    """Movers crossing the corridor at 0.3-1.0 m/s, each path kept ``mover_clearance`` from static shapes.
+
+    ``lateral_limit(x)`` returns the (y_min, y_max) a mover's centre may reach at x.
+    """
+    movers: list[Mover] = []
+    kinds = ["human"] * 5 + ["ball"] * 2 + ["cylinder"] * 13
+    for i in range(cfg.num_dynamic_obstacles):
+        kind = kinds[i]
+        radius = {"human": 0.25, "ball": 0.3, "cylinder": 0.3}[kind]
+        for _ in range(200):
+            x = float(rng.uniform(3.5, 27.0))
+            if any(abs(m.shape.center[0] - x) < 1.2 for m in movers):
+                continue
+            y_min, y_max = lateral_limit(x)
+            lo, hi = _free_interval(x, radius, static, cfg.mover_clearance, y_min + radius, y_max - radius)
+            if hi - lo >= 1.5:
+                break
+        else:
+            continue  # no room for this mover: the world is full; fewer movers rather than overlaps
+        speed = float(rng.uniform(0.3, 1.0)) * cfg.obstacle_speed_scale
+        phase = float(rng.uniform(0.0, 2.0 * (hi - lo)))
+        if kind == "ball":
+            shape: Cylinder | Sphere = Sphere((x, lo, FLIGHT_ALTITUDE), radius)
+        elif kind == "human":
+            shape = Cylinder((x, lo, 0.9), radius, 1.8)
+        else:
+            shape = Cylinder((x, lo, 1.5), radius, 3.0)
+        movers.append(Mover(kind, shape, lo, hi, speed, phase))
+    return tuple(movers)
+
+
+def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
+    """Draw one episode's world. The same rng state gives the same world."""
+    cfg.validate()
+    if cfg.world == "corridor":
+        layout = int(cfg.layout) if cfg.layout is not None else int(rng.integers(NUM_CORRIDOR_LAYOUTS))
+        static = corridor_static(layout)
+        lim = (-CORRIDOR_HALF_WIDTH, CORRIDOR_HALF_WIDTH)
+        movers = draw_movers(rng, static, cfg, lambda x: lim)
+        sy, gy = (float(v) for v in rng.uniform(-cfg.start_lateral_range, cfg.start_lateral_range, size=2))
+        goal_scale = (CORRIDOR_LENGTH, 2 * CORRIDOR_HALF_WIDTH, 3.0)
+    else:
+        layout = 0
+        static = tunnel_static()
+        movers = draw_movers(rng, static, cfg, lambda x: (tunnel_centre_y(x) - TUNNEL_HALF_WIDTH,
+                                                           tunnel_centre_y(x) + TUNNEL_HALF_WIDTH))
+        lat = min(cfg.start_lateral_range, 1.0)
+        sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
+        goal_scale = (CORRIDOR_LENGTH, 2 * TUNNEL_HALF_WIDTH, 3.0)
+    return WorldSpec(cfg.world, layout, static, movers, (1.5, sy, FLIGHT_ALTITUDE), (28.5, gy, FLIGHT_ALTITUDE),
+                     (0.0, CORRIDOR_LENGTH), goal_scale)
