@@ -36,7 +36,7 @@ def clean_env():
     env = dict(os.environ)
     for key in ('AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'PYTHONPATH',
                 'LD_LIBRARY_PATH', 'VIRTUAL_ENV', 'RMW_IMPLEMENTATION', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                'DELTANAV_ROOT'):
+                'DELTANAV_ROOT', '_ROS_WHEELS_BOOTSTRAP_COMPLETE'):
         env.pop(key, None)
     venv_bin = str(Path(os.environ.get('DELTANAV_VENV', ROOT / '.venv')) / 'bin')
     env['PATH'] = os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep) if p != venv_bin)
@@ -128,6 +128,16 @@ def test_interfaces_import_in_this_environment():
 
 def test_interfaces_import_from_a_fresh_shell():
     res = deltanav('env', 'python', '-c', IMPORT_CODE, env=clean_env())
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == 'ok OFFBOARD'
+
+
+def test_interfaces_import_with_a_stale_bootstrap_guard():
+    """A parent Python process leaves the ROS wheels' re-exec guard set but LD_LIBRARY_PATH gone:
+    the deltanav environment still gives a working rclpy."""
+    env = clean_env()
+    env['_ROS_WHEELS_BOOTSTRAP_COMPLETE'] = '1'
+    res = deltanav('env', 'python', '-c', IMPORT_CODE, env=env)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == 'ok OFFBOARD'
 

@@ -36,11 +36,12 @@ def shipped_checkpoint(name: str) -> Path:
     raise CheckpointError(f"no shipped checkpoint {name!r}; looked in: " + ", ".join(map(str, candidates)))
 
 
-def load_policy(spec: str):
-    """``baseline`` | shipped variant name | checkpoint path -> a Policy (reset(), act(obs))."""
+def load_policy(spec: str, env_kwargs: dict[str, Any] | None = None):
+    """``baseline`` | shipped variant name | checkpoint path -> a Policy (reset(), act(obs)).
+    ``env_kwargs`` only matter to the baseline (it reads the observation layout the env will produce)."""
     if spec == "baseline":
         from .baseline import FollowTheGapPolicy
-        return FollowTheGapPolicy()
+        return FollowTheGapPolicy(delta_lidar=bool((env_kwargs or {}).get("delta_lidar", False)))
     if spec in VARIANTS and not Path(spec).exists():
         path = shipped_checkpoint(spec)
     else:
@@ -64,14 +65,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    cli_env = parse_env_args(args.env_arg)
     try:
-        policy = load_policy(args.policy)
+        policy = load_policy(args.policy, cli_env)
     except (CheckpointError, OSError) as e:
         print(f"evaluate: {e}", file=sys.stderr)
         return 2
     from .evaluation import evaluate_policy, plot_trajectories
 
-    env_kwargs: dict[str, Any] = {**getattr(policy, "env_kwargs", {}), **parse_env_args(args.env_arg)}
+    env_kwargs: dict[str, Any] = {**(getattr(policy, "env_kwargs", None) or {}), **cli_env}
     result = evaluate_policy(policy, world=args.world, episodes=args.episodes, seed=args.seed,
                              env_kwargs=env_kwargs)
     result.setdefault("policy", getattr(policy, "name", args.policy))

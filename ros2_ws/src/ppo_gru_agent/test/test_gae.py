@@ -43,11 +43,12 @@ def test_rollout_bootstraps_value_at_truncation():
         t = 7
         with torch.no_grad():
             _, v_final, _ = ag.model.step(final_obs, ag.buf_states[t + 1, :1])  # state the episode reached
-        # env reward at the query step: 1 - |a - cue| (a = clipped action)
+        # env reward at the query step: 1 - |a - cue|, with a the clipped action and cue shown at step 0
         a = float(ag.buf_actions[t, 0, 0].clamp(-1, 1))
-        cue_reward = ag.buf_rewards[t, 0] - 0.9 * float(v_final[0])
-        assert abs(cue_reward / 0.5 - (1 - min(abs(a - 1), abs(a + 1)))) < 1e-5 or \
-            abs(cue_reward / 0.5 - (1 - max(abs(a - 1), abs(a + 1)))) < 1e-5
+        cue = float(ag.buf_obs[0, 0, 0])
+        assert cue in (-1.0, 1.0)
+        expected = 0.5 * (1 - abs(a - cue)) + 0.9 * float(v_final[0])
+        assert abs(ag.buf_rewards[t, 0] - expected) < 1e-5
     finally:
         ag.close()
 

@@ -1,0 +1,47 @@
+import csv
+import json
+
+from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
+from ppo_gru_agent.train import main as train_main
+
+CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+COMMON = ["--variant", "gru", "--env-id", CUE, "--num-envs", "4", "--rollout-steps", "64", "--seq-len", "16",
+          "--minibatch-sequences", "8", "--eval-every", "512", "--eval-episodes", "3", "--no-progress",
+          "--no-tensorboard", "--seed", "3"]
+
+
+def _steps(path):
+    return [int(r["steps"]) for r in csv.DictReader(open(path))]
+
+
+def test_train_then_resume_continues_counters(tmp_path):
+    out = tmp_path / "run"
+    # first session: 4 updates of 256 steps, env workers in 2 subprocesses
+    assert train_main(COMMON + ["--total-steps", "1024", "--workers", "2", "--out", str(out)]) == 0
+    _, meta1 = load_checkpoint(out / "last.safetensors")
+    assert meta1["steps"] == 1024 and meta1["num_updates"] == 4
+    assert (out / "best.safetensors").exists() and (out / "summary.json").exists()
+    assert _steps(out / "progress.csv") == [256, 512, 768, 1024]
+
+    # a kill after the CSV row but before the checkpoint: the stale row must go on resume
+    with open(out / "progress.csv", "a") as f:
+        f.write("5,1280" + "," * 21 + "\n")
+
+    # second session: --resume to a larger budget (in-process envs), the step counter continues
+    assert train_main(["--out", str(out), "--resume", "--total-steps", "2048", "--workers", "0",
+                       "--no-progress", "--no-tensorboard"]) == 0
+    tensors, meta2 = load_checkpoint(out / "last.safetensors")
+    assert meta2["steps"] == 2048 and meta2["num_updates"] == 8 and meta2["policy_version"] == 8
+    assert meta2["config"]["rollout_steps"] == 64 and meta2["config"]["num_envs"] == 4  # stored config kept
+    assert meta2["config"]["total_steps"] == 2048  # override applied
+    assert meta2["wall_time_s"] > meta1["wall_time_s"]
+    assert any(k.startswith("optim.") for k in tensors)
+    assert _steps(out / "progress.csv") == [256 * i for i in range(1, 9)]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["env_steps"] == 2048 and summary["variant"] == "gru" and summary["param_count"] > 0
+    pol = LearnedPolicy.from_checkpoint(out / "best.safetensors")
+    assert pol.variant == "gru" and pol.obs_dim == 3
+
+    # resuming a finished run is a no-op that keeps the counters
+    assert train_main(["--out", str(out), "--resume", "--no-progress", "--no-tensorboard", "--workers", "0"]) == 0
+    assert load_checkpoint(out / "last.safetensors")[1]["steps"] == 2048

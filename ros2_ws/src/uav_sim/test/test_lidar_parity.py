@@ -1,0 +1,58 @@
+"""The analytic LiDAR is held to pybullet's rayTestBatch beam by beam, on every layout and the tunnel, movers included."""
+
+import math
+
+import numpy as np
+import pytest
+
+from uav_sim.lidar import cast_analytic, plane_section
+from uav_sim.setpoints import FlightSetpoint
+from uav_sim.simulator import SimConfig, Simulator
+from uav_sim.world import NUM_CORRIDOR_LAYOUTS, WorldConfig
+
+CASES = [("corridor", k) for k in range(NUM_CORRIDOR_LAYOUTS)] + [("tunnel", 0)]
+
+
+def ill_conditioned(origin, yaw, section, cfg, nominal, tol=0.01):
+    """Beams whose range jumps by more than ``tol`` when the ray moves by 0.1 degree or 5 mm sideways.
+
+    Those are tangent rays (grazing a cylinder's silhouette or running along a box face): whether they hit,
+    and where, is decided by sub-millimetre details such as Bullet's collision margin, not by the geometry.
+    """
+    bad = np.zeros(len(nominal), dtype=bool)
+    nom = np.where(np.isfinite(nominal), nominal, 99.0)
+    for dyaw in (-0.002, 0.002):
+        r = cast_analytic(origin[:2], yaw + dyaw, section, cfg)
+        bad |= np.abs(np.where(np.isfinite(r), r, 99.0) - nom) > tol
+    for shift in (-0.005, 0.005):
+        for axis in (np.array([1.0, 0.0]), np.array([0.0, 1.0])):
+            r = cast_analytic(origin[:2] + shift * axis, yaw, section, cfg)
+            bad |= np.abs(np.where(np.isfinite(r), r, 99.0) - nom) > tol
+    return bad
+
+
+@pytest.mark.parametrize("world,layout", CASES)
+def test_analytic_matches_pybullet_beam_by_beam(world, layout):
+    sim = Simulator(SimConfig(world=WorldConfig(world=world, layout=layout)))
+    spec = sim.reset(np.random.default_rng(100 + layout))
+    assert len(spec.movers) > 0
+    beams = agree = inf_beams = 0
+    for k in range(60):
+        sim.step(FlightSetpoint(velocity=np.array([1.5, 0.6 * math.sin(k / 8), 0.0]), yaw_rate=0.4))
+        a = sim.true_distances("analytic")
+        a = np.where(a <= sim.cfg.lidar.range_max, a, np.inf)
+        b = sim.true_distances("pybullet")
+        section = plane_section(spec.shapes_at(sim.state.time), sim.state.position[2])
+        with np.errstate(invalid="ignore"):
+            same = (np.isinf(a) & np.isinf(b)) | (np.abs(a - b) <= 0.01)
+        beams += len(a)
+        agree += int(same.sum())
+        inf_beams += int((np.isinf(a) & np.isinf(b)).sum())
+        if not same.all():
+            a_clip = np.where(a <= sim.cfg.lidar.range_max, a, np.inf)
+            tangent = ill_conditioned(sim.state.position, sim.state.yaw, section, sim.cfg.lidar, a_clip)
+            for i in np.flatnonzero(~same):
+                assert tangent[i], f"beam {i} differs ({a[i]:.4f} vs pybullet {b[i]:.4f}) and is not a tangent ray"
+    assert agree / beams >= 0.995
+    assert inf_beams > 0  # the +inf case is exercised too
+    sim.close()
