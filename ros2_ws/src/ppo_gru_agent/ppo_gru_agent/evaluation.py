@@ -109,7 +109,8 @@ def evaluate_policy(policy, world: str = "corridor", episodes: int = 50, seed: i
             per_episode.append(m)
             if keep_trajectories:
                 trajectories.append({"seed": seed + i, "xy": pos[:, :2].round(3).tolist(), "success": m["success"],
-                                     "goal": list(env.spec_world.goal), "layout": int(info["layout"])})
+                                     "goal": list(env.spec_world.goal), "layout": int(info["layout"]),
+                                     "movers": [[m.shape.center[0], m.y_low, m.y_high] for m in env.spec_world.movers]})
             if progress:
                 progress(i, m)
     finally:
@@ -123,8 +124,11 @@ def evaluate_policy(policy, world: str = "corridor", episodes: int = 50, seed: i
     return result
 
 
-def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 20) -> None:
-    """xy paths of the evaluated episodes over the static obstacles of the first episode's world (PNG)."""
+def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 30) -> None:
+    """xy paths of the evaluated episodes, one panel per static layout, over that layout's obstacles (PNG).
+
+    Green paths reached the goal, red ones did not; for a single episode the movers' crossing lines are drawn.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -134,12 +138,11 @@ def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 20)
     from uav_sim.world import Box, Cylinder, WorldConfig, generate_world
 
     trajs = result.get("trajectories", [])[:max_episodes]
-    fig, ax = plt.subplots(figsize=(12, 3.6))
-    if trajs:
-        world = result.get("world", "corridor")
-        layout = trajs[0]["layout"]
-        spec = generate_world(WorldConfig(world=world, layout=layout, num_dynamic_obstacles=0),
-                              np.random.default_rng(0))
+    world = result.get("world", "corridor")
+    layouts = sorted({t["layout"] for t in trajs}) or [0]
+    fig, axes = plt.subplots(len(layouts), 1, figsize=(12, 2.6 * len(layouts) + 0.6), squeeze=False)
+    for ax, layout in zip(axes[:, 0], layouts):
+        spec = generate_world(WorldConfig(world=world, layout=layout, num_dynamic_obstacles=0), np.random.default_rng(0))
         for s in spec.static:
             if isinstance(s, Box):
                 c, sn = math.cos(s.yaw), math.sin(s.yaw)
@@ -149,17 +152,22 @@ def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 20)
                 ax.add_patch(Polygon(corners, color="0.55"))
             elif isinstance(s, Cylinder):
                 ax.add_patch(Circle(s.center[:2], s.radius, color="0.55"))
-        ax.set_title(f"{result.get('policy')} on {world}: success {result.get('success_rate', 0):.0%} over "
-                     f"{result.get('episodes')} episodes (static obstacles of layout {layout} drawn)")
-    for tr in trajs:
-        xy = np.asarray(tr["xy"])
-        ax.plot(xy[:, 0], xy[:, 1], color="tab:green" if tr["success"] else "tab:red", lw=1.0, alpha=0.8)
-        ax.plot(*tr["goal"][:2], marker="*", color="gold", ms=10, mec="k")
-    ax.set_xlim(-0.5, 30.5)
-    ax.set_ylim(-3.5, 3.5)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+        mine = [t for t in trajs if t["layout"] == layout]
+        for tr in mine:
+            xy = np.asarray(tr["xy"])
+            ax.plot(xy[:, 0], xy[:, 1], color="tab:green" if tr["success"] else "tab:red", lw=1.0, alpha=0.8)
+            ax.plot(*tr["goal"][:2], marker="*", color="gold", ms=10, mec="k")
+            for m in tr.get("movers", []) if len(trajs) == 1 else []:
+                ax.plot([m[0], m[0]], [m[1], m[2]], ls="--", color="tab:blue", lw=1)
+        ax.set_xlim(-0.5, 30.5)
+        ax.set_ylim(-3.5, 3.5)
+        ax.set_aspect("equal")
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"{world} layout {layout}: {sum(t['success'] for t in mine)}/{len(mine)} reached the goal",
+                     fontsize=9)
+    axes[-1, 0].set_xlabel("x (m)")
+    fig.suptitle(f"{result.get('policy')} on the {world}: success {result.get('success_rate', 0):.0%} over "
+                 f"{result.get('episodes')} episodes (green: goal reached; dashed: mover paths)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)

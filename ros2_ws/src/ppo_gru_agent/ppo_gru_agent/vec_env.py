@@ -83,7 +83,7 @@ class EpisodeTracker:
         return out
 
 
-def _worker(remote, env_fns: list[Callable], seeds: list[int]) -> None:
+def _worker(remote, env_fns: list[Callable]) -> None:
     try:
         envs = [fn() for fn in env_fns]
         trackers = [EpisodeTracker() for _ in envs]
@@ -149,7 +149,7 @@ class SubprocVecEnv:
         self._remotes, self._procs = [], []
         for a, b in self._slices:
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(child, env_fns[a:b], self.seeds[a:b]), daemon=True)
+            p = ctx.Process(target=_worker, args=(child, env_fns[a:b]), daemon=True)
             p.start()
             child.close()
             self._remotes.append(parent)
@@ -159,7 +159,10 @@ class SubprocVecEnv:
 
     @staticmethod
     def _recv(remote):
-        msg = remote.recv()
+        try:
+            msg = remote.recv()
+        except (EOFError, ConnectionError) as e:
+            raise RuntimeError(f"env worker exited unexpectedly ({e!r}); see its traceback above") from None
         if isinstance(msg, tuple) and len(msg) == 2 and msg[0] == "__error__":
             raise RuntimeError("env worker failed:\n" + msg[1])
         return msg

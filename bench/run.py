@@ -1,0 +1,207 @@
+"""``./deltanav bench``: every performance figure of deltanav, each a ratio measured in the same run.
+
+    ./deltanav bench                 # all benchmarks
+    ./deltanav bench --only env      # one (repeatable): env, inference, train, sb3, graph
+    ./deltanav bench --quick         # shorter measurements (noisier), for a smoke run
+
+Results are merged into ``bench/results.json`` (machine, versions and command included) and rendered as
+``bench/RESULTS.md``. The machines are shared and noisy: compare the ratios, not the absolute numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import platform
+import pstats
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results.json"
+BENCHMARKS: dict[str, callable] = {}
+
+
+def benchmark(name):
+    def deco(fn):
+        BENCHMARKS[name] = fn
+        return fn
+    return deco
+
+
+def machine() -> dict:
+    import torch
+
+    info = {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
+            "torch": torch.__version__, "numpy": np.__version__}
+    try:
+        info["cpu_model"] = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    try:
+        import pybullet  # noqa: F401
+        from importlib.metadata import version
+        info["pybullet"] = version("pybullet")
+    except Exception:
+        pass
+    return info
+
+
+def rate(fn, seconds: float, min_calls: int = 20) -> float:
+    """Calls per second of ``fn`` over about ``seconds`` of wall time."""
+    fn()
+    n, t0 = 0, time.perf_counter()
+    while True:
+        fn()
+        n += 1
+        dt = time.perf_counter() - t0
+        if dt >= seconds and n >= min_calls:
+            return n / dt
+
+
+# ---------------------------------------------------------------------------------------------------------
+@benchmark("env")
+def bench_env(quick: bool) -> dict:
+    """Env steps/s (random actions, one env, one process) next to pybullet's bare 360-ray cast in the same scene."""
+    from uav_sim.env import UavNavEnv
+
+    secs = 2.0 if quick else 6.0
+    out = {}
+    for caster in ("analytic", "pybullet"):
+        env = UavNavEnv(seed=0, caster=caster)
+        env.reset()
+        rng = np.random.default_rng(0)
+
+        def step():
+            _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+            if term or trunc:
+                env.reset()
+        out[f"env_steps_per_s_{caster}_lidar"] = rate(step, secs)
+        if caster == "analytic":
+            sim = env.sim
+            out["bare_raytestbatch_scans_per_s"] = rate(lambda: sim.true_distances("pybullet"), secs)
+            out["analytic_scans_per_s"] = rate(lambda: sim.true_distances("analytic"), secs)
+            # where one step's time goes
+            prof = cProfile.Profile()
+            prof.enable()
+            for _ in range(1500 if not quick else 300):
+                step()
+            prof.disable()
+            out["profile"] = profile_table(prof)
+        env.close()
+    ceiling = out["bare_raytestbatch_scans_per_s"]
+    out["ratio_env_analytic_vs_bare_raycast"] = out["env_steps_per_s_analytic_lidar"] / ceiling
+    out["ratio_env_pybullet_vs_bare_raycast"] = out["env_steps_per_s_pybullet_lidar"] / ceiling
+    out["ratio_analytic_vs_bare_raycast"] = out["analytic_scans_per_s"] / ceiling
+    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 0.6 (issue 2), >= 4 (issue 8)"}
+    return out
+
+
+def profile_table(prof: cProfile.Profile, top: int = 12) -> list[dict]:
+    """Cumulative time of the functions that matter in one env step, as shares of the total."""
+    st = pstats.Stats(prof)
+    total = max(st.total_tt, 1e-12)
+    rows = []
+    for (file, line, func), (cc, nc, tt, ct, callers) in st.stats.items():
+        rows.append({"function": f"{Path(file).name}:{func}", "calls": nc, "self_s": tt, "cum_s": ct})
+    rows.sort(key=lambda r: -r["cum_s"])
+    keep = [r for r in rows if r["function"].split(":")[0] in (
+        "env.py", "simulator.py", "lidar.py", "registration.py", "observation.py", "flight_controller.py",
+        "reward.py", "vehicle.py", "world.py", "px4_commander.py", "~")][:top]
+    for r in keep:
+        r["share_of_total"] = round(r["cum_s"] / total, 3)
+    return keep
+
+
+@benchmark("inference")
+def bench_inference(quick: bool) -> dict:
+    """Batch-1 policy step latency on one thread, GRU vs LSTM, and the parameter counts."""
+    import torch
+
+    from ppo_gru_agent.model import ModelConfig, RecurrentActorCritic, count_parameters
+
+    torch.set_num_threads(1)
+    out = {}
+    for name, obs_dim, rnn in (("gru_delta", 729, "gru"), ("gru", 369, "gru"), ("lstm", 369, "lstm")):
+        model = RecurrentActorCritic(ModelConfig(obs_dim=obs_dim, rnn_type=rnn)).eval()
+        obs = torch.zeros(1, obs_dim)
+        state = model.initial_state(1)
+        times = []
+        with torch.inference_mode():
+            for i in range(300 if quick else 2000):
+                t0 = time.perf_counter()
+                out_step = model.step(obs, state)
+                times.append(time.perf_counter() - t0)
+        times = np.array(times[50:]) * 1e3
+        out[name] = {"median_ms": float(np.median(times)), "p99_ms": float(np.percentile(times, 99)),
+                     "parameters": count_parameters(model)}
+    out["ratio_gru_vs_lstm_median"] = out["gru"]["median_ms"] / out["lstm"]["median_ms"]
+    out["targets"] = {"gru_delta.median_ms": "< 1 ms", "ratio_gru_vs_lstm_median": "<= 0.6"}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+def render_markdown(results: dict) -> str:
+    lines = ["# deltanav benchmarks", "",
+             f"Machine: {results.get('machine', {}).get('cpu_model', '?')}, {results.get('machine', {}).get('cpus')} "
+             f"cores; Python {results.get('machine', {}).get('python')}, torch {results.get('machine', {}).get('torch')}. "
+             "Shared, noisy machine: read the ratios (each measured within one run).", ""]
+    for name, r in results.get("benchmarks", {}).items():
+        lines += [f"## {name}", "", f"Measured {r.get('when', '?')} with `{r.get('command', '')}`.", "",
+                  "| figure | value |", "| --- | --- |"]
+        for k, v in r["result"].items():
+            if isinstance(v, (int, float)):
+                lines.append(f"| {k} | {v:,.3f} |" if isinstance(v, float) else f"| {k} | {v:,} |")
+            elif isinstance(v, dict) and k != "targets" and all(isinstance(x, (int, float, dict)) for x in v.values()):
+                for kk, vv in v.items():
+                    if isinstance(vv, (int, float)):
+                        lines.append(f"| {k}.{kk} | {vv:,.3f} |" if isinstance(vv, float) else f"| {k}.{kk} | {vv:,} |")
+                    elif isinstance(vv, dict):
+                        lines.append(f"| {k}.{kk} | " + ", ".join(f"{a}={b:,}" for a, b in vv.items()) + " |")
+        if "targets" in r["result"]:
+            lines += ["", "Targets: " + "; ".join(f"`{k}` {v}" for k, v in r["result"]["targets"].items())]
+        if "profile" in r["result"]:
+            lines += ["", "Where one env step's time goes (cProfile, cumulative share of the profiled loop):", "",
+                      "| function | calls | share |", "| --- | --- | --- |"]
+            lines += [f"| {p['function']} | {p['calls']} | {p['share_of_total']:.1%} |" for p in r["result"]["profile"]]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="deltanav bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", action="append", choices=sorted(BENCHMARKS), help="run only these")
+    ap.add_argument("--quick", action="store_true", help="short measurements (smoke run)")
+    ap.add_argument("--out", default=str(RESULTS), help="results JSON (merged)")
+    args = ap.parse_args(argv)
+    out_path = Path(args.out)
+    results = json.loads(out_path.read_text()) if out_path.exists() else {}
+    results["machine"] = machine()
+    results.setdefault("benchmarks", {})
+    for name in args.only or list(BENCHMARKS):
+        print(f"bench: {name} ...", flush=True)
+        t0 = time.perf_counter()
+        r = BENCHMARKS[name](args.quick)
+        results["benchmarks"][name] = {"result": r, "when": time.strftime("%Y-%m-%d %H:%M"),
+                                       "seconds": round(time.perf_counter() - t0, 1),
+                                       "command": "./deltanav bench " + " ".join(argv if argv is not None else sys.argv[1:])}
+        for k, v in r.items():
+            if isinstance(v, float):
+                print(f"bench:   {k} = {v:,.3f}")
+    tmp = out_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(results, indent=2))
+    os.replace(tmp, out_path)
+    md = out_path.with_name("RESULTS.md")
+    md.write_text(render_markdown(results))
+    print(f"bench: wrote {out_path} and {md}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,613 @@
+"""A PX4-SITL-like MAVLink v2 endpoint on UDP, driven by the sim loop (no threads, no ROS import).
+
+It looks to a MAVLink client like PX4 SITL instance N's offboard-API link:
+
+* binds ``bind_host:local_port`` (default ``127.0.0.1:14580+N``) and sends to ``remote_host:remote_port``
+  (default ``127.0.0.1:14540+N``; 14549 for N > 9), which is PX4's ``px4-rc.mavlink`` port pair
+  (``udp_offboard_port_local = 14580 + instance``, ``udp_offboard_port_remote = 14540 + instance``).
+  So these work unchanged: MAVROS ``fcu_url udp://:14540@127.0.0.1:14557`` (MAVROS binds 14540 and, as
+  libmavconn does, replies to the address it last heard from, i.e. us), MAVSDK ``udpin://0.0.0.0:14540``,
+  pymavlink ``udpin:127.0.0.1:14540``. A client that sends first from another address (e.g. pymavlink
+  ``udpout:127.0.0.1:14580``) is learned as a peer and served too (PX4 learns its partner the same way).
+* system id 1, component 1 (MAV_COMP_ID_AUTOPILOT1), MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4, common dialect,
+  real MAVLink v2 framing with CRC (pymavlink's codec).
+
+Each sim tick call :meth:`MavlinkEndpoint.poll` with the sim time and the vehicle state (ENU); it reads what
+arrived (non-blocking), feeds the :class:`~uav_sim.px4_commander.Px4Commander`, answers, and sends the
+telemetry streams that are due (rates in the ``now`` clock: in lockstep that is sim time, as PX4 SITL in
+lockstep). Then call ``commander.update(now, state)`` for the FlightSetpoint.
+
+Bad input never raises: a datagram with a bad CRC / bad framing, a message for another system id, unknown
+messages, setpoints in unsupported frames and floods (more than ``max_datagrams_per_poll`` datagrams in one
+poll) are dropped and counted in :attr:`MavlinkEndpoint.stats`, with a rate-limited log line.
+
+Frames: the vehicle state and the commander are ENU / FLU; MAVLink is NED / FRD. The few conversions needed
+are inlined here (``offboard_bridge.frames`` has the full, tested set) so this package does not depend on
+the bridge.
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import math
+import socket
+import struct
+from dataclasses import fields
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
+
+from .px4_commander import (
+    FORCE_ARM_DISARM_MAGIC, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED,
+    MAV_RESULT_UNSUPPORTED, NavMode, Px4Commander, RateLimitedLog, Setpoint,
+)
+from .setpoints import VehicleState
+
+_log = logging.getLogger("uav_sim.mavlink_endpoint")
+
+PX4_OFFBOARD_LOCAL_PORT = 14580
+"""PX4 SITL: udp_offboard_port_local = 14580 + instance (px4-rc.mavlink)."""
+PX4_OFFBOARD_REMOTE_PORT = 14540
+"""PX4 SITL: udp_offboard_port_remote = 14540 + instance (14549 above instance 9)."""
+PX4_SITL_HOME = (47.397742, 8.545594, 488.0)
+"""PX4 SITL's default home (lat deg, lon deg, alt m AMSL); maps to the ground under the spawn point."""
+
+DEFAULT_RATES_HZ = {
+    "HEARTBEAT": 1.0,
+    "ATTITUDE": 50.0,
+    "ATTITUDE_QUATERNION": 50.0,
+    "LOCAL_POSITION_NED": 30.0,
+    "GLOBAL_POSITION_INT": 10.0,
+    "SYS_STATUS": 5.0,
+    "EXTENDED_SYS_STATE": 5.0,
+    "HOME_POSITION": 0.5,
+}
+"""Telemetry rates (Hz) close to PX4's onboard-mode link; change with SET_MESSAGE_INTERVAL or ``rates=``."""
+
+_EARTH_RADIUS = 6378137.0
+_FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # reported as PX4 v1.14.0 (official)
+
+_SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+            | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+            | mavlink2.MAV_SYS_STATUS_SENSOR_GPS | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+            | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+            | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+            | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+            | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY)
+_CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                 | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE)
+
+_MAV_FRAME_LOCAL_NED = 1
+_MAV_FRAME_LOCAL_OFFSET_NED = 7
+_MAV_FRAME_BODY_NED = 8
+_MAV_FRAME_BODY_OFFSET_NED = 9
+_MAV_FRAME_BODY_FRD = 12
+
+
+def _ned(v) -> np.ndarray:
+    """ENU <-> NED for a world vector (the map is its own inverse)."""
+    return np.array([v[1], v[0], -v[2]], dtype=float)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _yaw_swap(yaw: float) -> float:
+    """ENU yaw <-> NED yaw (pi/2 - yaw, wrapped; its own inverse)."""
+    return _wrap(math.pi / 2.0 - yaw)
+
+
+def _quat_ned_frd(roll: float, pitch: float, yaw_ned: float) -> list[float]:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw_ned / 2), math.sin(yaw_ned / 2)
+    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+
+
+class _PeerWriter:
+    """The file object pymavlink's MAVLink.send writes packed frames to."""
+
+    def __init__(self, endpoint: "MavlinkEndpoint"):
+        self._ep = endpoint
+
+    def write(self, buf: bytes) -> None:
+        self._ep._send_raw(bytes(buf))
+
+
+class MavlinkEndpoint:
+    """PX4-SITL-like MAVLink endpoint for one vehicle; see the module docstring.
+
+    :param commander: the vehicle's commander (shared with the sim loop).
+    :param instance: PX4 SITL instance number; picks the default port pair.
+    :param local_port / remote_port: override the ports (0 as local_port = any free port).
+    """
+
+    def __init__(self, commander: Px4Commander, *, instance: int = 0, bind_host: str = "127.0.0.1",
+                 local_port: int | None = None, remote_host: str = "127.0.0.1", remote_port: int | None = None,
+                 system_id: int = 1, component_id: int = 1, home_lla: tuple[float, float, float] = PX4_SITL_HOME,
+                 rates: dict[str, float] | None = None, max_datagrams_per_poll: int = 200,
+                 learn_peers: bool = True, max_peers: int = 8, peer_timeout: float = 10.0,
+                 logger: logging.Logger | None = None):
+        self.commander = commander
+        self.instance = int(instance)
+        if local_port is None:
+            local_port = PX4_OFFBOARD_LOCAL_PORT + self.instance
+        if remote_port is None:
+            remote_port = PX4_OFFBOARD_REMOTE_PORT + self.instance if self.instance <= 9 else 14549
+        self.system_id = int(system_id)
+        self.component_id = int(component_id)
+        self.home_lla = tuple(float(x) for x in home_lla)
+        self.max_datagrams_per_poll = int(max_datagrams_per_poll)
+        self.learn_peers = learn_peers
+        self.max_peers = max_peers
+        self.peer_timeout = peer_timeout
+        self._logger = logger or _log
+        self._rlog = RateLimitedLog(self._logger)
+
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setblocking(False)
+        self._sock.bind((bind_host, int(local_port)))
+        self.local_address = self._sock.getsockname()
+        self.remote_address = (remote_host, int(remote_port)) if remote_port else None
+        self._peers: dict[tuple[str, int], float] = {}  # learned peers -> last heard (now clock)
+
+        self._tx = mavlink2.MAVLink(_PeerWriter(self), srcSystem=self.system_id, srcComponent=self.component_id)
+        self._rx = mavlink2.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
+        self._rx.robust_parsing = True
+
+        rates = dict(DEFAULT_RATES_HZ if rates is None else rates)
+        self._default_rates = dict(DEFAULT_RATES_HZ)
+        self._interval: dict[str, float | None] = {
+            name: (1.0 / hz if hz and hz > 0 else None) for name, hz in rates.items()}
+        self._next_due: dict[str, float] = {}
+        self._t0: float | None = None
+        self._now = 0.0
+        self._state: VehicleState | None = None
+        self.gcs_heartbeats: dict[tuple[int, int], float] = {}
+        self.stats: dict[str, int] = {
+            "datagrams": 0, "messages": 0, "bad_data": 0, "bad_crc": 0, "unknown": 0, "ignored": 0,
+            "wrong_target": 0, "other_component": 0, "flood_dropped": 0, "commands": 0, "setpoints": 0,
+            "setpoints_bad_frame": 0, "sent": 0, "send_errors": 0, "gcs_heartbeats": 0,
+        }
+        self._stream_senders = {
+            "HEARTBEAT": self._send_heartbeat, "ATTITUDE": self._send_attitude,
+            "ATTITUDE_QUATERNION": self._send_attitude_quaternion,
+            "LOCAL_POSITION_NED": self._send_local_position, "GLOBAL_POSITION_INT": self._send_global_position,
+            "SYS_STATUS": self._send_sys_status, "EXTENDED_SYS_STATE": self._send_extended_sys_state,
+            "HOME_POSITION": self._send_home_position, "AUTOPILOT_VERSION": self._send_autopilot_version,
+        }
+        self._logger.info("MAVLink endpoint (sys %d) on udp %s:%d -> %s", self.system_id, *self.local_address,
+                          self.remote_address)
+
+    # ------------------------------------------------------------------ public
+
+    def poll(self, now: float, vehicle_state: VehicleState) -> int:
+        """Handle everything that arrived, then send the due telemetry. Returns messages handled."""
+        if self._t0 is None:
+            self._t0 = now
+        self._now = now
+        self._state = vehicle_state
+        handled = self._receive(now)
+        self._expire_peers(now)
+        self._send_statustext()
+        self._send_streams(now)
+        return handled
+
+    def close(self) -> None:
+        try:
+            self._sock.close()
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @property
+    def peers(self) -> list[tuple[str, int]]:
+        out = [self.remote_address] if self.remote_address else []
+        out += [p for p in self._peers if p not in out]
+        return out
+
+    def set_message_rate(self, name: str, hz: float | None) -> None:
+        """Set a stream rate (Hz); None / 0 stops it."""
+        self._interval[name] = 1.0 / hz if hz and hz > 0 else None
+        self._next_due.pop(name, None)
+
+    # ------------------------------------------------------------------ receive
+
+    def _receive(self, now: float) -> int:
+        handled = 0
+        n = 0
+        while True:
+            try:
+                data, addr = self._sock.recvfrom(65535)
+            except BlockingIOError:
+                break
+            except OSError as exc:  # ICMP errors surfaced on some platforms; never fatal
+                if exc.errno in (errno.ECONNREFUSED, errno.ECONNRESET):
+                    continue
+                self._rlog(logging.WARNING, "recv_err", "MAVLink receive error: %s", exc)
+                break
+            n += 1
+            if n > self.max_datagrams_per_poll:
+                self.stats["flood_dropped"] += 1
+                if n > 4 * self.max_datagrams_per_poll:
+                    self._rlog(logging.WARNING, "flood", "MAVLink flood: dropping datagrams (%d this poll)", n)
+                    break
+                continue
+            self.stats["datagrams"] += 1
+            handled += self._handle_datagram(data, addr, now)
+        if n > self.max_datagrams_per_poll:
+            self._rlog(logging.WARNING, "flood", "MAVLink flood: %d datagrams in one poll, %d dropped",
+                       n, n - self.max_datagrams_per_poll)
+        return handled
+
+    def _handle_datagram(self, data: bytes, addr, now: float) -> int:
+        rx = self._rx
+        rx.buf = bytearray()
+        rx.buf_index = 0
+        rx.expected_length = mavlink2.HEADER_LEN_V1 + 2
+        rx.have_prefix_error = False
+        try:
+            msgs = rx.parse_buffer(data) or []
+        except Exception as exc:  # pymavlink raises on some malformed input even in robust mode
+            msgs = []
+            self.stats["bad_data"] += 1
+            self._rlog(logging.WARNING, "bad_data", "MAVLink datagram from %s dropped: %s", addr, exc)
+        good = 0
+        for msg in msgs:
+            mtype = msg.get_type()
+            if mtype == "BAD_DATA":
+                reason = str(getattr(msg, "reason", ""))
+                key = "bad_crc" if "CRC" in reason else "bad_data"
+                self.stats[key] += 1
+                self._rlog(logging.WARNING, key, "MAVLink data from %s dropped (%s)", addr, reason)
+                continue
+            if msg.get_srcSystem() == self.system_id and msg.get_srcComponent() == self.component_id:
+                self.stats["ignored"] += 1  # our own echo
+                continue
+            good += 1
+            self._learn_peer(addr, now)
+            self.stats["messages"] += 1
+            try:
+                self._dispatch(msg, mtype, now)
+            except Exception as exc:  # a handler bug must not kill the sim loop
+                self.stats["bad_data"] += 1
+                self._rlog(logging.ERROR, "handler:" + mtype, "error handling %s: %s", mtype, exc)
+        return good
+
+    def _learn_peer(self, addr, now: float) -> None:
+        if not self.learn_peers or addr == self.remote_address:
+            return
+        if addr not in self._peers and len(self._peers) >= self.max_peers:
+            oldest = min(self._peers, key=self._peers.get)
+            del self._peers[oldest]
+        if addr not in self._peers:
+            self._logger.info("MAVLink partner %s:%d", *addr)
+        self._peers[addr] = now
+
+    def _expire_peers(self, now: float) -> None:
+        for addr, seen in list(self._peers.items()):
+            if now - seen > self.peer_timeout or now < seen - 1.0:
+                del self._peers[addr]
+
+    def _for_us(self, msg, sys_field: str = "target_system", comp_field: str | None = "target_component") -> bool:
+        tsys = int(getattr(msg, sys_field, 0))
+        if tsys not in (0, self.system_id):
+            self.stats["wrong_target"] += 1
+            self._rlog(logging.WARNING, "wrong_target", "%s for system %d dropped (we are %d)",
+                       msg.get_type(), tsys, self.system_id)
+            return False
+        if comp_field is not None:
+            tcomp = int(getattr(msg, comp_field, 0))
+            if tcomp not in (0, self.component_id):
+                self.stats["other_component"] += 1
+                return False
+        return True
+
+    def _dispatch(self, msg, mtype: str, now: float) -> None:
+        if mtype == "HEARTBEAT":
+            if msg.autopilot == mavlink2.MAV_AUTOPILOT_INVALID or msg.type == mavlink2.MAV_TYPE_GCS:
+                self.stats["gcs_heartbeats"] += 1
+                self.gcs_heartbeats[(msg.get_srcSystem(), msg.get_srcComponent())] = now
+        elif mtype in ("COMMAND_LONG", "COMMAND_INT"):
+            if self._for_us(msg):
+                self._handle_command(msg, mtype, now)
+        elif mtype == "SET_MODE":
+            if self._for_us(msg, comp_field=None):
+                self._handle_set_mode_msg(msg, now)
+        elif mtype == "SET_POSITION_TARGET_LOCAL_NED":
+            if self._for_us(msg):
+                self._handle_position_target(msg, now)
+        elif mtype == "TIMESYNC":
+            if msg.tc1 == 0:
+                self._tx.timesync_send(int(max(0.0, now - self._t0) * 1e9), msg.ts1)
+        elif mtype == "PARAM_REQUEST_LIST":
+            if self._for_us(msg):
+                self._send_all_params()
+        elif mtype == "PARAM_REQUEST_READ":
+            if self._for_us(msg):
+                self._handle_param_read(msg)
+        elif mtype == "PARAM_SET":
+            if self._for_us(msg):
+                self._handle_param_set(msg)
+        elif mtype.startswith("UNKNOWN"):
+            self.stats["unknown"] += 1
+            self._rlog(logging.DEBUG, "unknown", "unknown MAVLink message %s ignored", mtype)
+        else:
+            self.stats["ignored"] += 1
+
+    # ------------------------------------------------------------------ commands
+
+    def _ack(self, msg, command: int, result: int) -> None:
+        self._tx.command_ack_send(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+
+    def _handle_command(self, msg, mtype: str, now: float) -> None:
+        self.stats["commands"] += 1
+        cmd = int(msg.command)
+        p = [msg.param1, msg.param2, msg.param3, msg.param4]
+        if mtype == "COMMAND_INT":
+            p += [msg.x, msg.y, msg.z]
+        else:
+            p += [msg.param5, msg.param6, msg.param7]
+        c = self.commander
+        send_after: str | None = None
+        if cmd == mavlink2.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] not in (0.0, 1.0):
+                result = MAV_RESULT_DENIED
+            else:
+                result = c.handle_arm(p[0] == 1.0, now, force=int(round(p[1])) == FORCE_ARM_DISARM_MAGIC)
+        elif cmd == mavlink2.MAV_CMD_DO_SET_MODE:
+            if int(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                mode = NavMode.from_main_sub(int(p[1]), int(p[2]))
+                result = MAV_RESULT_DENIED if mode is None else c.handle_set_mode(mode, now)
+            else:
+                result = MAV_RESULT_DENIED
+        elif cmd == mavlink2.MAV_CMD_NAV_LAND:
+            result = c.handle_land(now)
+        elif cmd == mavlink2.MAV_CMD_NAV_TAKEOFF:
+            alt = float(p[6])
+            z = None if not math.isfinite(alt) else c.ground_z + (alt - self.home_lla[2])
+            result = c.handle_takeoff(now, z)
+        elif cmd == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            result = c.handle_set_mode(NavMode.AUTO_RTL, now)
+        elif cmd == mavlink2.MAV_CMD_REQUEST_MESSAGE:
+            name = self._msg_name(int(p[0]))
+            if name in self._stream_senders:
+                result, send_after = MAV_RESULT_ACCEPTED, name
+            else:
+                result = MAV_RESULT_UNSUPPORTED
+        elif cmd == mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            result, send_after = MAV_RESULT_ACCEPTED, "AUTOPILOT_VERSION"
+        elif cmd == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = self._msg_name(int(p[0]))
+            if name in self._stream_senders and name != "AUTOPILOT_VERSION":
+                us = float(p[1])
+                if us < 0:
+                    self.set_message_rate(name, None)
+                elif us == 0:
+                    self.set_message_rate(name, self._default_rates.get(name))
+                else:
+                    self.set_message_rate(name, 1e6 / us)
+                result = MAV_RESULT_ACCEPTED
+            else:
+                result = MAV_RESULT_UNSUPPORTED
+        else:
+            result = MAV_RESULT_UNSUPPORTED
+            self._rlog(logging.INFO, f"cmd{cmd}", "command %d not supported (UNSUPPORTED sent)", cmd)
+        self._ack(msg, cmd, result)
+        if send_after and self._state is not None:
+            self._stream_senders[send_after]()
+
+    def _handle_set_mode_msg(self, msg, now: float) -> None:
+        if int(msg.base_mode) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            result = self.commander.handle_set_mode(int(msg.custom_mode), now)
+        else:
+            result = MAV_RESULT_DENIED
+        # PX4 turns SET_MODE into a DO_SET_MODE vehicle command and acknowledges that
+        self._ack(msg, mavlink2.MAV_CMD_DO_SET_MODE, result)
+
+    @staticmethod
+    def _msg_name(msg_id: int) -> str | None:
+        cls = mavlink2.mavlink_map.get(msg_id)
+        return cls.msgname if cls is not None else None
+
+    # ------------------------------------------------------------------ setpoints
+
+    def _handle_position_target(self, msg, now: float) -> None:
+        self.stats["setpoints"] += 1
+        frame = int(msg.coordinate_frame)
+        st = self._state
+        pos_ned = np.array([msg.x, msg.y, msg.z], dtype=float)
+        vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=float)
+        acc_ned = np.array([msg.afx, msg.afy, msg.afz], dtype=float)
+        yaw_enu_now = float(st.yaw) if st is not None else 0.0
+        cur_ned = _ned(st.position) if st is not None else np.zeros(3)
+        if frame == _MAV_FRAME_LOCAL_NED:
+            pass
+        elif frame == _MAV_FRAME_LOCAL_OFFSET_NED:
+            pos_ned = cur_ned + pos_ned
+        elif frame in (_MAV_FRAME_BODY_NED, _MAV_FRAME_BODY_OFFSET_NED, _MAV_FRAME_BODY_FRD):
+            # body vectors (forward, right, down) rotated by the current heading only
+            yn = _yaw_swap(yaw_enu_now)
+            c, s = math.cos(yn), math.sin(yn)
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            vel_ned = rot @ vel_ned
+            acc_ned = rot @ acc_ned
+            if frame == _MAV_FRAME_BODY_OFFSET_NED:
+                pos_ned = cur_ned + rot @ pos_ned
+        else:
+            self.stats["setpoints_bad_frame"] += 1
+            self._rlog(logging.WARNING, "sp_frame", "SET_POSITION_TARGET_LOCAL_NED in frame %d not supported",
+                       frame)
+            return
+        sp = Setpoint.from_type_mask(int(msg.type_mask), position=_ned(pos_ned), velocity=_ned(vel_ned),
+                                     acceleration=_ned(acc_ned), yaw=_yaw_swap(float(msg.yaw)),
+                                     yaw_rate=-float(msg.yaw_rate))
+        self.commander.submit_setpoint(sp, now)
+
+    # ------------------------------------------------------------------ parameters
+
+    def _param_list(self) -> list[tuple[str, float | int]]:
+        prm = self.commander.params
+        return [(f.name, getattr(prm, f.name)) for f in fields(prm)]
+
+    def _send_param(self, index: int) -> None:
+        plist = self._param_list()
+        name, value = plist[index]
+        if isinstance(value, bool) or isinstance(value, int):
+            # PX4 encodes INT32 bytewise into the float field
+            fval = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+            ptype = mavlink2.MAV_PARAM_TYPE_INT32
+        else:
+            fval, ptype = float(value), mavlink2.MAV_PARAM_TYPE_REAL32
+        self._tx.param_value_send(name.encode()[:16], fval, ptype, len(plist), index)
+
+    def _send_all_params(self) -> None:
+        for i in range(len(self._param_list())):
+            self._send_param(i)
+
+    @staticmethod
+    def _param_name(raw) -> str:
+        if isinstance(raw, (bytes, bytearray)):
+            raw = raw.decode("ascii", "ignore")
+        return str(raw).split("\x00", 1)[0]
+
+    def _handle_param_read(self, msg) -> None:
+        names = [n for n, _ in self._param_list()]
+        idx = int(msg.param_index)
+        if idx < 0:
+            name = self._param_name(msg.param_id)
+            if name not in names:
+                return
+            idx = names.index(name)
+        if 0 <= idx < len(names):
+            self._send_param(idx)
+
+    def _handle_param_set(self, msg) -> None:
+        name = self._param_name(msg.param_id)
+        names = [n for n, _ in self._param_list()]
+        if name not in names:
+            self._rlog(logging.INFO, "param_unknown", "PARAM_SET for unknown parameter %r ignored", name)
+            return
+        prm = self.commander.params
+        old = getattr(prm, name)
+        if isinstance(old, int) and not isinstance(old, bool):
+            if int(msg.param_type) in (mavlink2.MAV_PARAM_TYPE_INT32, mavlink2.MAV_PARAM_TYPE_UINT32):
+                new = struct.unpack("<i", struct.pack("<f", float(msg.param_value)))[0]
+            else:
+                new = int(round(msg.param_value))
+        else:
+            new = float(msg.param_value)
+            if not math.isfinite(new):
+                self._rlog(logging.WARNING, "param_nan", "PARAM_SET %s to a non-finite value ignored", name)
+                self._send_param(names.index(name))
+                return
+        setattr(prm, name, new)
+        self._logger.info("parameter %s: %s -> %s", name, old, new)
+        self._send_param(names.index(name))
+
+    # ------------------------------------------------------------------ send
+
+    def _send_raw(self, buf: bytes) -> None:
+        for addr in self.peers:
+            try:
+                self._sock.sendto(buf, addr)
+                self.stats["sent"] += 1
+            except OSError as exc:
+                self.stats["send_errors"] += 1
+                if exc.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.EWOULDBLOCK):
+                    self._rlog(logging.WARNING, "send_err", "MAVLink send to %s failed: %s", addr, exc)
+
+    def _time_boot_ms(self) -> int:
+        return int(max(0.0, self._now - (self._t0 or 0.0)) * 1000.0) & 0xFFFFFFFF
+
+    def _send_streams(self, now: float) -> None:
+        if self._state is None:
+            return
+        for name, interval in self._interval.items():
+            if interval is None or name not in self._stream_senders:
+                continue
+            due = self._next_due.get(name)
+            if due is None or now >= due or now < due - 2.0 * interval:  # also re-arm if the clock jumped back
+                self._stream_senders[name]()
+                on_time = due is not None and 0.0 <= now - due <= interval
+                self._next_due[name] = (due if on_time else now) + interval
+
+    def _send_statustext(self) -> None:
+        q = self.commander.statustext
+        while q:
+            sev, text = q.popleft()
+            self._tx.statustext_send(sev, text.encode("ascii", "replace")[:50])
+
+    def _send_heartbeat(self) -> None:
+        c = self.commander
+        self._tx.heartbeat_send(mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_PX4, c.base_mode,
+                                c.custom_mode, c.system_status)
+
+    def _att(self):
+        st = self._state
+        roll, pitch, yaw = float(st.roll), -float(st.pitch), _yaw_swap(float(st.yaw))
+        w = np.asarray(st.angular_velocity, dtype=float)
+        return roll, pitch, yaw, float(w[0]), -float(w[1]), -float(w[2])
+
+    def _send_attitude(self) -> None:
+        self._tx.attitude_send(self._time_boot_ms(), *self._att())
+
+    def _send_attitude_quaternion(self) -> None:
+        roll, pitch, yaw, p, q, r = self._att()
+        self._tx.attitude_quaternion_send(self._time_boot_ms(), *_quat_ned_frd(roll, pitch, yaw), p, q, r)
+
+    def _send_local_position(self) -> None:
+        st = self._state
+        pn, vn = _ned(st.position), _ned(st.velocity)
+        self._tx.local_position_ned_send(self._time_boot_ms(), *pn.tolist(), *vn.tolist())
+
+    def _lla(self, pos_enu) -> tuple[float, float, float]:
+        home = self.commander.home if self.commander.home is not None else np.zeros(3)
+        lat0, lon0, alt0 = self.home_lla
+        d_n, d_e = float(pos_enu[1] - home[1]), float(pos_enu[0] - home[0])
+        lat = lat0 + math.degrees(d_n / _EARTH_RADIUS)
+        lon = lon0 + math.degrees(d_e / (_EARTH_RADIUS * math.cos(math.radians(lat0))))
+        return lat, lon, alt0 + float(pos_enu[2] - home[2])
+
+    def _send_global_position(self) -> None:
+        st = self._state
+        lat, lon, alt = self._lla(st.position)
+        vn = _ned(st.velocity)
+        hdg = int(round(math.degrees(_yaw_swap(float(st.yaw))) % 360.0 * 100)) % 36000
+        rel = float(st.position[2] - (self.commander.home[2] if self.commander.home is not None else 0.0))
+        self._tx.global_position_int_send(self._time_boot_ms(), int(round(lat * 1e7)), int(round(lon * 1e7)),
+                                          int(round(alt * 1000)), int(round(rel * 1000)),
+                                          *[int(round(x * 100)) for x in vn], hdg)
+
+    def _send_home_position(self) -> None:
+        home = self.commander.home
+        if home is None:
+            return
+        lat, lon, alt = self._lla(home)
+        hn = _ned(home)
+        self._tx.home_position_send(int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+                                    *hn.tolist(), [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
+                                    int(max(0.0, self._now - (self._t0 or 0.0)) * 1e6))
+
+    def _send_sys_status(self) -> None:
+        self._tx.sys_status_send(_SENSORS, _SENSORS, _SENSORS, 100, 16200, -1, 100, 0, 0, 0, 0, 0, 0)
+
+    def _send_extended_sys_state(self) -> None:
+        self._tx.extended_sys_state_send(mavlink2.MAV_VTOL_STATE_UNDEFINED, self.commander.landed_state)
+
+    def _send_autopilot_version(self) -> None:
+        self._tx.autopilot_version_send(_CAPABILITIES, _FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
+                                        0, 0, 1 + self.instance)
+
+
+__all__ = ["MavlinkEndpoint", "DEFAULT_RATES_HZ", "PX4_OFFBOARD_LOCAL_PORT", "PX4_OFFBOARD_REMOTE_PORT",
+           "PX4_SITL_HOME"]
