@@ -34,7 +34,8 @@ def _base_type(tp):
 
 
 def add_dataclass_args(parser: argparse.ArgumentParser, cls, skip: set[str] = frozenset(),
-                       aliases: dict[str, list[str]] | None = None) -> None:
+                       aliases: dict[str, list[str]] | None = None,
+                       choices: dict[str, list] | None = None) -> None:
     """Add ``--field-name`` for every field of ``cls`` with ``default=SUPPRESS`` (so only the options the
     user gave appear in the namespace; see :func:`given_fields`)."""
     docs = field_docs(cls)
@@ -53,7 +54,8 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls, skip: set[str] = fr
             if optional:
                 def conv(x, _t=conv):  # noqa: E306
                     return None if x.lower() == "none" else _t(x)
-            group.add_argument(*names, dest=f.name, type=conv, default=argparse.SUPPRESS, help=help_)
+            group.add_argument(*names, dest=f.name, type=conv, default=argparse.SUPPRESS, help=help_,
+                               choices=(choices or {}).get(f.name))
 
 
 def given_fields(ns: argparse.Namespace, cls) -> dict:

@@ -7,6 +7,10 @@ Outputs in ``--out``: ``last.safetensors`` (training checkpoint with optimiser s
 after every update, so a kill loses at most the update in progress), ``best.safetensors`` (best periodic
 deterministic evaluation on held-out seeds >= 1_000_000, by success rate then mean return), ``progress.csv``
 (one row per update), ``eval.csv``, ``tb/`` (TensorBoard), ``summary.json``.
+
+Training runs whole updates (``num_envs * rollout_steps`` steps each), so the final step count is
+``total_steps`` rounded up to a whole update. Worker processes need the packages importable, i.e. on
+``PYTHONPATH`` (as ``./deltanav run`` and colcon's setup do).
 """
 from __future__ import annotations
 
@@ -85,7 +89,7 @@ def parse_env_args(items: list[str]) -> dict[str, Any]:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="train", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_dataclass_args(p, TrainConfig)
+    add_dataclass_args(p, TrainConfig, choices={"variant": sorted(VARIANTS)})
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="env kwarg (repeatable), value parsed with ast.literal_eval")
     add_dataclass_args(p, PPOConfig, aliases={"num_workers": ["--workers"]})

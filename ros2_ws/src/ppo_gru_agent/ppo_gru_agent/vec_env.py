@@ -7,7 +7,6 @@ the observation it sends for that env is the first one of the next episode.
 """
 from __future__ import annotations
 
-import math
 import multiprocessing as mp
 import traceback
 from dataclasses import dataclass, field
@@ -26,22 +25,12 @@ def make_env(env_id: str, env_kwargs: dict | None = None):
     return gym.make(env_id, **(env_kwargs or {}))
 
 
-def path_curvature(xy: np.ndarray, min_seg: float = 1e-3) -> float:
-    """Total absolute turning angle (rad) of a polyline: the integral of |kappa| over arc length.
-    Segments shorter than ``min_seg`` metres are merged (hovering jitter is not turning)."""
-    if len(xy) < 3:
-        return 0.0
-    pts = [xy[0]]
-    for p in xy[1:]:
-        if np.hypot(*(p - pts[-1])) >= min_seg:
-            pts.append(p)
-    if len(pts) < 3:
-        return 0.0
-    d = np.diff(np.asarray(pts), axis=0)
-    heading = np.arctan2(d[:, 1], d[:, 0])
-    turn = np.diff(heading)
-    turn = (turn + math.pi) % (2 * math.pi) - math.pi
-    return float(np.abs(turn).sum())
+def path_curvature(xy: np.ndarray) -> float:
+    """Total absolute curvature of the xy path (rad), computed exactly as the evaluator does
+    (``evaluation.path_curvature``: resampled at constant arc length, so hovering jitter adds nothing)."""
+    from .evaluation import path_curvature as _curvature
+
+    return float(_curvature(np.asarray(xy, np.float64))[0])
 
 
 @dataclass

@@ -9,3 +9,4 @@ float32[] observation
 float32[] action
 float32 log_prob
 float32 value
+bool active               # the action was flown: vehicle in OFFBOARD and armed (only these are training data)

@@ -115,13 +115,41 @@ def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Ge
 
 
 class AnalyticLidar:
-    """The fast caster: the world's primitives cut at the scan plane, rays intersected in closed form."""
+    """The fast caster: the world's primitives cut at the scan plane, rays intersected in closed form.
+
+    The static shapes are cut once per world and height (they are vertical prisms, so the cut only changes
+    when the plane leaves one of them); only the movers are cut at every scan.
+    """
 
     def __init__(self, cfg: LidarConfig):
         self.cfg = cfg
+        self._static: list[Shape] = []
+        self._static_cache: tuple[tuple, tuple] | None = None  # (key of covered shapes, section)
 
-    def distances(self, shapes: list[Shape], origin: np.ndarray, yaw: float) -> np.ndarray:
-        return cast_analytic(np.asarray(origin[:2]), yaw, plane_section(shapes, float(origin[2])), self.cfg)
+    def set_static(self, shapes: list[Shape]) -> None:
+        self._static = list(shapes)
+        self._static_cache = None
+
+    def _static_section(self, z: float):
+        key = tuple(_cuts(s, z) for s in self._static)
+        if self._static_cache is None or self._static_cache[0] != key or any(isinstance(s, Sphere) for s in self._static):
+            self._static_cache = (key, plane_section(self._static, z))
+        return self._static_cache[1]
+
+    def distances(self, moving: list[Shape], origin: np.ndarray, yaw: float) -> np.ndarray:
+        z = float(origin[2])
+        st = self._static_section(z)
+        mv = plane_section(moving, z)
+        section = tuple(np.concatenate([a, b]) for a, b in zip(st, mv))
+        return cast_analytic(np.asarray(origin[:2]), yaw, section, self.cfg)
+
+
+def _cuts(s: Shape, z: float) -> bool:
+    if isinstance(s, Box):
+        return abs(z - s.center[2]) <= s.half_extents[2]
+    if isinstance(s, Cylinder):
+        return abs(z - s.center[2]) <= s.height / 2
+    return abs(z - s.center[2]) < s.radius
 
 
 class PybulletLidar:

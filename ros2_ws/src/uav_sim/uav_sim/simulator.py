@@ -89,6 +89,7 @@ class Simulator:
         for shape in self.spec.static:
             self._add_body(shape)
         self.mover_ids = [self._add_body(m.shape_at(0.0)) for m in self.spec.movers]
+        self.analytic.set_static(list(self.spec.static))
         col = p.createCollisionShape(p.GEOM_SPHERE, radius=self.cfg.vehicle.collision_radius, physicsClientId=c)
         self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.spec.start, physicsClientId=c)
         p.changeDynamics(self.vehicle_id, -1, lateralFriction=0.0, restitution=0.2, linearDamping=0.0,
@@ -158,7 +159,8 @@ class Simulator:
         caster = caster or self.cfg.caster
         if caster == "pybullet":
             return self.pybullet_lidar.distances(self.state.position, self.state.yaw)
-        return self.analytic.distances(self.spec.shapes_at(self.state.time), self.state.position, self.state.yaw)
+        moving = [m.shape_at(self.state.time) for m in self.spec.movers]
+        return self.analytic.distances(moving, self.state.position, self.state.yaw)
 
     def scan(self, rng: np.random.Generator | None) -> np.ndarray:
         """A LaserScan's ``ranges`` (float32, REP 117 infinities) with the configured noise."""

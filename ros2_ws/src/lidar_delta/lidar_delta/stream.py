@@ -1,0 +1,136 @@
+"""Delta-LiDAR over a live stream of scans and odometry: stamp matching and bad-input handling.
+
+Plain Python (no rclpy), so the node is a thin shell and the rules are unit-tested. The arithmetic itself is
+:func:`lidar_delta.registration.scan_delta`, the same function the gymnasium env uses.
+
+Defined behaviour for bad input (design.md section 7), each counted in ``counters``:
+- wrong beam count or angle fields: the scan is dropped;
+- NaN or negative ranges: those beams are read as "no return" (+inf), the scan is kept;
+- a stamp older than or equal to the previous scan's: dropped (out of order);
+- a scan stamp that jumps back by more than ``clock_jump_back`` s: the stream restarts (the clock was reset,
+  e.g. a replayed bag looped or the sim reset); no delta is formed across the jump;
+- no odometry within ``max_pose_age`` of the scan stamp: the scan is dropped (an SE(2) increment from a stale
+  pose would give a silently wrong delta);
+- odometry with NaN, or a quaternion whose norm is off by more than 10 %: dropped; a slightly off norm is
+  renormalised.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .registration import ScanGeometry, clip_ranges, ego_motion, scan_delta
+
+
+@dataclass
+class DeltaResult:
+    stamp: float
+    ranges: np.ndarray  # clipped to [range_min, range_max]
+    delta: np.ndarray
+    ego_motion: np.ndarray  # (dx, dy, dyaw)
+    dt: float
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float | None:
+    """Yaw of a quaternion, or None if it is not (close to) a unit quaternion."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not math.isfinite(n) or abs(n - 1.0) > 0.1:
+        return None
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@dataclass
+class DeltaStream:
+    geometry: ScanGeometry = field(default_factory=ScanGeometry)
+    max_pose_age: float = 0.1
+    """s: the pose used for a scan must be this close to the scan's stamp."""
+    clock_jump_back: float = 1.0
+    """s: a scan this much older than the last one means the clock was reset."""
+    pose_buffer_s: float = 2.0
+    counters: dict = field(default_factory=lambda: {
+        "scans": 0, "published": 0, "dropped_beam_count": 0, "dropped_angles": 0, "invalid_beams": 0,
+        "dropped_out_of_order": 0, "clock_resets": 0, "dropped_no_pose": 0, "dropped_bad_odom": 0, "poses": 0})
+
+    def __post_init__(self):
+        self._pose_t: list[float] = []
+        self._poses: list[np.ndarray] = []
+        self._prev: tuple[float, np.ndarray, np.ndarray] | None = None  # (stamp, raw ranges, pose)
+
+    # ------------------------------------------------------------------------------------------ input
+    def add_pose(self, stamp: float, x: float, y: float, qx: float, qy: float, qz: float, qw: float) -> bool:
+        yaw = yaw_from_quaternion(qx, qy, qz, qw)
+        if yaw is None or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(stamp)):
+            self.counters["dropped_bad_odom"] += 1
+            return False
+        if self._pose_t and stamp < self._pose_t[-1] - self.clock_jump_back:
+            self._pose_t.clear()
+            self._poses.clear()
+        if self._pose_t and stamp <= self._pose_t[-1]:
+            return False
+        self._pose_t.append(stamp)
+        self._poses.append(np.array([x, y, yaw]))
+        while self._pose_t and self._pose_t[0] < stamp - self.pose_buffer_s:
+            self._pose_t.pop(0)
+            self._poses.pop(0)
+        self.counters["poses"] += 1
+        return True
+
+    def pose_at(self, stamp: float) -> np.ndarray | None:
+        """The buffered pose nearest in time to ``stamp``, if within ``max_pose_age``."""
+        if not self._pose_t:
+            return None
+        i = bisect.bisect_left(self._pose_t, stamp)
+        best = min((j for j in (i - 1, i) if 0 <= j < len(self._pose_t)), key=lambda j: abs(self._pose_t[j] - stamp))
+        return self._poses[best] if abs(self._pose_t[best] - stamp) <= self.max_pose_age else None
+
+    def check_geometry(self, n: int, angle_min: float, angle_increment: float) -> str | None:
+        g = self.geometry
+        if n != g.num_beams:
+            self.counters["dropped_beam_count"] += 1
+            return f"scan has {n} ranges, expected {g.num_beams}"
+        if abs(angle_min - g.angle_min) > 1e-3 or abs(angle_increment - g.angle_increment) > 1e-5:
+            self.counters["dropped_angles"] += 1
+            return (f"scan angles (min {angle_min:.4f}, increment {angle_increment:.6f}) differ from the expected "
+                    f"({g.angle_min:.4f}, {g.angle_increment:.6f})")
+        return None
+
+    def add_scan(self, stamp: float, ranges, angle_min: float, angle_increment: float) -> tuple[DeltaResult | None, str | None]:
+        """Returns (result, None) or (None, reason it was dropped)."""
+        self.counters["scans"] += 1
+        r = np.asarray(ranges, dtype=np.float64)
+        problem = self.check_geometry(len(r), angle_min, angle_increment)
+        if problem:
+            return None, problem
+        if self._prev is not None:
+            if stamp < self._prev[0] - self.clock_jump_back:
+                self.counters["clock_resets"] += 1
+                self._prev = None
+            elif stamp <= self._prev[0]:
+                self.counters["dropped_out_of_order"] += 1
+                return None, f"scan stamp {stamp:.3f} is not after the previous one ({self._prev[0]:.3f})"
+        invalid = np.isnan(r) | (r < 0)
+        if invalid.any():
+            self.counters["invalid_beams"] += int(invalid.sum())
+            r = np.where(invalid, np.inf, r)
+        pose = self.pose_at(stamp)
+        if pose is None:
+            self.counters["dropped_no_pose"] += 1
+            return None, f"no odometry within {self.max_pose_age}s of the scan stamp {stamp:.3f}"
+        if self._prev is None:
+            inc, dt, prev_r = np.zeros(3), 0.0, None
+        else:
+            inc, dt, prev_r = ego_motion(self._prev[2], pose), stamp - self._prev[0], self._prev[1]
+        d = scan_delta(r, prev_r, inc, self.geometry)
+        self._prev = (stamp, r, pose)
+        self.counters["published"] += 1
+        g = self.geometry
+        return DeltaResult(stamp, clip_ranges(r, g.range_max), d, inc, dt), (
+            f"{int(invalid.sum())} NaN/negative ranges read as no return" if invalid.any() else None)
+
+    def reset(self) -> None:
+        self._prev = None

@@ -1,0 +1,250 @@
+"""``bridge_node``: a MAVROS look-alike over MAVLink (thin rclpy shell around :mod:`offboard_bridge.fcu_link`).
+
+Names, types and QoS as MAVROS (all relative, so a namespace such as ``/uav1`` works):
+
+publishes
+  ``mavros/state`` mavros_msgs/State (reliable, transient local, depth 10; on every FCU heartbeat and on
+  disconnect), ``mavros/extended_state`` mavros_msgs/ExtendedState, ``mavros/local_position/pose``
+  PoseStamped, ``mavros/local_position/odom`` Odometry (map -> base_link, twist in base_link),
+  ``mavros/local_position/velocity_local`` TwistStamped (map, ENU), ``mavros/local_position/velocity_body``
+  TwistStamped (base_link), ``mavros/imu/data`` sensor_msgs/Imu (SensorDataQoS)
+subscribes (SensorDataQoS)
+  ``mavros/setpoint_velocity/cmd_vel`` TwistStamped, ``mavros/setpoint_velocity/cmd_vel_unstamped`` Twist,
+  ``mavros/setpoint_raw/local`` mavros_msgs/PositionTarget
+services
+  ``mavros/cmd/arming`` CommandBool, ``mavros/set_mode`` SetMode, ``mavros/cmd/command`` CommandLong,
+  ``mavros/cmd/takeoff`` / ``mavros/cmd/land`` CommandTOL
+
+Deviations from MAVROS, documented: header stamps are the receive time on this node's clock (no FCU time
+sync), and setpoints with NaN/inf in a used field are dropped here with a throttled warning (MAVROS would
+forward them). ``imu/data`` has no linear acceleration (covariance[0] = -1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import rclpy
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from mavros_msgs.msg import ExtendedState, PositionTarget, State
+from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, SetMode
+from nav_msgs.msg import Odometry
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu
+
+from . import frames
+from .fcu_link import (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FcuLink,
+                       FcuState)
+
+DEFAULT_FCU_URL = "udp://:14540@127.0.0.1:14557"
+"""MAVROS' px4.launch default; reaches PX4 SITL instance 0 and deltanav's sim endpoint alike."""
+
+_FRAMES = {"LOCAL_NED": FRAME_LOCAL_NED, "LOCAL_OFFSET_NED": FRAME_LOCAL_OFFSET_NED, "BODY_NED": FRAME_BODY_NED,
+           "BODY_OFFSET_NED": FRAME_BODY_OFFSET_NED}
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _finite(*values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+class BridgeNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("mavros", **kwargs)
+        fcu_url = self.declare_parameter("fcu_url", DEFAULT_FCU_URL).value
+        self.declare_parameter("gcs_url", "")  # accepted for MAVROS compatibility; no GCS bridge
+        system_id = self.declare_parameter("system_id", 1).value
+        component_id = self.declare_parameter("component_id", 240).value
+        tgt_sys = self.declare_parameter("target_system_id", 1).value
+        tgt_comp = self.declare_parameter("target_component_id", 1).value
+        conn_timeout = self.declare_parameter("conn_timeout", 10.0).value
+        ack_timeout = self.declare_parameter("command_ack_timeout", 5.0).value
+        hb_rate = self.declare_parameter("heartbeat_rate", 1.0).value
+        mav_frame = str(self.declare_parameter("setpoint_velocity.mav_frame", "LOCAL_NED").value).upper()
+        self.frame_id = self.declare_parameter("frame_id", "map").value
+        self.child_frame_id = self.declare_parameter("child_frame_id", "base_link").value
+        if mav_frame not in _FRAMES:
+            self.get_logger().error(f"setpoint_velocity.mav_frame {mav_frame!r} unknown; using LOCAL_NED")
+            mav_frame = "LOCAL_NED"
+        self.vel_frame = _FRAMES[mav_frame]
+        self.dropped_setpoints = 0
+
+        self.pub_state = self.create_publisher(State, "mavros/state", STATE_QOS)
+        self.pub_ext = self.create_publisher(ExtendedState, "mavros/extended_state", STATE_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, "mavros/local_position/pose", qos_profile_sensor_data)
+        self.pub_odom = self.create_publisher(Odometry, "mavros/local_position/odom", qos_profile_sensor_data)
+        self.pub_vel_local = self.create_publisher(TwistStamped, "mavros/local_position/velocity_local",
+                                                   qos_profile_sensor_data)
+        self.pub_vel_body = self.create_publisher(TwistStamped, "mavros/local_position/velocity_body",
+                                                  qos_profile_sensor_data)
+        self.pub_imu = self.create_publisher(Imu, "mavros/imu/data", qos_profile_sensor_data)
+
+        sp_group = MutuallyExclusiveCallbackGroup()
+        srv_group = ReentrantCallbackGroup()
+        self.create_subscription(TwistStamped, "mavros/setpoint_velocity/cmd_vel",
+                                 lambda m: self.on_cmd_vel(m.twist), qos_profile_sensor_data, callback_group=sp_group)
+        self.create_subscription(Twist, "mavros/setpoint_velocity/cmd_vel_unstamped", self.on_cmd_vel,
+                                 qos_profile_sensor_data, callback_group=sp_group)
+        self.create_subscription(PositionTarget, "mavros/setpoint_raw/local", self.on_raw_local,
+                                 qos_profile_sensor_data, callback_group=sp_group)
+        self.create_service(CommandBool, "mavros/cmd/arming", self.on_arming, callback_group=srv_group)
+        self.create_service(SetMode, "mavros/set_mode", self.on_set_mode, callback_group=srv_group)
+        self.create_service(CommandLong, "mavros/cmd/command", self.on_command, callback_group=srv_group)
+        self.create_service(CommandTOL, "mavros/cmd/takeoff", self.on_takeoff, callback_group=srv_group)
+        self.create_service(CommandTOL, "mavros/cmd/land", self.on_land, callback_group=srv_group)
+
+        self.link = FcuLink(fcu_url, system_id=system_id, component_id=component_id, target_system_id=tgt_sys,
+                            target_component_id=tgt_comp, conn_timeout=conn_timeout, heartbeat_rate=hb_rate,
+                            command_ack_timeout=ack_timeout)
+        self.link.on_state.append(self.publish_state)
+        self.link.on_extended_state.append(self.publish_extended_state)
+        self.link.on_local_position.append(self.publish_local_position)
+        self.link.on_attitude.append(self.publish_imu)
+        self.publish_state(self.link.state)  # latched "not connected" until the first heartbeat
+        self.link.start()
+        self.get_logger().info(f"MAVROS emulation: fcu_url {fcu_url}, target {tgt_sys}.{tgt_comp}")
+
+    def destroy_node(self):
+        try:
+            self.link.close()
+        finally:
+            super().destroy_node()
+
+    # ------------------------------------------------------------------ FCU -> ROS
+
+    def _header(self, msg, frame_id):
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = frame_id
+        return msg
+
+    def publish_state(self, s: FcuState) -> None:
+        m = self._header(State(), "")
+        m.connected, m.armed, m.guided, m.manual_input = s.connected, s.armed, s.guided, s.manual_input
+        m.mode, m.system_status = s.mode, int(s.system_status) & 0xFF
+        self.pub_state.publish(m)
+
+    def publish_extended_state(self, s: FcuState) -> None:
+        m = self._header(ExtendedState(), "")
+        m.vtol_state, m.landed_state = int(s.vtol_state) & 0xFF, int(s.landed_state) & 0xFF
+        self.pub_ext.publish(m)
+
+    def publish_local_position(self, lp) -> None:
+        att = self.link.attitude
+        q = att.orientation if att is not None else frames.quat_from_euler(0, 0, 0)
+        w_body = att.angular_velocity if att is not None else [0.0, 0.0, 0.0]
+        qx, qy, qz, qw = frames.quat_to_ros(q)
+        pose = self._header(PoseStamped(), self.frame_id)
+        p = pose.pose.position
+        p.x, p.y, p.z = (float(v) for v in lp.position)
+        o = pose.pose.orientation
+        o.x, o.y, o.z, o.w = qx, qy, qz, qw
+        self.pub_pose.publish(pose)
+
+        v_body = frames.rotate_world_to_body(q, lp.velocity)
+        odom = self._header(Odometry(), self.frame_id)
+        odom.header.stamp = pose.header.stamp
+        odom.child_frame_id = self.child_frame_id
+        odom.pose.pose = pose.pose
+        tl, ta = odom.twist.twist.linear, odom.twist.twist.angular
+        tl.x, tl.y, tl.z = (float(v) for v in v_body)
+        ta.x, ta.y, ta.z = (float(v) for v in w_body)
+        self.pub_odom.publish(odom)
+
+        vl = self._header(TwistStamped(), self.frame_id)
+        vl.header.stamp = pose.header.stamp
+        vl.twist.linear.x, vl.twist.linear.y, vl.twist.linear.z = (float(v) for v in lp.velocity)
+        w_world = frames.rotate_body_to_world(q, w_body)
+        vl.twist.angular.x, vl.twist.angular.y, vl.twist.angular.z = (float(v) for v in w_world)
+        self.pub_vel_local.publish(vl)
+
+        vb = self._header(TwistStamped(), self.child_frame_id)
+        vb.header.stamp = pose.header.stamp
+        vb.twist = odom.twist.twist
+        self.pub_vel_body.publish(vb)
+
+    def publish_imu(self, att) -> None:
+        m = self._header(Imu(), self.child_frame_id)
+        o = m.orientation
+        o.x, o.y, o.z, o.w = frames.quat_to_ros(att.orientation)
+        av = m.angular_velocity
+        av.x, av.y, av.z = (float(v) for v in att.angular_velocity)
+        m.linear_acceleration_covariance[0] = -1.0
+        self.pub_imu.publish(m)
+
+    # ------------------------------------------------------------------ ROS -> FCU
+
+    def _drop(self, what: str) -> None:
+        self.dropped_setpoints += 1
+        self.get_logger().warning(f"{what} with NaN/inf dropped ({self.dropped_setpoints} so far)",
+                                  throttle_duration_sec=5.0)
+
+    def on_cmd_vel(self, twist: Twist) -> None:
+        lin, az = twist.linear, twist.angular.z
+        if not _finite(lin.x, lin.y, lin.z, az):
+            return self._drop("cmd_vel")
+        self.link.send_velocity([lin.x, lin.y, lin.z], az, frame=self.vel_frame)
+
+    def on_raw_local(self, msg: PositionTarget) -> None:
+        tm = int(msg.type_mask)
+        used = []
+        if not tm & 7:
+            used += [msg.position.x, msg.position.y, msg.position.z]
+        if not tm & 56:
+            used += [msg.velocity.x, msg.velocity.y, msg.velocity.z]
+        if not tm & 1024:
+            used.append(msg.yaw)
+        if not tm & 2048:
+            used.append(msg.yaw_rate)
+        if not _finite(*used):
+            return self._drop("setpoint_raw/local")
+        p, v, a = msg.position, msg.velocity, msg.acceleration_or_force
+        self.link.send_position_target(int(msg.coordinate_frame), tm, [p.x, p.y, p.z], [v.x, v.y, v.z],
+                                       [a.x, a.y, a.z], float(msg.yaw), float(msg.yaw_rate))
+
+    def on_arming(self, req, resp):
+        resp.success, resp.result = self.link.arming(bool(req.value))
+        return resp
+
+    def on_set_mode(self, req, resp):
+        resp.mode_sent = self.link.set_mode(req.custom_mode, int(req.base_mode))
+        return resp
+
+    def on_command(self, req, resp):
+        resp.success, resp.result = self.link.command_long(
+            int(req.command), req.param1, req.param2, req.param3, req.param4, req.param5, req.param6, req.param7,
+            confirmation=int(req.confirmation))
+        return resp
+
+    def on_takeoff(self, req, resp):
+        resp.success, resp.result = self.link.command_long(
+            MAV_CMD_NAV_TAKEOFF, req.min_pitch, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
+        return resp
+
+    def on_land(self, req, resp):
+        resp.success, resp.result = self.link.command_long(
+            MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
+        return resp
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = BridgeNode()
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

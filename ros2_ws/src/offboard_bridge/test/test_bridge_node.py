@@ -1,0 +1,106 @@
+"""The bridge node over real DDS: a client node does the MAVROS OFFBOARD handshake against the kinematic
+SITL stand-in (state, set_mode, arming, cmd_vel, odom)."""
+
+import socket
+import threading
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("mavros_msgs.msg")
+ks = pytest.importorskip("uav_sim.kinematic_sitl")
+
+from geometry_msgs.msg import TwistStamped  # noqa: E402
+from mavros_msgs.msg import State  # noqa: E402
+from mavros_msgs.srv import CommandBool, SetMode  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+
+from offboard_bridge.bridge_node import STATE_QOS, BridgeNode  # noqa: E402
+
+
+def free_udp_port():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(pred, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return pred()
+
+
+def test_bridge_node_offboard_handshake():
+    port = free_udp_port()
+    sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    ns = f"/bridge_test_{port}"
+    bridge = BridgeNode(context=ctx, namespace=ns,
+                        parameter_overrides=[Parameter("fcu_url", value=f"udp://:{port}@127.0.0.1:14557")])
+    client = rclpy.create_node("client", namespace=ns, context=ctx)
+    ex = MultiThreadedExecutor(num_threads=4, context=ctx)
+    ex.add_node(bridge)
+    ex.add_node(client)
+    th = threading.Thread(target=ex.spin, daemon=True)
+    th.start()
+    got = {"state": None, "odom": None}
+    client.create_subscription(State, "mavros/state", lambda m: got.__setitem__("state", m), STATE_QOS)
+    client.create_subscription(Odometry, "mavros/local_position/odom", lambda m: got.__setitem__("odom", m),
+                               qos_profile_sensor_data)
+    pub = client.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+    arming = client.create_client(CommandBool, "mavros/cmd/arming")
+    set_mode = client.create_client(SetMode, "mavros/set_mode")
+    stop = threading.Event()
+    vel = [0.0, 0.0, 0.0]
+
+    def stream():
+        while not stop.is_set():
+            m = TwistStamped()
+            m.header.stamp = client.get_clock().now().to_msg()
+            m.twist.linear.x, m.twist.linear.y, m.twist.linear.z = vel
+            pub.publish(m)
+            time.sleep(0.05)
+
+    st = threading.Thread(target=stream, daemon=True)
+    try:
+        assert wait_for(lambda: got["state"] is not None and got["state"].connected, 8.0)
+        assert got["state"].mode == "MANUAL" and not got["state"].armed
+        st.start()
+        time.sleep(0.5)
+        assert arming.wait_for_service(timeout_sec=5.0) and set_mode.wait_for_service(timeout_sec=5.0)
+        r = set_mode.call_async(SetMode.Request(custom_mode="OFFBOARD"))
+        assert wait_for(lambda: r.done(), 5.0) and r.result().mode_sent
+        assert wait_for(lambda: got["state"].mode == "OFFBOARD", 3.0)
+        r = arming.call_async(CommandBool.Request(value=True))
+        assert wait_for(lambda: r.done(), 6.0)
+        assert r.result().success and r.result().result == 0
+        assert wait_for(lambda: got["state"].armed, 3.0)
+        assert wait_for(lambda: got["odom"] is not None, 3.0)
+        x0 = got["odom"].pose.pose.position.x
+        vel[0] = 1.0
+        time.sleep(2.0)
+        o = got["odom"]
+        assert o.header.frame_id == "map" and o.child_frame_id == "base_link"
+        # moved east, and the odometry agrees with the simulator's truth (ENU, map frame)
+        assert o.pose.pose.position.x - x0 > 1.0
+        truth = sitl.snapshot()
+        assert o.pose.pose.position.x == pytest.approx(truth.position[0], abs=0.15)
+        assert o.pose.pose.position.z == pytest.approx(1.5, abs=0.05)
+        assert o.twist.twist.linear.x == pytest.approx(1.0, abs=0.15)
+        stop.set()
+        assert wait_for(lambda: got["state"].mode == "POSCTL", 4.0)
+    finally:
+        stop.set()
+        ex.shutdown()
+        bridge.destroy_node()
+        client.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        sitl.stop()

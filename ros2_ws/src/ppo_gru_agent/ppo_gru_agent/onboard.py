@@ -1,0 +1,118 @@
+"""What the onboard policy does between ROS messages: build the observation, run the OFFBOARD handshake.
+
+Plain Python (no rclpy), so ``policy_node`` stays a thin shell and these rules are unit-tested. The
+observation is built by :func:`uav_sim.observation.build_observation`, the very function the gymnasium
+env uses, from what MAVROS (or our bridge) publishes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lidar_delta.registration import clip_ranges
+from uav_sim.observation import ActionLimits, build_observation
+
+
+def rpy_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def body_to_world(v_body: np.ndarray, roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rotate a FLU body vector (the MAVROS odometry twist) into the ENU world frame."""
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                  [-sp, cp * sr, cp * cr]])
+    return R @ np.asarray(v_body, dtype=np.float64)
+
+
+@dataclass
+class VehicleOdometry:
+    """Pose and velocity as MAVROS reports them (map -> base_link, twist in base_link)."""
+
+    stamp: float
+    position: np.ndarray
+    roll: float
+    pitch: float
+    yaw: float
+    velocity_world: np.ndarray
+
+    @classmethod
+    def from_odometry_fields(cls, stamp, px, py, pz, qx, qy, qz, qw, vx, vy, vz) -> "VehicleOdometry | None":
+        vals = (px, py, pz, qx, qy, qz, qw, vx, vy, vz)
+        n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        if not all(math.isfinite(v) for v in vals) or abs(n - 1.0) > 0.1:
+            return None
+        r, p, y = rpy_from_quaternion(qx / n, qy / n, qz / n, qw / n)
+        return cls(stamp, np.array([px, py, pz]), r, p, y, body_to_world(np.array([vx, vy, vz]), r, p, y))
+
+
+@dataclass
+class ObservationAssembler:
+    """Turns (scan, optional delta, odometry, goal) into the policy's observation vector."""
+
+    delta_lidar: bool
+    goal_scale: tuple[float, float, float] = (30.0, 6.0, 3.0)
+    range_max: float = 5.0
+    num_beams: int = 360
+    limits: ActionLimits = field(default_factory=ActionLimits)
+
+    def build(self, ranges, delta, odom: VehicleOdometry, goal: np.ndarray) -> np.ndarray:
+        r = np.asarray(ranges, dtype=np.float64)
+        if r.shape != (self.num_beams,):
+            raise ValueError(f"scan has {r.shape[0]} ranges, the policy expects {self.num_beams}")
+        if self.delta_lidar:
+            if delta is None or len(delta) != self.num_beams:
+                raise ValueError("this policy needs Delta-LiDAR (scan_delta) with one value per beam")
+            delta = np.nan_to_num(np.asarray(delta, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+        else:
+            delta = None
+        return build_observation(lidar_clipped=clip_ranges(r, self.range_max), delta=delta, range_max=self.range_max,
+                                 velocity_world=odom.velocity_world, roll=odom.roll, pitch=odom.pitch, yaw=odom.yaw,
+                                 position=odom.position, goal=goal, goal_scale=self.goal_scale, limits=self.limits)
+
+
+@dataclass
+class OffboardHandshake:
+    """The canonical MAVROS offboard sequence: stream setpoints, then request OFFBOARD, then arm, retrying.
+
+    ``decide(now, connected, mode, armed)`` says which request (if any) to send now. Setpoints must be
+    streaming the whole time (the node sends one per observation and from a keep-alive timer), because PX4
+    refuses OFFBOARD without a live stream and falls back to position hold when it stops.
+    """
+
+    stream_before_request_s: float = 1.0
+    """Stream setpoints this long before the first OFFBOARD request (PX4 wants the stream running first)."""
+    retry_period_s: float = 2.0
+    enabled: bool = True
+    _streaming_since: float | None = None
+    _last_request: float = -1e9
+    requests: dict = field(default_factory=lambda: {"set_mode": 0, "arming": 0})
+
+    def note_setpoint_sent(self, now: float) -> None:
+        if self._streaming_since is None:
+            self._streaming_since = now
+
+    def decide(self, now: float, connected: bool, mode: str, armed: bool) -> str | None:
+        if not self.enabled or not connected or self._streaming_since is None:
+            return None
+        if now - self._streaming_since < self.stream_before_request_s or now - self._last_request < self.retry_period_s:
+            return None
+        if mode != "OFFBOARD":
+            self._last_request = now
+            self.requests["set_mode"] += 1
+            return "set_mode"
+        if not armed:
+            self._last_request = now
+            self.requests["arming"] += 1
+            return "arm"
+        return None
+
+    def flying(self, mode: str, armed: bool) -> bool:
+        return mode == "OFFBOARD" and armed

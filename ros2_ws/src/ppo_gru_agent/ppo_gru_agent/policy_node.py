@@ -1,0 +1,208 @@
+"""``policy_node``: the onboard PPO-GRU policy flying through MAVROS.
+
+Listens to ``scan_delta`` (delta variants) or ``scan`` (raw variants), ``mavros/local_position/odom``,
+``mavros/state`` and ``sim/goal``; answers every observation with a velocity setpoint on
+``mavros/setpoint_velocity/cmd_vel`` (stamped with the scan's stamp) and an ``agent/step`` record; performs the
+OFFBOARD handshake through ``mavros/set_mode`` and ``mavros/cmd/arming``; resets its recurrent state when
+``sim/episode`` reports an episode end; hot-swaps weights from ``agent/policy``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from mavros_msgs.msg import State
+from mavros_msgs.srv import CommandBool, SetMode
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
+
+from uav_sim.observation import ActionLimits, action_to_velocity_command
+
+from .checkpoint import CheckpointError, LearnedPolicy
+from .evaluate import load_policy
+from .onboard import ObservationAssembler, OffboardHandshake, VehicleOdometry
+
+GOAL_SCALES = {"corridor": (30.0, 6.0, 3.0), "tunnel": (30.0, 3.6, 3.0)}
+
+
+def stamp_seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class PolicyNode(Node):
+    def __init__(self):
+        super().__init__("policy_node")
+        P = self.declare_parameter
+        spec = P("policy", "gru_delta").value
+        world = P("world", "corridor").value
+        self.control_dt = float(P("control_period", 0.05).value)
+        self.max_odom_age = float(P("max_odom_age", 0.2).value)
+        deterministic = bool(P("deterministic", True).value)
+        self.handshake = OffboardHandshake(enabled=bool(P("offboard_handshake", True).value))
+        self.policy = load_policy(spec)
+        if isinstance(self.policy, LearnedPolicy):
+            self.policy.deterministic = deterministic
+        self.delta_lidar = bool(getattr(self.policy, "env_kwargs", {}).get("delta_lidar", False))
+        self.limits = ActionLimits()
+        self.assembler = ObservationAssembler(self.delta_lidar, GOAL_SCALES.get(world, GOAL_SCALES["corridor"]))
+        self.odom: VehicleOdometry | None = None
+        self.goal: np.ndarray | None = None
+        self.state = State()
+        self.reset_pending = True
+        self.policy_version = int(getattr(self.policy, "policy_version", 0))
+        self.counters = {"observations": 0, "answered": 0, "dropped_no_odom": 0, "dropped_no_goal": 0,
+                         "bad_observation": 0, "weights_loaded": 0, "weights_rejected": 0}
+
+        self.cmd_pub = self.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+        self.step_pub = self.create_publisher(AgentStep, "agent/step", QoSProfile(depth=100))
+        self.arming = self.create_client(CommandBool, "mavros/cmd/arming")
+        self.set_mode = self.create_client(SetMode, "mavros/set_mode")
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(State, "mavros/state", self.on_state, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, qos_profile_sensor_data)
+        self.create_subscription(PoseStamped, "sim/goal", self.on_goal, latched)
+        self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
+        self.create_subscription(PolicyWeights, "agent/policy", self.on_weights, latched)
+        if self.delta_lidar:
+            self.create_subscription(ScanDelta, "scan_delta", self.on_scan_delta, qos_profile_sensor_data)
+        else:
+            self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
+        # keep-alive: the setpoint stream must not stop while no observation comes (PX4 would fail safe)
+        self.create_timer(0.1, self.keep_alive)
+        self._last_cmd_time = -1.0
+        self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "
+                               f"({'scan_delta' if self.delta_lidar else 'scan'} input)")
+
+    # -------------------------------------------------------------------------------------- inputs
+    def on_state(self, msg: State) -> None:
+        self.state = msg
+
+    def on_odom(self, msg: Odometry) -> None:
+        p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+        od = VehicleOdometry.from_odometry_fields(stamp_seconds(msg.header.stamp), p.x, p.y, p.z, q.x, q.y, q.z, q.w,
+                                                  v.x, v.y, v.z)
+        if od is None:
+            self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion", throttle_duration_sec=5.0)
+            return
+        self.odom = od
+
+    def on_goal(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        self.goal = np.array([p.x, p.y, p.z])
+
+    def on_episode(self, msg: EpisodeEvent) -> None:
+        if msg.terminated or msg.truncated:
+            self.reset_pending = True
+
+    def on_weights(self, msg: PolicyWeights) -> None:
+        if msg.version <= self.policy_version and self.counters["weights_loaded"]:
+            return
+        try:
+            new = LearnedPolicy.from_bytes(bytes(msg.data), deterministic=getattr(self.policy, "deterministic", True))
+            if new.obs_dim != getattr(self.policy, "obs_dim", new.obs_dim):
+                raise CheckpointError(f"weights expect {new.obs_dim} inputs, this node builds "
+                                      f"{getattr(self.policy, 'obs_dim', '?')}")
+        except (CheckpointError, ValueError) as e:
+            self.counters["weights_rejected"] += 1
+            self.get_logger().error(f"rejected policy weights version {msg.version}: {e}", throttle_duration_sec=5.0)
+            return
+        new._state = getattr(self.policy, "_state", new._state)  # keep the memory of the running episode
+        self.policy, self.policy_version = new, int(msg.version)
+        self.counters["weights_loaded"] += 1
+
+    def on_scan_delta(self, msg: ScanDelta) -> None:
+        self.act(msg.header.stamp, msg.ranges, msg.delta)
+
+    def on_scan(self, msg: LaserScan) -> None:
+        self.act(msg.header.stamp, msg.ranges, None)
+
+    # ----------------------------------------------------------------------------------------- act
+    def act(self, stamp, ranges, delta) -> None:
+        self.counters["observations"] += 1
+        t = stamp_seconds(stamp)
+        if self.odom is None or abs(self.odom.stamp - t) > self.max_odom_age:
+            self.counters["dropped_no_odom"] += 1
+            self.get_logger().warning("no recent odometry for this scan: holding (zero velocity)", throttle_duration_sec=5.0)
+            self.send(stamp, np.zeros(3), 0.0)
+            return
+        if self.goal is None:
+            self.counters["dropped_no_goal"] += 1
+            self.get_logger().warning("no goal on sim/goal yet: holding", throttle_duration_sec=5.0)
+            self.send(stamp, np.zeros(3), 0.0)
+            return
+        try:
+            obs = self.assembler.build(ranges, delta, self.odom, self.goal)
+        except ValueError as e:
+            self.counters["bad_observation"] += 1
+            self.get_logger().warning(f"bad observation, holding: {e}", throttle_duration_sec=5.0)
+            self.send(stamp, np.zeros(3), 0.0)
+            return
+        flying = self.handshake.flying(self.state.mode, self.state.armed)
+        if self.reset_pending and flying:
+            self.policy.reset()
+            self.reset_pending = False
+        if hasattr(self.policy, "step"):
+            action, value, logp = self.policy.step(obs)
+        else:
+            action, value, logp = self.policy.act(obs), 0.0, 0.0
+        velocity, yaw_rate = action_to_velocity_command(action, self.odom.yaw, "px4_4", self.limits)
+        if not flying:
+            velocity, yaw_rate = np.zeros(3), 0.0
+        self.send(stamp, velocity, yaw_rate)
+        rec = AgentStep()
+        rec.header.stamp = stamp
+        rec.step = int(round(t / self.control_dt))
+        rec.policy_version = self.policy_version
+        rec.observation = obs.tolist()
+        rec.action = np.asarray(action, dtype=np.float32).tolist()
+        rec.log_prob, rec.value, rec.active = float(logp), float(value), bool(flying)
+        self.step_pub.publish(rec)
+        self.counters["answered"] += 1
+
+    def send(self, stamp, velocity: np.ndarray, yaw_rate: float) -> None:
+        msg = TwistStamped()
+        msg.header.stamp, msg.header.frame_id = stamp, "map"
+        msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = (float(v) for v in velocity)
+        msg.twist.angular.z = float(yaw_rate)
+        self.cmd_pub.publish(msg)
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self._last_cmd_time = now
+        self.handshake.note_setpoint_sent(now)
+        self.request_offboard(now)
+
+    def keep_alive(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if now - self._last_cmd_time > 0.25:
+            # no observation lately: keep the stream alive with a hold, PX4 needs >= 2 Hz
+            self.send(self.get_clock().now().to_msg(), np.zeros(3), 0.0)
+
+    def request_offboard(self, now: float) -> None:
+        what = self.handshake.decide(now, self.state.connected, self.state.mode, self.state.armed)
+        if what == "set_mode" and self.set_mode.service_is_ready():
+            self.get_logger().info("requesting OFFBOARD")
+            self.set_mode.call_async(SetMode.Request(base_mode=0, custom_mode="OFFBOARD"))
+        elif what == "arm" and self.arming.service_is_ready():
+            self.get_logger().info("requesting arming")
+            self.arming.call_async(CommandBool.Request(value=True))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PolicyNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,224 @@
+"""``sim_node``: the Gazebo + PX4 SITL of the graph.
+
+Publishes ``scan`` (LaserScan, SensorDataQoS, one per control step), ``sim/ground_truth/odom``,
+``sim/episode`` (EpisodeEvent) and ``/clock``; speaks MAVLink like PX4 SITL on loopback UDP.
+
+Clock modes:
+- ``realtime``: a wall-clock timer runs one step every 1/20 s; messages are stamped with the sim time too
+  (it advances with the wall clock), so the graph may or may not use ``use_sim_time``.
+- ``lockstep``: step k+1 is taken only once the policy has answered step k (``agent/step`` with that step id)
+  and its setpoint has come in over MAVLink, or after ``lockstep_timeout`` s (counted as a missed step). Every
+  node then runs on ``use_sim_time`` and the chain runs as fast as it can, with nothing lost or misaligned.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped, Quaternion
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import LaserScan
+from std_srvs.srv import Trigger
+from builtin_interfaces.msg import Time
+from uav_interfaces.msg import AgentStep, EpisodeEvent
+
+from .env import DEFAULT_NOISE
+from .flight_controller import QuadrotorParams
+from .lidar import LidarConfig
+from .px4_commander import Px4Params
+from .sim_runner import RunnerConfig, SimRunner
+from .simulator import SimConfig
+from .world import WorldConfig
+
+
+def to_time_msg(t: float) -> Time:
+    sec = int(math.floor(t))
+    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> Quaternion:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return Quaternion(x=sr * cp * cy - cr * sp * sy, y=cr * sp * cy + sr * cp * sy,
+                      z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy)
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("sim_node")
+        P = self.declare_parameter
+        world = P("world", "corridor").value
+        layout = P("layout", -1).value
+        noise = P("lidar_noise_std", -1.0).value
+        self.clock_mode = P("clock_mode", "realtime").value
+        self.lockstep_timeout = float(P("lockstep_timeout", 0.5).value)
+        self.max_episodes = int(P("max_episodes", 0).value)
+        P("frame_id", "base_scan")
+        if self.clock_mode not in ("realtime", "lockstep"):
+            raise ValueError(f"clock_mode must be 'realtime' or 'lockstep', got {self.clock_mode!r}")
+        local_port = int(P("mavlink_local_port", 0).value)
+        remote_port = int(P("mavlink_remote_port", 0).value)
+        cfg = RunnerConfig(
+            sim=SimConfig(
+                world=WorldConfig(world=world, layout=None if layout < 0 else int(layout),
+                                  num_dynamic_obstacles=int(P("num_dynamic_obstacles", 7).value),
+                                  obstacle_speed_scale=float(P("obstacle_speed_scale", 1.0).value)),
+                lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise < 0 else float(noise)),
+                caster=P("caster", "analytic").value),
+            px4=Px4Params(),
+            seed=int(P("seed", 0).value),
+            max_episode_steps=int(P("max_episode_steps", 600).value),
+            mavlink_instance=int(P("mavlink_instance", 0).value),
+            mavlink_bind_host=P("mavlink_bind_host", "127.0.0.1").value,
+            mavlink_local_port=local_port or None,
+            mavlink_remote_port=remote_port or None,
+        )
+        self.runner = SimRunner(cfg, logger=None)
+        self.frame_id = self.get_parameter("frame_id").value
+        self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
+        self.odom_pub = self.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)
+        self.episode_pub = self.create_publisher(EpisodeEvent, "sim/episode", QoSProfile(depth=100))
+        self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.goal_pub = self.create_publisher(PoseStamped, "sim/goal",
+                                              QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_service(Trigger, "sim/reset", self.on_reset)
+        self.missed_steps = 0
+        self.episodes_done = 0
+        self._answered_step = -1
+        self._waiting_since = time.monotonic()
+        self._publish_goal()
+        self._publish_observation(self.runner.first_scan())
+        if self.clock_mode == "lockstep":
+            self.create_subscription(AgentStep, "agent/step", self.on_agent_step, QoSProfile(depth=100))
+            self.create_timer(0.001, self.lockstep_poll, clock=rclpy.clock.Clock())  # wall-clock poll
+        else:
+            self.create_timer(self.runner.sim.dt, self.realtime_tick, clock=rclpy.clock.Clock())
+        self.get_logger().info(
+            f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
+            f"-> {self.runner.endpoint.remote_address}")
+
+    # ----------------------------------------------------------------------------------------- modes
+    def realtime_tick(self) -> None:
+        self._step()
+
+    def on_agent_step(self, msg: AgentStep) -> None:
+        self._answered_step = max(self._answered_step, int(msg.step))
+
+    def lockstep_poll(self) -> None:
+        r = self.runner
+        r.poll_mavlink()
+        step_id = self._global_step()
+        answered = self._answered_step >= step_id
+        # the setpoint that answers step k is stamped (time_boot_ms) with step k's time; wait for it too
+        sp_ok = r.commander.last_setpoint_time is not None and r.commander.last_setpoint_time >= r.time - 1e-6
+        timed_out = time.monotonic() - self._waiting_since > self.lockstep_timeout
+        if (answered and sp_ok) or timed_out:
+            if timed_out and not (answered and sp_ok):
+                self.missed_steps += 1
+                self.get_logger().warning(f"lockstep: no answer to step {step_id} within {self.lockstep_timeout}s "
+                                          f"({self.missed_steps} missed so far); stepping with the last setpoint",
+                                          throttle_duration_sec=5.0)
+            self._step()
+            self._waiting_since = time.monotonic()
+
+    def _global_step(self) -> int:
+        return int(round(self.runner.time / self.runner.sim.dt))
+
+    # ------------------------------------------------------------------------------------------ step
+    def _step(self) -> None:
+        if self.max_episodes and self.episodes_done >= self.max_episodes:
+            self.runner.poll_mavlink()
+            return
+        res = self.runner.tick()
+        ev = EpisodeEvent()
+        ev.header.stamp = to_time_msg(res.time)
+        ev.header.frame_id = "map"
+        ev.episode, ev.step = res.episode, self._global_step()
+        ev.reward = float(res.reward)
+        t = res.terms
+        ev.reward_goal, ev.reward_collision = float(t["goal"]), float(t["collision"])
+        ev.reward_stability, ev.reward_smoothness, ev.reward_progress = (
+            float(t["stability"]), float(t["smoothness"]), float(t["progress"]))
+        ev.collision, ev.goal_reached = bool(res.collision), bool(res.goal_reached)
+        ev.terminated, ev.truncated = bool(res.terminated), bool(res.truncated)
+        ev.distance_to_goal, ev.collisions = float(res.distance_to_goal), int(res.collisions)
+        ranges = res.ranges
+        if res.terminated or res.truncated:
+            self.episodes_done += 1
+            if not self.max_episodes or self.episodes_done < self.max_episodes:
+                self.runner.new_episode()
+                self._publish_goal()
+                ranges = self.runner.first_scan()
+        self.episode_pub.publish(ev)
+        self._publish_observation(ranges)
+
+    def _publish_observation(self, ranges: np.ndarray) -> None:
+        r = self.runner
+        stamp = to_time_msg(r.time)
+        self.clock_pub.publish(Clock(clock=stamp))
+        lc = r.sim.cfg.lidar
+        scan = LaserScan()
+        scan.header.stamp, scan.header.frame_id = stamp, self.frame_id
+        scan.angle_min = float(lc.angle_min)
+        scan.angle_increment = float(lc.angle_increment)
+        scan.angle_max = float(lc.angle_min + lc.angle_increment * (lc.num_beams - 1))
+        scan.time_increment = 0.0
+        scan.scan_time = float(r.sim.dt)
+        scan.range_min, scan.range_max = float(lc.range_min), float(lc.range_max)
+        scan.ranges = ranges.astype(np.float32).tolist()
+        self.scan_pub.publish(scan)
+        st = r.sim.state
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
+        odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = (float(v) for v in st.position)
+        odom.pose.pose.orientation = quaternion_from_rpy(st.roll, st.pitch, st.yaw)
+        c, s = math.cos(st.yaw), math.sin(st.yaw)
+        vx, vy, vz = (float(v) for v in st.velocity)
+        odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = c * vx + s * vy, -s * vx + c * vy, vz
+        odom.twist.twist.angular.z = float(st.angular_velocity[2])
+        self.odom_pub.publish(odom)
+
+    def _publish_goal(self) -> None:
+        """The episode's goal, for the policy's observation (a mission target, in a real deployment)."""
+        msg = PoseStamped()
+        msg.header.stamp, msg.header.frame_id = to_time_msg(self.runner.time), "map"
+        gx, gy, gz = self.runner.sim.spec.goal
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(gx), float(gy), float(gz)
+        msg.pose.orientation.w = 1.0
+        self.goal_pub.publish(msg)
+
+    def on_reset(self, request, response):
+        self.runner.new_episode()
+        self._publish_goal()
+        self._publish_observation(self.runner.first_scan())
+        response.success, response.message = True, f"episode {self.runner.episode}"
+        return response
+
+    def destroy_node(self):
+        self.runner.close()
+        super().destroy_node()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,110 @@
+"""The simulator as PX4 SITL runs it: world + vehicle + commander + MAVLink endpoint, one tick per scan.
+
+Plain Python, no rclpy: ``sim_node`` is a thin shell that publishes what :meth:`SimRunner.tick` returns.
+The gymnasium env drives the same Simulator, commander and reward in-process (:mod:`uav_sim.vehicle`);
+here the setpoints come over MAVLink instead, from MAVROS or our bridge.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .mavlink_endpoint import MavlinkEndpoint
+from .px4_commander import NavMode, Px4Commander, Px4Params
+from .reward import RewardConfig, RewardFunction
+from .simulator import SimConfig, Simulator
+
+
+@dataclass
+class TickResult:
+    """One control step as the ROS side publishes it."""
+
+    episode: int
+    step: int
+    time: float
+    ranges: np.ndarray
+    reward: float
+    terms: dict[str, float]
+    collision: bool
+    goal_reached: bool
+    terminated: bool
+    truncated: bool
+    distance_to_goal: float
+    collisions: int
+
+
+@dataclass
+class RunnerConfig:
+    sim: SimConfig = field(default_factory=SimConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    px4: Px4Params = field(default_factory=Px4Params)
+    seed: int = 0
+    max_episode_steps: int = 600
+    mavlink_instance: int = 0
+    mavlink_bind_host: str = "127.0.0.1"
+    mavlink_local_port: int | None = None
+    mavlink_remote_port: int | None = None
+    keep_flying_between_episodes: bool = True
+    """On a new episode the vehicle is moved to the new start (like a Gazebo world reset) while the autopilot keeps
+    its arming state and mode, so an OFFBOARD client flies on; otherwise the commander reboots too."""
+
+
+class SimRunner:
+    def __init__(self, cfg: RunnerConfig, logger: logging.Logger | None = None):
+        self.cfg = cfg
+        self.sim = Simulator(cfg.sim)
+        self.commander = Px4Commander(cfg.px4, initial_mode=NavMode.POSCTL, logger=logger)
+        self.endpoint = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance,
+                                        bind_host=cfg.mavlink_bind_host, local_port=cfg.mavlink_local_port,
+                                        remote_port=cfg.mavlink_remote_port, logger=logger)
+        self.reward_fn = RewardFunction(cfg.reward)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.noise_rng = np.random.default_rng(cfg.seed + 1)
+        self.episode = -1
+        self.step_in_episode = 0
+        self.time = 0.0
+        """Sim time (s) since the node started; it never goes back across episodes."""
+        self._time_offset = 0.0
+        self.new_episode(first=True)
+
+    def new_episode(self, first: bool = False, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self._time_offset = self.time
+        self.sim.reset(self.rng)
+        if first or not self.cfg.keep_flying_between_episodes:
+            self.commander.reset(self.sim.state)
+        self.reward_fn.reset(self.sim.state.velocity, self.sim.distance_to_goal())
+        self.episode += 1
+        self.step_in_episode = 0
+
+    def poll_mavlink(self) -> int:
+        """Handle MAVLink that arrived (commands, setpoints) without advancing the sim."""
+        return self.endpoint.poll(self.time, self.sim.state)
+
+    def tick(self) -> TickResult:
+        """Advance one control period with whatever setpoint the commander holds now."""
+        self.poll_mavlink()
+        outcome = self.sim.step(self.commander.update(self.time, self.sim.state))
+        self.time = self._time_offset + self.sim.state.time
+        self.step_in_episode += 1
+        st = self.sim.state
+        reward, terms = self.reward_fn(velocity=st.velocity, roll=st.roll, pitch=st.pitch,
+                                       distance_to_goal=outcome.distance_to_goal,
+                                       collision_onset=outcome.collision_onset, goal_reached=outcome.goal_reached)
+        terminated = bool(outcome.goal_reached)
+        truncated = bool(not terminated and self.step_in_episode >= self.cfg.max_episode_steps)
+        ranges = self.sim.scan(self.noise_rng)
+        return TickResult(self.episode, self.step_in_episode, self.time, ranges, reward, terms,
+                          outcome.collision_onset, outcome.goal_reached, terminated, truncated,
+                          outcome.distance_to_goal, self.sim.collisions)
+
+    def first_scan(self) -> np.ndarray:
+        return self.sim.scan(self.noise_rng)
+
+    def close(self) -> None:
+        self.endpoint.close()
+        self.sim.close()
