@@ -50,6 +50,28 @@ MAV_CMD_NAV_TAKEOFF = 22
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+class _RosLogAdapter:
+    """Lets the plain-Python core log (printf-style, like `logging`) into the node's ROS logger."""
+
+    def __init__(self, ros_logger):
+        self._l = ros_logger
+
+    def _fmt(self, msg, args):
+        return msg % args if args else msg
+
+    def debug(self, msg, *args):
+        self._l.debug(self._fmt(msg, args))
+
+    def info(self, msg, *args):
+        self._l.info(self._fmt(msg, args))
+
+    def warning(self, msg, *args):
+        self._l.warning(self._fmt(msg, args), throttle_duration_sec=5.0)
+
+    def error(self, msg, *args):
+        self._l.error(self._fmt(msg, args), throttle_duration_sec=5.0)
+
+
 def _finite(*values) -> bool:
     return all(math.isfinite(v) for v in values)
 
@@ -101,7 +123,7 @@ class BridgeNode(Node):
 
         self.link = FcuLink(fcu_url, system_id=system_id, component_id=component_id, target_system_id=tgt_sys,
                             target_component_id=tgt_comp, conn_timeout=conn_timeout, heartbeat_rate=hb_rate,
-                            command_ack_timeout=ack_timeout)
+                            command_ack_timeout=ack_timeout, logger=_RosLogAdapter(self.get_logger()))
         self.link.on_state.append(self.publish_state)
         self.link.on_extended_state.append(self.publish_extended_state)
         self.link.on_local_position.append(self.publish_local_position)

@@ -39,7 +39,7 @@ class UavNavEnv(gym.Env):
 
     def __init__(self, world: str = "corridor", layout: int | None = None, seed: int | None = None,
                  lidar_noise_std: float | None = None, obstacle_speed_scale: float = 1.0,
-                 num_dynamic_obstacles: int = 7, max_episode_steps: int = 600, delta_lidar: bool = True,
+                 num_dynamic_obstacles: int | None = None, max_episode_steps: int = 600, delta_lidar: bool = True,
                  action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
                  reward: dict[str, float] | None = None, render_mode: str | None = None):
         if action_layout not in ACTION_LAYOUTS:

@@ -40,7 +40,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from .px4_commander import (
     FORCE_ARM_DISARM_MAGIC, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED,
-    MAV_RESULT_UNSUPPORTED, NavMode, Px4Commander, RateLimitedLog, Setpoint,
+    MAV_RESULT_FAILED, MAV_RESULT_UNSUPPORTED, NavMode, Px4Commander, RateLimitedLog, Setpoint,
 )
 from .setpoints import VehicleState
 
@@ -89,6 +89,14 @@ _MAV_FRAME_BODY_FRD = 12
 def _ned(v) -> np.ndarray:
     """ENU <-> NED for a world vector (the map is its own inverse)."""
     return np.array([v[1], v[0], -v[2]], dtype=float)
+
+
+def _int(x, default: int = 0) -> int:
+    """float command parameter -> int; NaN / inf (MAVLink's "unset") -> default."""
+    try:
+        return int(round(float(x)))
+    except (ValueError, OverflowError):
+        return default
 
 
 def _wrap(a: float) -> float:
@@ -319,7 +327,11 @@ class MavlinkEndpoint:
                 self.gcs_heartbeats[(msg.get_srcSystem(), msg.get_srcComponent())] = now
         elif mtype in ("COMMAND_LONG", "COMMAND_INT"):
             if self._for_us(msg):
-                self._handle_command(msg, mtype, now)
+                try:
+                    self._handle_command(msg, mtype, now)
+                except Exception as exc:  # still answer: every COMMAND_LONG gets its COMMAND_ACK
+                    self._rlog(logging.ERROR, "cmd_err", "command %s failed: %s", msg.command, exc)
+                    self._ack(msg, int(msg.command), MAV_RESULT_FAILED)
         elif mtype == "SET_MODE":
             if self._for_us(msg, comp_field=None):
                 self._handle_set_mode_msg(msg, now)
@@ -363,10 +375,10 @@ class MavlinkEndpoint:
             if p[0] not in (0.0, 1.0):
                 result = MAV_RESULT_DENIED
             else:
-                result = c.handle_arm(p[0] == 1.0, now, force=int(round(p[1])) == FORCE_ARM_DISARM_MAGIC)
+                result = c.handle_arm(p[0] == 1.0, now, force=_int(p[1]) == FORCE_ARM_DISARM_MAGIC)
         elif cmd == mavlink2.MAV_CMD_DO_SET_MODE:
-            if int(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                mode = NavMode.from_main_sub(int(p[1]), int(p[2]))
+            if _int(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                mode = NavMode.from_main_sub(_int(p[1]), _int(p[2]))
                 result = MAV_RESULT_DENIED if mode is None else c.handle_set_mode(mode, now)
             else:
                 result = MAV_RESULT_DENIED
@@ -379,7 +391,7 @@ class MavlinkEndpoint:
         elif cmd == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             result = c.handle_set_mode(NavMode.AUTO_RTL, now)
         elif cmd == mavlink2.MAV_CMD_REQUEST_MESSAGE:
-            name = self._msg_name(int(p[0]))
+            name = self._msg_name(_int(p[0], -1))
             if name in self._stream_senders:
                 result, send_after = MAV_RESULT_ACCEPTED, name
             else:
@@ -387,16 +399,19 @@ class MavlinkEndpoint:
         elif cmd == mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             result, send_after = MAV_RESULT_ACCEPTED, "AUTOPILOT_VERSION"
         elif cmd == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL:
-            name = self._msg_name(int(p[0]))
+            name = self._msg_name(_int(p[0], -1))
             if name in self._stream_senders and name != "AUTOPILOT_VERSION":
                 us = float(p[1])
-                if us < 0:
+                if not math.isfinite(us):
+                    result = MAV_RESULT_DENIED
+                elif us < 0:
                     self.set_message_rate(name, None)
                 elif us == 0:
                     self.set_message_rate(name, self._default_rates.get(name))
                 else:
                     self.set_message_rate(name, 1e6 / us)
-                result = MAV_RESULT_ACCEPTED
+                if math.isfinite(us):
+                    result = MAV_RESULT_ACCEPTED
             else:
                 result = MAV_RESULT_UNSUPPORTED
         else:

@@ -68,7 +68,8 @@ class SimNode(Node):
         cfg = RunnerConfig(
             sim=SimConfig(
                 world=WorldConfig(world=world, layout=None if layout < 0 else int(layout),
-                                  num_dynamic_obstacles=int(P("num_dynamic_obstacles", 7).value),
+                                  num_dynamic_obstacles=None if P("num_dynamic_obstacles", -1).value < 0
+                                  else int(self.get_parameter("num_dynamic_obstacles").value),
                                   obstacle_speed_scale=float(P("obstacle_speed_scale", 1.0).value)),
                 lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise < 0 else float(noise)),
                 caster=P("caster", "analytic").value),

@@ -18,6 +18,7 @@ import numpy as np
 
 WORLDS = ("corridor", "tunnel")
 NUM_CORRIDOR_LAYOUTS = 6
+DEFAULT_MOVERS = {"corridor": 7, "tunnel": 5}
 FLIGHT_ALTITUDE = 1.5
 """Nominal altitude of start, goal and the LiDAR plane (m)."""
 
@@ -112,8 +113,9 @@ class WorldConfig:
     """'corridor' (training, paper section 2) or 'tunnel' (unseen generalisation test, paper 3.7)."""
     layout: int | None = None
     """Corridor static layout 0-5; None draws one per episode. The tunnel has a single layout (0)."""
-    num_dynamic_obstacles: int = 7
-    """Movers per episode (the authors' world has 7: 5 walking people, 2 balls)."""
+    num_dynamic_obstacles: int | None = None
+    """Movers per episode; None: 7 in the corridor (the authors' world: 5 walking people, 2 balls), 5 in the
+    narrower tunnel."""
     obstacle_speed_scale: float = 1.0
     """Multiplies every mover's speed (drawn in 0.3-1.0 m/s)."""
     mover_clearance: float = 0.4
@@ -128,7 +130,8 @@ class WorldConfig:
             n = NUM_CORRIDOR_LAYOUTS if self.world == "corridor" else 1
             if not (isinstance(self.layout, (int, np.integer)) and 0 <= int(self.layout) < n):
                 raise ValueError(f"unknown layout {self.layout!r} for world {self.world!r}; expected 0..{n - 1} or None")
-        if not (isinstance(self.num_dynamic_obstacles, (int, np.integer)) and 0 <= self.num_dynamic_obstacles <= 20):
+        if self.num_dynamic_obstacles is not None and not (
+                isinstance(self.num_dynamic_obstacles, (int, np.integer)) and 0 <= self.num_dynamic_obstacles <= 20):
             raise ValueError(f"num_dynamic_obstacles must be an integer in 0..20, got {self.num_dynamic_obstacles!r}")
         if not (math.isfinite(self.obstacle_speed_scale) and 0.0 <= self.obstacle_speed_scale <= 5.0):
             raise ValueError(f"obstacle_speed_scale must be in [0, 5], got {self.obstacle_speed_scale!r}")
@@ -145,7 +148,7 @@ def shape_footprint_radius(shape: Shape) -> float:
 
 
 def _wall(x0: float, y0: float, x1: float, y1: float, thickness: float = 0.2, height: float = 6.5) -> Box:
-    """A wall box whose inner face runs along the segment (x0, y0)-(x1, y1) on its left... centred on it."""
+    """A wall box centred on the segment (x0, y0)-(x1, y1)."""
     length = math.hypot(x1 - x0, y1 - y0)
     return Box(((x0 + x1) / 2, (y0 + y1) / 2, height / 2), (length / 2, thickness / 2, height / 2),
                math.atan2(y1 - y0, x1 - x0))
@@ -181,10 +184,10 @@ def corridor_static(layout: int) -> tuple[Shape, ...]:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# the tunnel: a chicane, narrower (3.6 m) than the corridor, with pillars
+# the tunnel: a chicane, narrower (4 m) than the corridor, with pillars
 
-TUNNEL_HALF_WIDTH = 1.8
-TUNNEL_CENTRELINE = ((0.0, 0.0), (6.0, 0.0), (10.0, 0.9), (14.0, 0.9), (18.0, -0.9), (22.0, -0.9),
+TUNNEL_HALF_WIDTH = 2.0
+TUNNEL_CENTRELINE = ((0.0, 0.0), (6.0, 0.0), (10.0, 0.8), (14.0, 0.8), (18.0, -0.8), (22.0, -0.8),
                      (25.0, 0.0), (30.0, 0.0))
 
 
@@ -193,20 +196,33 @@ def tunnel_centre_y(x: float) -> float:
     return float(np.interp(x, xs, ys))
 
 
+def _offset_polyline(points, offset: float) -> list[tuple[float, float]]:
+    """The polyline shifted sideways by ``offset`` (left positive) with mitred joints, so walls close."""
+    pts = np.asarray(points, dtype=np.float64)
+    seg = np.diff(pts, axis=0)
+    normals = np.stack([-seg[:, 1], seg[:, 0]], axis=1) / np.linalg.norm(seg, axis=1, keepdims=True)
+    out = [pts[0] + offset * normals[0]]
+    for i in range(1, len(pts) - 1):
+        n = normals[i - 1] + normals[i]
+        n /= np.linalg.norm(n)
+        out.append(pts[i] + offset / float(n @ normals[i]) * n)
+    out.append(pts[-1] + offset * normals[-1])
+    return [tuple(p) for p in out]
+
+
 def tunnel_static() -> tuple[Shape, ...]:
     shapes: list[Shape] = []
-    pts = TUNNEL_CENTRELINE
-    for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
-        # extend each wall segment a little so the chicane's joints leave no gap for rays
-        ang = math.atan2(y1 - y0, x1 - x0)
-        ex, ey = 0.15 * math.cos(ang), 0.15 * math.sin(ang)
-        for side in (+1.0, -1.0):
-            nx, ny = -math.sin(ang) * side, math.cos(ang) * side
-            off = TUNNEL_HALF_WIDTH + 0.1
-            shapes.append(_wall(x0 - ex + nx * off, y0 - ey + ny * off, x1 + ex + nx * off, y1 + ey + ny * off))
-    shapes.append(Box((-0.1, 0.0, 3.25), (0.1, 2.5, 3.25)))
-    shapes.append(Box((30.1, 0.0, 3.25), (0.1, 2.5, 3.25)))
-    for x, dy in ((7.5, -0.9), (15.0, 0.8), (21.0, 0.7)):
+    t = 0.2
+    for side in (+1.0, -1.0):
+        wall = _offset_polyline(TUNNEL_CENTRELINE, side * (TUNNEL_HALF_WIDTH + t / 2))
+        for (x0, y0), (x1, y1) in zip(wall[:-1], wall[1:]):
+            # lengthen each piece by half the thickness at both ends: the mitred joints then overlap
+            ang = math.atan2(y1 - y0, x1 - x0)
+            ex, ey = t / 2 * math.cos(ang), t / 2 * math.sin(ang)
+            shapes.append(_wall(x0 - ex, y0 - ey, x1 + ex, y1 + ey, thickness=t))
+    shapes.append(Box((-0.1, 0.0, 3.25), (0.1, 2.6, 3.25)))
+    shapes.append(Box((30.1, 0.0, 3.25), (0.1, 2.6, 3.25)))
+    for x, dy in ((7.5, -1.0), (15.0, 0.9), (21.0, 0.9)):
         shapes.append(Cylinder((x, tunnel_centre_y(x) + dy, 1.5), 0.25, 3.0))
     return tuple(shapes)
 
@@ -245,7 +261,10 @@ def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldC
     """
     movers: list[Mover] = []
     kinds = ["human"] * 5 + ["ball"] * 2 + ["cylinder"] * 13
-    for i in range(cfg.num_dynamic_obstacles):
+    count = cfg.num_dynamic_obstacles
+    if count is None:
+        count = DEFAULT_MOVERS[cfg.world]
+    for i in range(count):
         kind = kinds[i]
         radius = {"human": 0.25, "ball": 0.3, "cylinder": 0.3}[kind]
         for _ in range(200):
@@ -285,7 +304,7 @@ def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
         static = tunnel_static()
         movers = draw_movers(rng, static, cfg, lambda x: (tunnel_centre_y(x) - TUNNEL_HALF_WIDTH,
                                                            tunnel_centre_y(x) + TUNNEL_HALF_WIDTH))
-        lat = min(cfg.start_lateral_range, 1.0)
+        lat = min(cfg.start_lateral_range, 1.2)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
         goal_scale = (CORRIDOR_LENGTH, 2 * TUNNEL_HALF_WIDTH, 3.0)
     return WorldSpec(cfg.world, layout, static, movers, (1.5, sy, FLIGHT_ALTITUDE), (28.5, gy, FLIGHT_ALTITUDE),

@@ -1,0 +1,82 @@
+# GENERATED from uav_bringup/profiles.py by `python -m uav_bringup.profiles --write-launch`: do not edit.
+"""ros2 launch uav_bringup replay.launch.py [ARG:=VALUE ...]
+
+Profile `replay`: replay a recorded bag (scan, odometry) into delta + policy, no sim.
+The same node set as `./deltanav up replay` (both come from uav_bringup.profiles).
+
+Arguments (default):
+  bag:=''                 the bag to play (rosbag2 directory or file)
+  namespace:=''           the vehicle's namespace ('' = root; e.g. uav1)
+  policy:=gru_delta       policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
+  use_sim_time:=false     delta and policy follow the /clock of the replay
+  replay_args:=''         extra arguments for uav_bringup replay (one string, shell-split)
+  record:=false           also start the recorder (uav_bringup record)
+  record_output:=''       recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
+  respawn:=false     restart nodes that exit (false: a node exiting ends the launch, like `up --restart never`)
+  overrides:=''      parameter overrides 'NODE.param=value ...' (like `up --set`)
+
+Nodes with the defaults:
+  /replay: uav_bringup replay BAG
+  /delta: lidar_delta delta_node
+  /policy: ppo_gru_agent policy_node
+      parameters: policy='gru_delta'
+"""
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PROFILE = 'replay'
+
+# (name, default, description, choices): the options of profile 'replay'
+ARGUMENTS = [
+    ('bag', '', 'the bag to play (rosbag2 directory or file)', None),
+    ('namespace', '', "the vehicle's namespace ('' = root; e.g. uav1)", None),
+    ('policy', 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path', None),
+    ('use_sim_time', 'false', 'delta and policy follow the /clock of the replay', None),
+    ('replay_args', '', 'extra arguments for uav_bringup replay (one string, shell-split)', None),
+    ('record', 'false', 'also start the recorder (uav_bringup record)', None),
+    ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),
+]
+
+
+def _true(text):
+    return str(text).strip().lower() in ('1', 'true', 'yes', 'on')
+
+
+def _nodes(context, *args, **kwargs):
+    from uav_bringup import profiles  # the one description of the node sets
+
+    values = {a[0]: LaunchConfiguration(a[0]).perform(context) for a in ARGUMENTS}
+    overrides = LaunchConfiguration('overrides').perform(context)
+    respawn = _true(LaunchConfiguration('respawn').perform(context))
+    actions = []
+    for spec in profiles.build_from_launch(PROFILE, values, overrides).nodes:
+        extra = {'respawn': True, 'respawn_delay': 2.0} if respawn else {'on_exit': Shutdown()}
+        if spec.ends_run and respawn:
+            extra = {'on_exit': Shutdown()}
+        actions.append(Node(
+            package=spec.package,
+            executable=spec.executable,
+            name=spec.name,
+            namespace=spec.namespace or None,
+            parameters=[dict(spec.parameters)],
+            remappings=list(spec.remappings),
+            arguments=list(spec.arguments),
+            output='screen',
+            **extra,
+        ))
+    return actions
+
+
+def generate_launch_description():
+    declared = [
+        DeclareLaunchArgument(n, default_value=d, description=h, **({'choices': list(c)} if c else {}))
+        for n, d, h, c in ARGUMENTS
+    ]
+    declared += [
+        DeclareLaunchArgument('respawn', default_value='false', description='restart nodes that exit',
+                              choices=['true', 'false']),
+        DeclareLaunchArgument('overrides', default_value='', description="parameter overrides 'NODE.param=value ...'"),
+    ]
+    return LaunchDescription(declared + [OpaqueFunction(function=_nodes)])
