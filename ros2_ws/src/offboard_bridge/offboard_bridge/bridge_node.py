@@ -66,10 +66,10 @@ class _RosLogAdapter:
         self._l.info(self._fmt(msg, args))
 
     def warning(self, msg, *args):
-        self._l.warning(self._fmt(msg, args), throttle_duration_sec=5.0)
+        self._l.warning(self._fmt(msg, args))
 
     def error(self, msg, *args):
-        self._l.error(self._fmt(msg, args), throttle_duration_sec=5.0)
+        self._l.error(self._fmt(msg, args))
 
 
 def _finite(*values) -> bool:

@@ -142,6 +142,25 @@ class RecorderNode(Node):
         sys.stderr.flush()
 
 
+def split_ros_args(argv):
+    """(our arguments, rclpy.init arguments): the ``--ros-args ... [--]`` sections go to rclpy only.
+
+    Unlike rclpy's remove_ros_args this leaves ``FROM:=TO`` words outside --ros-args to us."""
+    ours, ros, inside = [], [argv[0]] if argv else [], False
+    for word in argv[1:]:
+        if word == '--ros-args':
+            inside = True
+            ros.append(word)
+        elif inside and word == '--':
+            inside = False
+            ros.append(word)
+        elif inside:
+            ros.append(word)
+        else:
+            ours.append(word)
+    return ours, ros
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='record', description='Record ROS 2 topics into a rosbag2 bag (version 9).')
     ap.add_argument('topics', nargs='*', help='topics to record (relative names resolve in the node namespace)')
@@ -166,10 +185,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else ['record', *args])
-    opts = build_parser().parse_args(remove_ros_args(argv)[1:])
+    ours, ros_argv = split_ros_args(argv)
+    opts = build_parser().parse_args(ours)
     if opts.reindex:
         bag_io.reindex(opts.reindex)
         return 0
@@ -181,7 +200,7 @@ def main(args=None) -> int:
                               compression=opts.compression_format,
                               custom_data={'recorded_with': 'uav_bringup record'})
     sys.stderr.write(f'[record] recording to {os.path.abspath(out)} ({opts.storage}); Ctrl-C to stop\n')
-    rclpy.init(args=argv)
+    rclpy.init(args=ros_argv)
     node = None
     try:
         node = RecorderNode(writer, opts.topics, all_topics=opts.all, exclude=opts.exclude,

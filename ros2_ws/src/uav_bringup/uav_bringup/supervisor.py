@@ -167,13 +167,17 @@ class Supervisor:
     :param restart: ``never`` | ``on-failure`` | ``always``.
     :param log_dir: one ``<ns>.<node>.log`` per node plus ``supervisor.log`` and ``nodes.json``
         (default ``runs/<profile>-<time>/logs``).
-    :param echo: copy node output, prefixed ``[node]``, and supervisor messages to ``console``.
+    :param echo: copy supervisor messages to ``console``; ``echo_nodes`` (default: ``echo``): also the
+        nodes' output, each line prefixed ``[node]``.
     :param prefixes: where to look executables up (default: AMENT_PREFIX_PATH, then ros2_ws/install).
+
+    Every node gets SIGTERM if the thread that started it dies (PR_SET_PDEATHSIG, so a killed supervisor
+    leaves no orphans): call :meth:`start` from a thread that outlives the run (normally the main one).
     """
 
     def __init__(self, profile: str | Profile | list[NodeSpec], *, options: dict | None = None,
                  overrides: list[str] | None = None, restart: str = 'never', max_restarts: int = 5,
-                 log_dir: str | None = None, echo: bool = True, console: IO[str] | None = None,
+                 log_dir: str | None = None, echo: bool = True, echo_nodes: bool | None = None, console: IO[str] | None = None,
                  prefixes: Iterable[str] | None = None, env: dict | None = None, cwd: str | None = None,
                  backoff: tuple[float, float] = (0.5, 10.0), sigint_timeout: float = 5.0,
                  sigterm_timeout: float = 3.0, poll_interval: float = 0.05):
@@ -190,6 +194,7 @@ class Supervisor:
         self.max_restarts = int(max_restarts)
         self.log_dir = os.path.abspath(log_dir or os.path.join('runs', default_run_name(profile.name), 'logs'))
         self.echo = echo
+        self.echo_nodes = echo if echo_nodes is None else echo_nodes
         self.console = console if console is not None else sys.stderr
         self.env = dict(os.environ if env is None else env)
         self.env.setdefault('PYTHONUNBUFFERED', '1')       # line-by-line logs from Python nodes
@@ -227,8 +232,9 @@ class Supervisor:
 
     # ------------------------------------------------------------------------------------ start
 
-    def resolve(self) -> list[Child]:
-        """The command line and log file of every node (raises ExecutableNotFound listing all misses)."""
+    def resolve(self, strict: bool = True) -> list[Child]:
+        """The command line and log file of every node (``strict``: raise ExecutableNotFound listing all
+        the executables not found)."""
         children, missing = [], []
         for spec in self.profile.nodes:
             try:
@@ -238,7 +244,7 @@ class Supervisor:
                 exe = os.path.join('<missing>', spec.package, spec.executable)
             log = os.path.join(self.log_dir, spec.label.replace('/', '.') + '.log')
             children.append(Child(spec, [exe] + spec.arguments + spec.ros_args(), log))
-        if missing:
+        if missing and strict:
             raise ExecutableNotFound('cannot start profile {}:\n{}'.format(self.profile.name, '\n'.join(missing)))
         return children
 
@@ -289,7 +295,7 @@ class Supervisor:
                 log.write(raw)
                 text = raw.decode('utf-8', 'replace').rstrip('\n')
                 child.tail.append(text)
-                if self.echo:
+                if self.echo_nodes:
                     with self._out_lock:
                         self.console.write(prefix + text + '\n')
                         self.console.flush()
@@ -328,6 +334,8 @@ class Supervisor:
                 self._shutdown(*fatal)
                 return
             time.sleep(self.poll_interval)
+        # Nodes restarted from this thread die with it (PR_SET_PDEATHSIG is per thread): outlive them.
+        self._done.wait()
 
     def _on_exit(self, child: Child, code: int):
         """A node exited on its own: report it, then restart it or say how the run ends."""
@@ -507,10 +515,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         profile = build(name, options, args.overrides)
         sup = Supervisor(profile, restart=args.restart, max_restarts=args.max_restarts, log_dir=log_dir,
-                         echo=not args.quiet or True)
-        sup.echo_nodes = not args.quiet
+                         echo=True, echo_nodes=not args.quiet)
         if args.dry_run:
-            for child in sup.resolve_lenient():
+            for child in sup.resolve(strict=False):
                 print(f'{child.label}: {shlex.join(child.command)}')
             return 0
     except (ProfileError, ValueError) as exc:

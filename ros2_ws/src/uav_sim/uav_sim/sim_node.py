@@ -82,6 +82,7 @@ class SimNode(Node):
             mavlink_remote_port=remote_port or None,
         )
         self.runner = SimRunner(cfg, logger=None)
+        self._wall = rclpy.clock.Clock()
         self.frame_id = self.get_parameter("frame_id").value
         self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
         self.odom_pub = self.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)
@@ -129,6 +130,13 @@ class SimNode(Node):
             self._step()
             self._waiting_since = time.monotonic()
 
+    def _stamp(self) -> Time:
+        """Lockstep: the sim time itself. Realtime: the wall clock, so the graph needs no use_sim_time (and
+        /clock carries the same wall time for nodes that do use it)."""
+        if self.clock_mode == "lockstep":
+            return to_time_msg(self.runner.time)
+        return self._wall.now().to_msg()
+
     def _global_step(self) -> int:
         return int(round(self.runner.time / self.runner.sim.dt))
 
@@ -139,7 +147,7 @@ class SimNode(Node):
             return
         res = self.runner.tick()
         ev = EpisodeEvent()
-        ev.header.stamp = to_time_msg(res.time)
+        ev.header.stamp = self._stamp()
         ev.header.frame_id = "map"
         ev.episode, ev.step = res.episode, self._global_step()
         ev.reward = float(res.reward)
@@ -162,7 +170,7 @@ class SimNode(Node):
 
     def _publish_observation(self, ranges: np.ndarray) -> None:
         r = self.runner
-        stamp = to_time_msg(r.time)
+        stamp = self._stamp()
         self.clock_pub.publish(Clock(clock=stamp))
         lc = r.sim.cfg.lidar
         scan = LaserScan()
@@ -189,7 +197,7 @@ class SimNode(Node):
     def _publish_goal(self) -> None:
         """The episode's goal, for the policy's observation (a mission target, in a real deployment)."""
         msg = PoseStamped()
-        msg.header.stamp, msg.header.frame_id = to_time_msg(self.runner.time), "map"
+        msg.header.stamp, msg.header.frame_id = self._stamp(), "map"
         gx, gy, gz = self.runner.sim.spec.goal
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(gx), float(gy), float(gz)
         msg.pose.orientation.w = 1.0
