@@ -5,17 +5,17 @@ Profile `replay`: replay a recorded bag (scan, odometry) into delta + policy, no
 The same node set as `./deltanav up replay` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  bag:=''                 the bag to play (rosbag2 directory or file)
-  namespace:=''           the vehicle's namespace ('' = root; e.g. uav1)
-  policy:=gru_delta       policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
-  use_sim_time:=false     delta and policy follow the /clock of the replay
-  replay_args:=''         extra arguments for uav_bringup replay (one string, shell-split)
-  record:=false           also start the recorder (uav_bringup record)
-  record_output:=''       recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
-  respawn:=false     restart nodes that exit (false: a node exiting ends the launch, like `up --restart never`)
-  overrides:=''      parameter overrides 'NODE.param=value ...' (like `up --set`)
+  bag:=''              the bag to play (rosbag2 directory or file)
+  namespace:=''        the vehicle's namespace ('' = root; e.g. uav1)
+  policy:=gru_delta    policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
+  use_sim_time:=false  delta and policy follow the /clock of the replay
+  replay_args:=''      extra arguments for uav_bringup replay (one string, shell-split)
+  record:=false        also start the recorder (uav_bringup record)
+  record_output:=''    recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
+  respawn:=false       restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  overrides:=''        parameter overrides 'NODE.param=value ...' (like `up --set`)
 
-Nodes with the defaults:
+Nodes with the defaults and bag:=BAG:
   /replay: uav_bringup replay BAG
   /delta: lidar_delta delta_node
   /policy: ppo_gru_agent policy_node

@@ -5,17 +5,17 @@ Profile `train`: N sims in lockstep (namespaces uavK), a bridge (+delta) + polic
 The same node set as `./deltanav up train` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  sims:=2                number of sims started here
-  sim_offset:=0          index of the first sim here (namespaces uav<offset>...; spread over machines)
-  total_sims:=0          sims the trainer listens to, over all machines (0 = sim_offset + sims)
-  trainer:=true          start the trainer here
-  variant:=gru_delta     model variant (delta nodes only for gru_delta) (gru_delta|gru|lstm)
-  world:=corridor        sim world (corridor|tunnel)
-  layout:=0              obstacle layout (0-5)
-  seed:=0                sim seed (train: vehicle k gets seed+k)
-  clock:=lockstep        lockstep (as fast as the chain allows) or realtime (realtime|lockstep)
-  respawn:=false     restart nodes that exit (false: a node exiting ends the launch, like `up --restart never`)
-  overrides:=''      parameter overrides 'NODE.param=value ...' (like `up --set`)
+  sims:=2             number of sims started here
+  sim_offset:=0       index of the first sim here (namespaces uav<offset>...; spread over machines)
+  total_sims:=0       sims the trainer listens to, over all machines (0 = sim_offset + sims)
+  trainer:=true       start the trainer here
+  variant:=gru_delta  model variant (delta nodes only for gru_delta) (gru_delta|gru|lstm)
+  world:=corridor     sim world (corridor|tunnel)
+  layout:=0           obstacle layout (0-5)
+  seed:=0             sim seed (train: vehicle k gets seed+k)
+  clock:=lockstep     lockstep (as fast as the chain allows) or realtime (realtime|lockstep)
+  respawn:=false      restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  overrides:=''       parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults:
   /uav0/sim: uav_sim sim_node

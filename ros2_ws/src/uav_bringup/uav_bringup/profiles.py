@@ -461,7 +461,7 @@ The same node set as `./deltanav up {name}` (both come from uav_bringup.profiles
 Arguments (default):
 {args_doc}
 
-Nodes with the defaults:
+Nodes with the defaults{example}:
 {nodes_doc}
 """
 from launch import LaunchDescription
@@ -550,7 +550,8 @@ def launch_file_text(name: str) -> str:
         nodes_doc = '\n'.join(lines)
     except ProfileError as exc:  # pragma: no cover - every shipped profile builds with its examples
         nodes_doc = f'  (needs arguments: {exc})'
-    return _LAUNCH_TEMPLATE.format(name=name, help=pdef.help, args_doc=args_doc, args_list=args_list,
+    example = ''.join(f' and {k}:={v}' for k, v in _example_options(name).items())
+    return _LAUNCH_TEMPLATE.format(name=name, help=pdef.help, example=example, args_doc=args_doc, args_list=args_list,
                                    nodes_doc=nodes_doc)
 
 

@@ -12,10 +12,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .mavlink_endpoint import MavlinkEndpoint
+from .mavlink_endpoint import DEFAULT_RATES_HZ, MavlinkEndpoint
 from .px4_commander import NavMode, Px4Commander, Px4Params
 from .reward import RewardConfig, RewardFunction
 from .simulator import SimConfig, Simulator
+
+
+TELEMETRY_EVERY_STEP = {"LOCAL_POSITION_NED": 50.0, "ATTITUDE": 50.0}
+"""Faster than the 20 Hz control step, so each step's pose goes out with that step (the delta node and the
+policy then pair a scan with the odometry of the same instant, as the in-process env does)."""
 
 
 @dataclass
@@ -59,7 +64,8 @@ class SimRunner:
         self.commander = Px4Commander(cfg.px4, initial_mode=NavMode.POSCTL, logger=logger)
         self.endpoint = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance,
                                         bind_host=cfg.mavlink_bind_host, local_port=cfg.mavlink_local_port,
-                                        remote_port=cfg.mavlink_remote_port, logger=logger)
+                                        remote_port=cfg.mavlink_remote_port, logger=logger,
+                                        rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP))
         self.reward_fn = RewardFunction(cfg.reward)
         self.rng = np.random.default_rng(cfg.seed)
         self.noise_rng = np.random.default_rng(cfg.seed + 1)

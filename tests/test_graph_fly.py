@@ -1,0 +1,57 @@
+"""End to end: sim_node, the MAVROS-like bridge, delta_node and policy_node as separate processes, talking over
+DDS and over real MAVLink on loopback, fly the vehicle in OFFBOARD towards the goal."""
+
+import time
+
+import pytest
+
+from graph_helpers import Graph, spin_until
+
+pytestmark = pytest.mark.slow
+
+
+def test_fly_graph_offboard_handshake_and_progress(tmp_path):
+    import rclpy
+    from mavros_msgs.msg import State
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+    from sensor_msgs.msg import LaserScan
+    from uav_interfaces.msg import AgentStep, EpisodeEvent, ScanDelta
+
+    with Graph(tmp_path) as g:
+        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "seed:=7", "-p", "layout:=2")
+        g.start("bridge", "offboard_bridge", "bridge_node")
+        g.start("delta", "lidar_delta", "delta_node")
+        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", "policy:=baseline")
+        rclpy.init()
+        node = Node("probe")
+        seen = {"scan": [], "delta": [], "events": [], "steps": [], "state": []}
+        node.create_subscription(LaserScan, "scan", lambda m: seen["scan"].append(time.monotonic()), qos_profile_sensor_data)
+        node.create_subscription(ScanDelta, "scan_delta", lambda m: seen["delta"].append(m), qos_profile_sensor_data)
+        node.create_subscription(EpisodeEvent, "sim/episode", lambda m: seen["events"].append(m), 100)
+        node.create_subscription(AgentStep, "agent/step", lambda m: seen["steps"].append(m), 100)
+        node.create_subscription(State, "mavros/state", lambda m: seen["state"].append(m),
+                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        try:
+            ok = spin_until(node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD" and seen["state"][-1].armed, 60)
+            assert ok, "no OFFBOARD+armed state:\n" + g.log("policy")[-2000:] + g.log("bridge")[-2000:]
+            d0 = seen["events"][-1].distance_to_goal
+            seen["scan"].clear()
+            spin_until(node, lambda: False, 8.0)
+            assert seen["events"][-1].distance_to_goal < d0 - 3.0, "the vehicle did not fly towards the goal"
+            rate = (len(seen["scan"]) - 1) / (seen["scan"][-1] - seen["scan"][0])
+            assert 17.0 < rate < 23.0  # 20 Hz of wall time, on a loaded 2-core machine
+            assert seen["delta"] and len(seen["delta"][-1].delta) == 360
+            assert any(s.active for s in seen["steps"])
+            topics = dict(node.get_topic_names_and_types())
+            for name, typ in {"/scan": "sensor_msgs/msg/LaserScan", "/scan_delta": "uav_interfaces/msg/ScanDelta",
+                              "/mavros/state": "mavros_msgs/msg/State",
+                              "/mavros/setpoint_velocity/cmd_vel": "geometry_msgs/msg/TwistStamped",
+                              "/mavros/local_position/odom": "nav_msgs/msg/Odometry",
+                              "/sim/ground_truth/odom": "nav_msgs/msg/Odometry", "/clock": "rosgraph_msgs/msg/Clock",
+                              "/sim/episode": "uav_interfaces/msg/EpisodeEvent",
+                              "/agent/step": "uav_interfaces/msg/AgentStep"}.items():
+                assert typ in topics.get(name, []), f"{name}: {topics.get(name)}"
+        finally:
+            node.destroy_node()
+            rclpy.shutdown()
