@@ -93,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="env kwarg (repeatable), value parsed with ast.literal_eval")
     add_dataclass_args(p, PPOConfig, aliases={"num_workers": ["--workers"]})
+    add_dataclass_args(p, ModelConfig, skip={"obs_dim", "action_dim", "rnn_type", "mlp_hidden"})
     return p
 
 
@@ -178,7 +179,10 @@ def main(argv: list[str] | None = None) -> int:
 
     # ---- learner
     env_fns = [functools.partial(make_env, tcfg.env_id, env_kwargs) for _ in range(ppo_cfg.num_envs)]
-    agent = RecurrentPPO(ppo_cfg, ModelConfig(rnn_type=rnn_type), env_fns, seed=tcfg.seed)
+    model_given = given_fields(args, ModelConfig)
+    if resume_meta is not None:
+        model_given = {**{k: v for k, v in resume_meta.get("model_overrides", {}).items()}, **model_given}
+    agent = RecurrentPPO(ppo_cfg, ModelConfig(rnn_type=rnn_type, **model_given), env_fns, seed=tcfg.seed)
     wall_before = 0.0
     best_score: tuple[float, float] = (-math.inf, -math.inf)
     next_eval = tcfg.eval_every
@@ -218,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     def meta(kind: str) -> dict[str, Any]:
         return {
             "kind": kind, "variant": tcfg.variant, "name": tcfg.variant, "rnn_type": rnn_type,
-            "env_id": tcfg.env_id, "env_kwargs": env_kwargs, "cli_env_kwargs": env_args,
+            "env_id": tcfg.env_id, "env_kwargs": env_kwargs, "cli_env_kwargs": env_args, "model_overrides": model_given,
             "policy_env_kwargs": policy_env_kwargs,
             "observation_layout": agent.envs.observation_layout, "obs_dim": agent.model_cfg.obs_dim,
             "action_layout": env_kwargs.get("action_layout", "px4_4" if deltanav else None),

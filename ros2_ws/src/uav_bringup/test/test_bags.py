@@ -104,7 +104,7 @@ def record_bag(procs, domain, out: Path, *extra, seconds=RECORD_S, stop='int'):
         rec.kill()
         rec.wait(10)
         return log
-    rec.send_signal(signal.SIGINT)
+    rec.send_signal(signal.SIGTERM if stop == 'term' else signal.SIGINT)
     assert rec.wait(30) == 0, log.read_text()
     return log
 
@@ -132,9 +132,13 @@ def read_rosbags(bag: Path):
 
 
 def read_mcap_ros2(path: Path):
-    from mcap_ros2.reader import read_ros2_messages
+    """[(topic, log_time, msg)] decoded by mcap_ros2 from the schemas in the file, in log-time order."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
-    return [(m.channel.topic, m.log_time_ns, m.ros_msg) for m in read_ros2_messages(str(path))]
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [(ch.topic, msg.log_time, ros) for _, ch, msg, ros in reader.iter_decoded_messages(log_time_order=True)]
 
 
 def check_scans(msgs, *, exact_rate=True):
@@ -170,7 +174,8 @@ def mcap_bag(tmp_path_factory):
     ps = Procs()
     out = tmp_path_factory.mktemp('bags') / 'scan_bag'
     try:
-        record_bag(ps, 161, out)
+        log = record_bag(ps, 161, out)
+        assert 'differs' not in log.read_text(), 'type hash of the .msg registry differs from rosidl\'s'
     finally:
         ps.stop_all()
     return out
@@ -244,7 +249,7 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
 @pytest.mark.slow
 def test_record_sqlite3(procs, tmp_path):
     out = tmp_path / 'sq_bag'
-    record_bag(procs, 163, out, '--storage', 'sqlite3')
+    record_bag(procs, 163, out, '--storage', 'sqlite3', stop='term')  # SIGTERM closes cleanly too
     m = meta(out)
     assert m['storage_identifier'] == 'sqlite3' and m['relative_file_paths'] == ['sq_bag_0.db3']
     msgs = read_rosbags(out)

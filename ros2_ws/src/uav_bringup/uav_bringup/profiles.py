@@ -149,7 +149,10 @@ def format_param_value(value: Any) -> str:
             return '.nan'
         if value in (float('inf'), float('-inf')):
             return '.inf' if value > 0 else '-.inf'
-        return repr(value)
+        text = repr(value)
+        if 'e' in text and '.' not in text:  # YAML 1.1 floats need the dot: 1e-09 -> 1.0e-09
+            text = text.replace('e', '.0e')
+        return text
     if isinstance(value, str):
         if value and not (set(value) & _YAML_SPECIAL) and parse_value(value) == value:
             return value

@@ -17,6 +17,7 @@ import argparse
 import importlib
 import os
 import re
+import signal
 import sys
 import time
 
@@ -184,7 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(args=None) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     argv = list(sys.argv if args is None else ['record', *args])
     ours, ros_argv = split_ros_args(argv)
@@ -200,18 +202,24 @@ def main(args=None) -> int:
                               compression=opts.compression_format,
                               custom_data={'recorded_with': 'uav_bringup record'})
     sys.stderr.write(f'[record] recording to {os.path.abspath(out)} ({opts.storage}); Ctrl-C to stop\n')
-    rclpy.init(args=ros_argv)
+    # Our own SIGINT/SIGTERM handler only sets a flag: rclpy's default one raises KeyboardInterrupt
+    # wherever the main thread is, possibly inside a half-written mcap chunk.
+    stop = {'sig': None}
+
+    def on_signal(signum, _frame):
+        stop['sig'] = signum
+
+    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = RecorderNode(writer, opts.topics, all_topics=opts.all, exclude=opts.exclude,
-                                           include_hidden=opts.include_hidden_topics,
-                                           progress_interval=opts.progress_interval, node_name=opts.node_name)
+                            include_hidden=opts.include_hidden_topics,
+                            progress_interval=opts.progress_interval, node_name=opts.node_name)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        try:
-            executor.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+        while stop['sig'] is None and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     finally:
         writer.close()
         if node is not None:
@@ -221,6 +229,8 @@ def main(args=None) -> int:
                 pass
         if rclpy.ok():
             rclpy.shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)
         sys.stderr.write(f'\n[record] closed {out}: {writer.message_count} msgs in {len(writer.files)} file(s), '
                          f'{writer.duration_ns / 1e9:.2f} s\n')
     return 0

@@ -14,11 +14,13 @@ repaired first (see :func:`uav_bringup.bag_io.reindex`). Exits 0 at the end of t
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 
 import rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from uav_bringup import bag_io
@@ -63,6 +65,7 @@ class ReplayNode(Node):
     def __init__(self, reader: bag_io.BagReader, topics, remaps: dict[str, str], clock_hz: float | None,
                  node_name: str = 'deltanav_replay'):
         super().__init__(node_name)
+        self.stopped = False  # set by SIGINT/SIGTERM
         self.reader = reader
         self.pubs = {}
         for name, t in reader.topics.items():
@@ -94,7 +97,7 @@ class ReplayNode(Node):
 
     def wait_for_subscribers(self, timeout: float) -> None:
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.stopped:
             if all(p.get_subscription_count() > 0 for p in self.pubs.values()):
                 return
             time.sleep(0.05)
@@ -112,6 +115,8 @@ class ReplayNode(Node):
             return t_bag0 + int((time.monotonic() - wall0) * rate * 1e9)
 
         for topic, _msgtype, data, ts in rd.messages(topics=list(self.pubs), start=t_bag0):
+            if self.stopped:
+                break
             target = wall0 + (ts - t_bag0) / 1e9 / rate
             while True:
                 now = time.monotonic()
@@ -120,10 +125,12 @@ class ReplayNode(Node):
                     next_clock += self.clock_period
                     if next_clock < now:
                         next_clock = now + self.clock_period
-                if now >= target:
+                if now >= target or self.stopped:
                     break
                 wake = target if self.clock_pub is None else min(target, next_clock)
                 time.sleep(max(0.0, min(wake - now, 0.1)))
+            if self.stopped:
+                break
             if self.clock_pub is not None:
                 self.publish_clock(ts)
             self.pubs[topic].publish(data)
@@ -166,11 +173,21 @@ def main(args=None) -> int:
         unknown = [t for t in topics if t not in reader.topics]
         if unknown:
             sys.stderr.write(f'[replay] warning: not in the bag: {unknown}\n')
-    rclpy.init(args=ros_argv)
+    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
+
+    early_stop = []
+
+    def on_signal(signum, _frame):
+        early_stop.append(signum)
+        if node is not None:
+            node.stopped = True
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = ReplayNode(reader, topics, remaps, opts.clock, node_name=opts.node_name)
+        node.stopped = bool(early_stop)
         dur = (reader.end_time - reader.start_time) / 1e9 if reader.message_count else 0.0
         sys.stderr.write(f'[replay] {opts.bag}: {reader.message_count} msgs, {dur:.2f} s, rate {opts.rate}\n')
         time.sleep(max(0.0, opts.delay))
@@ -179,18 +196,18 @@ def main(args=None) -> int:
         total = 0
         while True:
             total += node.play_once(opts.rate, opts.start_offset, topics)
-            if not opts.loop or not rclpy.ok():
+            if not opts.loop or node.stopped or not rclpy.ok():
                 break
         time.sleep(0.3)  # let the middleware deliver the last messages before the publishers go
         sys.stderr.write(f'[replay] done: published {total} msgs\n')
-    except KeyboardInterrupt:
-        pass
     finally:
         reader.close()
         if node is not None:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)
     return code
 
 

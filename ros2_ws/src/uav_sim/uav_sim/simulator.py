@@ -35,8 +35,9 @@ class SimConfig:
     """pybullet sub-steps per second; 6 per control step at the defaults."""
     caster: str = "analytic"
     """'analytic' (fast, held to pybullet by a test) or 'pybullet' (rayTestBatch, the reference)."""
-    collision_release_steps: int = 2
-    """Contact-free steps needed before a new contact counts as a new collision onset."""
+    collision_release_steps: int = 20
+    """Contact-free steps (1 s) needed before a new contact counts as a new collision onset: a vehicle that
+    scrapes along a wall or bounces off an obstacle has one collision, not one per bounce."""
 
     def validate(self) -> None:
         self.world.validate()

@@ -1,0 +1,112 @@
+"""The one description of the node sets (uav_bringup.profiles)."""
+
+import pytest
+import yaml
+
+from uav_bringup import profiles
+from uav_bringup.profiles import ProfileError, build, format_param_value
+
+
+def test_fly_is_sim_bridge_delta_policy_with_matching_mavlink_ports():
+    prof = build('fly')
+    assert [(n.package, n.executable, n.label) for n in prof.nodes] == [
+        ('uav_sim', 'sim_node', 'sim'), ('offboard_bridge', 'bridge_node', 'bridge'),
+        ('lidar_delta', 'delta_node', 'delta'), ('ppo_gru_agent', 'policy_node', 'policy')]
+    sim, bridge = prof.node('sim'), prof.node('bridge')
+    assert sim.parameters['clock_mode'] == 'realtime' and not bridge.parameters['use_sim_time']
+    # PX4 SITL instance 0 offboard pair: sim binds 14580 and talks to 14540, where the bridge listens
+    assert (sim.parameters['mavlink_local_port'], sim.parameters['mavlink_remote_port']) == (14580, 14540)
+    assert bridge.parameters['fcu_url'] == 'udp://:14540@127.0.0.1:14580'
+    assert prof.node('policy').parameters['policy'] == 'gru_delta'
+
+
+def test_fly_options_and_record():
+    prof = build('fly', {'namespace': '/uav3', 'instance': '3', 'clock': 'lockstep', 'record': 'true'})
+    assert all(n.namespace == 'uav3' for n in prof.nodes)
+    assert prof.node('uav3/bridge').parameters == {'fcu_url': 'udp://:14543@127.0.0.1:14583', 'use_sim_time': True}
+    rec = prof.node('uav3/recorder')
+    assert (rec.package, rec.executable, rec.arguments) == ('uav_bringup', 'record', [])
+    assert build('fly', record=True, record_output='/tmp/b').node('recorder').arguments == ['-o', '/tmp/b']
+
+
+def test_train_namespaces_ports_clocks_and_one_trainer():
+    prof = build('train', sims=3)
+    labels = [n.label for n in prof.nodes]
+    assert labels == [f'uav{k}/{n}' for k in range(3) for n in ('sim', 'bridge', 'delta', 'policy')] + ['trainer']
+    ports = set()
+    for k in range(3):
+        sim = prof.node(f'uav{k}/sim')
+        assert sim.parameters['seed'] == k and sim.parameters['clock_mode'] == 'lockstep'
+        ports |= {sim.parameters['mavlink_local_port'], sim.parameters['mavlink_remote_port']}
+        assert prof.node(f'uav{k}/bridge').parameters['fcu_url'] == f'udp://:{14540 + k}@127.0.0.1:{14580 + k}'
+        for name in ('sim', 'bridge', 'delta', 'policy'):
+            assert ('/clock', f'/uav{k}/clock') in prof.node(f'uav{k}/{name}').remappings
+        assert ('agent/policy', '/agent/policy') in prof.node(f'uav{k}/policy').remappings
+    assert len(ports) == 6
+    trainer = prof.node('trainer')
+    assert trainer.namespace == '' and trainer.ends_run
+    assert trainer.parameters['namespaces'] == ['/uav0', '/uav1', '/uav2']
+
+
+def test_train_spread_over_machines_and_variants():
+    prof = build('train', sims=2, sim_offset=2, trainer=False, variant='gru')
+    assert [n.label for n in prof.nodes] == ['uav2/sim', 'uav2/bridge', 'uav2/policy',
+                                             'uav3/sim', 'uav3/bridge', 'uav3/policy']  # no delta for gru
+    only = build('train', sims=0, total_sims=4)
+    assert [n.label for n in only.nodes] == ['trainer']
+    assert only.node('trainer').parameters['namespaces'] == [f'/uav{k}' for k in range(4)]
+    with pytest.raises(ProfileError, match='at most 40'):
+        build('train', sims=41)
+    with pytest.raises(ProfileError, match='nothing to start'):
+        build('train', sims=0, trainer=False)
+
+
+def test_mavlink_and_replay():
+    m = build('mavlink', fcu_url='serial:///dev/ttyACM0:921600')
+    assert [n.label for n in m.nodes] == ['bridge', 'delta', 'policy']
+    assert m.node('bridge').parameters == {'fcu_url': 'serial:///dev/ttyACM0:921600'}
+    assert build('mavlink').node('bridge').parameters['fcu_url'] == profiles.DEFAULT_FCU_URL
+    r = build('replay', bag='runs/x/bag', use_sim_time=True)
+    assert [n.label for n in r.nodes] == ['replay', 'delta', 'policy']
+    assert r.node('replay').arguments == ['runs/x/bag'] and r.node('replay').ends_run
+    assert r.node('policy').parameters['use_sim_time'] is True
+    assert not any(n.package == 'uav_sim' for n in r.nodes)
+    with pytest.raises(ProfileError, match='needs a bag'):
+        build('replay')
+
+
+def test_overrides_and_bad_input():
+    prof = build('train', sims=2, overrides=['sim.lidar_noise_std=0.03', 'uav1/policy.policy=ckpt/a.safetensors',
+                                             'trainer.rollout=[1, 2]'])
+    assert prof.node('uav0/sim').parameters['lidar_noise_std'] == 0.03
+    assert prof.node('uav1/sim').parameters['lidar_noise_std'] == 0.03
+    assert prof.node('uav1/policy').parameters['policy'] == 'ckpt/a.safetensors'
+    assert prof.node('uav0/policy').parameters['policy'] == 'gru_delta'
+    assert prof.node('trainer').parameters['rollout'] == [1, 2]
+    for bad, match in [(['ghost.x=1'], 'no node'), (['sim=1'], 'NODE.param'), (['sim.x'], 'NODE.param')]:
+        with pytest.raises(ProfileError, match=match):
+            build('fly', overrides=bad)
+    with pytest.raises(ProfileError, match='unknown profile'):
+        build('hover')
+    with pytest.raises(ProfileError, match='unknown option'):
+        build('fly', sims=2)
+    with pytest.raises(ProfileError, match='not one of'):
+        build('fly', world='moon')
+    with pytest.raises(ProfileError, match='bad namespace'):
+        build('fly', namespace='1bad')
+
+
+@pytest.mark.parametrize('value', [True, False, 0, 3, -2, 0.5, 1.0, 1e-9, 2.5e+20, 'corridor', 'true', '3', '', "it's",
+                                   'udp://:14540@127.0.0.1:14557', 'a b', '[x]', ['/uav0', '/uav1'], [1, 2],
+                                   [0.5, 1.5], [True, False], ['a,b', "c'd"]])
+def test_param_values_keep_their_type_through_yaml(value):
+    # rcl parses the VALUE of `-p name:=VALUE` as YAML (checked against rclpy by hand: same types)
+    assert yaml.safe_load(format_param_value(value)) == value
+    assert type(yaml.safe_load(format_param_value(value))) is type(value)
+
+
+def test_ros_args():
+    spec = build('train', sims=1).node('uav0/policy')
+    assert spec.ros_args() == [
+        '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', 'policy:=gru_delta',
+        '-p', 'use_sim_time:=true', '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']
