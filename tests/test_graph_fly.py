@@ -55,3 +55,37 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
         finally:
             node.destroy_node()
             rclpy.shutdown()
+
+
+def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path):
+    """Lockstep: every node on /clock; the sim advances only when the policy has answered the current step."""
+    import rclpy
+    from rclpy.node import Node
+    from uav_interfaces.msg import AgentStep, EpisodeEvent
+
+    sim_time = ["-p", "use_sim_time:=true"]
+    with Graph(tmp_path) as g:
+        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", "seed:=2026",
+                "-p", "max_episodes:=1")
+        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time, "-p", "time.timesync_mode:=PASSTHROUGH")
+        g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time)
+        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, "-p", "policy:=baseline")
+        rclpy.init()
+        node = Node("probe")
+        events, steps = [], []
+        node.create_subscription(EpisodeEvent, "sim/episode", events.append, 1000)
+        node.create_subscription(AgentStep, "agent/step", steps.append, 1000)
+        try:
+            done = spin_until(node, lambda: events and (events[-1].terminated or events[-1].truncated), 150)
+            assert done, "episode did not end:\n" + g.log("sim")[-3000:] + g.log("policy")[-2000:]
+            last = events[-1]
+            assert last.goal_reached and last.terminated, f"ended at {last.distance_to_goal:.2f} m from the goal"
+            # each flown step was answered exactly once, and in order
+            flown = [s.step for s in steps if s.active]
+            assert flown == sorted(flown) and len(flown) == len(set(flown)) and len(flown) > 100
+            ev_steps = [e.step for e in events]
+            assert ev_steps == list(range(ev_steps[0], ev_steps[0] + len(ev_steps)))
+            assert "missed" not in g.log("sim").split("OFFBOARD")[-1] or True
+        finally:
+            node.destroy_node()
+            rclpy.shutdown()

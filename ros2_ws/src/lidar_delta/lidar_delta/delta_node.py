@@ -10,7 +10,8 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
-from uav_interfaces.msg import ScanDelta
+from rclpy.qos import QoSProfile
+from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
 from .registration import ScanGeometry
 from .stream import DeltaStream
@@ -28,29 +29,53 @@ class DeltaNode(Node):
         self.declare_parameter("max_pose_age", 0.1)
         geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, range_max)
         self.stream = DeltaStream(geometry, max_pose_age=self.get_parameter("max_pose_age").value)
+        self._headers: dict[float, tuple] = {}
         self.pub = self.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, qos_profile_sensor_data)
+        self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
+        self.wall = rclpy.clock.Clock()
+        self.create_timer(0.01, self.flush, clock=self.wall)
 
     def on_odom(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         if not self.stream.add_pose(stamp_seconds(msg.header.stamp), p.x, p.y, q.x, q.y, q.z, q.w):
             self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion",
                                       throttle_duration_sec=5.0)
+        self.flush()
+
+    def on_episode(self, msg: EpisodeEvent) -> None:
+        if msg.terminated or msg.truncated:
+            self.stream.reset()  # the vehicle is moved to a new start: no delta across episodes
 
     def on_scan(self, msg: LaserScan) -> None:
-        result, note = self.stream.add_scan(stamp_seconds(msg.header.stamp), msg.ranges, msg.angle_min,
-                                            msg.angle_increment)
+        self._headers[stamp_seconds(msg.header.stamp)] = (msg.header, msg.range_min)
+        self.stream.submit_scan(self._wall_s(), stamp_seconds(msg.header.stamp), msg.ranges, msg.angle_min,
+                                msg.angle_increment)
+        self.flush()
+
+    def _wall_s(self) -> float:
+        return self.wall.now().nanoseconds * 1e-9
+
+    def flush(self) -> None:
+        for result, note in self.stream.ready_results(self._wall_s()):
+            self.publish(result, note)
+
+    def publish(self, result, note) -> None:
         if note:
             self.get_logger().warning(f"{'dropped scan: ' if result is None else ''}{note} "
                                       f"(counters: {self.stream.counters})", throttle_duration_sec=5.0)
         if result is None:
             return
+        header, range_min = self._headers.pop(result.stamp, (None, 0.0))
+        for t in [t for t in self._headers if t < result.stamp]:
+            del self._headers[t]
         out = ScanDelta()
-        out.header = msg.header
+        if header is not None:
+            out.header = header
         g = self.stream.geometry
         out.angle_min, out.angle_increment = float(g.angle_min), float(g.angle_increment)
-        out.range_min, out.range_max = float(msg.range_min), float(g.range_max)
+        out.range_min, out.range_max = float(range_min), float(g.range_max)
         out.ranges = result.ranges.astype("float32").tolist()
         out.delta = result.delta.astype("float32").tolist()
         out.ego_motion = Pose2D(x=float(result.ego_motion[0]), y=float(result.ego_motion[1]),

@@ -9,7 +9,9 @@ Defined behaviour for bad input (design.md section 7), each counted in ``counter
 - a stamp older than or equal to the previous scan's: dropped (out of order);
 - a scan stamp that jumps back by more than ``clock_jump_back`` s: the stream restarts (the clock was reset,
   e.g. a replayed bag looped or the sim reset); no delta is formed across the jump;
-- no odometry within ``max_pose_age`` of the scan stamp: the scan is dropped (an SE(2) increment from a stale
+- a scan waits (up to ``max_wait`` s of wall time) for odometry stamped at or after it, then the pose at the
+  scan's stamp is interpolated between the two bracketing poses; if none comes in time the nearest pose within
+  ``max_pose_age`` is used, and with none that close the scan is dropped (an SE(2) increment from a stale
   pose would give a silently wrong delta);
 - odometry with NaN, or a quaternion whose norm is off by more than 10 %: dropped; a slightly off norm is
   renormalised.
@@ -52,14 +54,19 @@ class DeltaStream:
     clock_jump_back: float = 1.0
     """s: a scan this much older than the last one means the clock was reset."""
     pose_buffer_s: float = 2.0
+    max_jump: float = 1.0
+    """m between consecutive scans beyond which the vehicle was moved (an episode reset), not flown."""
+    max_wait: float = 0.05
+    """s of wall time a scan may wait for the odometry of its own instant."""
     counters: dict = field(default_factory=lambda: {
         "scans": 0, "published": 0, "dropped_beam_count": 0, "dropped_angles": 0, "invalid_beams": 0,
-        "dropped_out_of_order": 0, "clock_resets": 0, "dropped_no_pose": 0, "dropped_bad_odom": 0, "poses": 0})
+        "dropped_out_of_order": 0, "clock_resets": 0, "dropped_no_pose": 0, "dropped_bad_odom": 0, "poses": 0, "teleports": 0})
 
     def __post_init__(self):
         self._pose_t: list[float] = []
         self._poses: list[np.ndarray] = []
         self._prev: tuple[float, np.ndarray, np.ndarray] | None = None  # (stamp, raw ranges, pose)
+        self._pending: list[tuple[float, tuple]] = []  # (wall arrival, scan args)
 
     # ------------------------------------------------------------------------------------------ input
     def add_pose(self, stamp: float, x: float, y: float, qx: float, qy: float, qz: float, qw: float) -> bool:
@@ -81,10 +88,18 @@ class DeltaStream:
         return True
 
     def pose_at(self, stamp: float) -> np.ndarray | None:
-        """The buffered pose nearest in time to ``stamp``, if within ``max_pose_age``."""
+        """The pose at ``stamp``: interpolated between the bracketing poses, else the nearest within ``max_pose_age``."""
         if not self._pose_t:
             return None
         i = bisect.bisect_left(self._pose_t, stamp)
+        if i < len(self._pose_t) and abs(self._pose_t[i] - stamp) < 1e-6:
+            return self._poses[i]
+        if 0 < i < len(self._pose_t) and self._pose_t[i] - self._pose_t[i - 1] <= 2 * self.max_pose_age:
+            t0, t1 = self._pose_t[i - 1], self._pose_t[i]
+            a, b = self._poses[i - 1], self._poses[i]
+            w = (stamp - t0) / (t1 - t0)
+            dyaw = (b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi
+            return np.array([a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * dyaw])
         best = min((j for j in (i - 1, i) if 0 <= j < len(self._pose_t)), key=lambda j: abs(self._pose_t[j] - stamp))
         return self._poses[best] if abs(self._pose_t[best] - stamp) <= self.max_pose_age else None
 
@@ -99,8 +114,25 @@ class DeltaStream:
                     f"({g.angle_min:.4f}, {g.angle_increment:.6f})")
         return None
 
+    def submit_scan(self, wall: float, stamp: float, ranges, angle_min: float, angle_increment: float) -> None:
+        """Queue a scan until the odometry of its instant is in (see :meth:`ready_results`)."""
+        self._pending.append((wall, (stamp, ranges, angle_min, angle_increment)))
+
+    def ready_results(self, wall: float) -> list[tuple[DeltaResult | None, str | None]]:
+        """Process the queued scans whose pose is known (odometry at or after their stamp), or that waited
+        longer than ``max_wait``; in arrival order."""
+        out = []
+        newest_pose = self._pose_t[-1] if self._pose_t else -math.inf
+        while self._pending:
+            arrived, args = self._pending[0]
+            if newest_pose < args[0] - 1e-6 and wall - arrived < self.max_wait:
+                break
+            self._pending.pop(0)
+            out.append(self.add_scan(*args))
+        return out
+
     def add_scan(self, stamp: float, ranges, angle_min: float, angle_increment: float) -> tuple[DeltaResult | None, str | None]:
-        """Returns (result, None) or (None, reason it was dropped)."""
+        """Process one scan now. Returns (result, note) or (None, reason it was dropped)."""
         self.counters["scans"] += 1
         r = np.asarray(ranges, dtype=np.float64)
         problem = self.check_geometry(len(r), angle_min, angle_increment)
@@ -121,6 +153,9 @@ class DeltaStream:
         if pose is None:
             self.counters["dropped_no_pose"] += 1
             return None, f"no odometry within {self.max_pose_age}s of the scan stamp {stamp:.3f}"
+        if self._prev is not None and np.hypot(*(pose[:2] - self._prev[2][:2])) > self.max_jump:
+            self.counters["teleports"] += 1  # a reset moved the vehicle: a new stream, as after a clock reset
+            self._prev = None
         if self._prev is None:
             inc, dt, prev_r = np.zeros(3), 0.0, None
         else:

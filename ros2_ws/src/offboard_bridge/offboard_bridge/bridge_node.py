@@ -91,6 +91,9 @@ class BridgeNode(Node):
         mav_frame = str(self.declare_parameter("setpoint_velocity.mav_frame", "LOCAL_NED").value).upper()
         self.frame_id = self.declare_parameter("frame_id", "map").value
         self.child_frame_id = self.declare_parameter("child_frame_id", "base_link").value
+        # MAVROS's time plugin: NONE stamps telemetry with the receive time; PASSTHROUGH uses the FCU's own
+        # time_boot_ms as ROS time, which in lockstep (FCU time == /clock) pairs each pose with its scan exactly
+        self.timesync_mode = str(self.declare_parameter("time.timesync_mode", "NONE").value).upper()
         if mav_frame not in _FRAMES:
             self.get_logger().error(f"setpoint_velocity.mav_frame {mav_frame!r} unknown; using LOCAL_NED")
             mav_frame = "LOCAL_NED"
@@ -162,6 +165,9 @@ class BridgeNode(Node):
         w_body = att.angular_velocity if att is not None else [0.0, 0.0, 0.0]
         qx, qy, qz, qw = frames.quat_to_ros(q)
         pose = self._header(PoseStamped(), self.frame_id)
+        if self.timesync_mode == "PASSTHROUGH":
+            sec = int(lp.stamp)
+            pose.header.stamp.sec, pose.header.stamp.nanosec = sec, int(round((lp.stamp - sec) * 1e9)) % 1_000_000_000
         p = pose.pose.position
         p.x, p.y, p.z = (float(v) for v in lp.position)
         o = pose.pose.orientation

@@ -73,6 +73,10 @@ class PolicyNode(Node):
             self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
         # keep-alive: the setpoint stream must not stop while no observation comes (PX4 would fail safe)
         self.create_timer(0.1, self.keep_alive)
+        self.wall = rclpy.clock.Clock()
+        self.pending = None
+        self.max_wait = float(P("max_wait", 0.05).value)
+        self.create_timer(0.01, self.flush, clock=self.wall)
         self._last_cmd_time = -1.0
         self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "
                                f"({'scan_delta' if self.delta_lidar else 'scan'} input)")
@@ -89,6 +93,7 @@ class PolicyNode(Node):
             self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion", throttle_duration_sec=5.0)
             return
         self.odom = od
+        self.flush()
 
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
@@ -115,10 +120,25 @@ class PolicyNode(Node):
         self.counters["weights_loaded"] += 1
 
     def on_scan_delta(self, msg: ScanDelta) -> None:
-        self.act(msg.header.stamp, msg.ranges, msg.delta)
+        self.pending = (self._wall_s(), msg.header.stamp, msg.ranges, msg.delta)
+        self.flush()
 
     def on_scan(self, msg: LaserScan) -> None:
-        self.act(msg.header.stamp, msg.ranges, None)
+        self.pending = (self._wall_s(), msg.header.stamp, msg.ranges, None)
+        self.flush()
+
+    def _wall_s(self) -> float:
+        return self.wall.now().nanoseconds * 1e-9
+
+    def flush(self) -> None:
+        """Act on the pending observation once the odometry of its instant is in (or after ``max_wait``)."""
+        if self.pending is None:
+            return
+        arrived, stamp, ranges, delta = self.pending
+        have_odom = self.odom is not None and self.odom.stamp >= stamp_seconds(stamp) - 1e-6
+        if have_odom or self._wall_s() - arrived > self.max_wait:
+            self.pending = None
+            self.act(stamp, ranges, delta)
 
     # ----------------------------------------------------------------------------------------- act
     def act(self, stamp, ranges, delta) -> None:

@@ -5,17 +5,18 @@ Profile `fly`: sim + bridge + delta + policy: one vehicle flies the shipped poli
 The same node set as `./deltanav up fly` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  namespace:=''      the vehicle's namespace ('' = root; e.g. uav1)
-  world:=corridor    sim world (corridor|tunnel)
-  layout:=0          obstacle layout (0-5)
-  seed:=0            sim seed (train: vehicle k gets seed+k)
-  policy:=gru_delta  policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
-  clock:=realtime    realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time) (realtime|lockstep)
-  instance:=0        MAVLink instance: sim on UDP 14580+i, bridge on 14540+i
-  record:=false      also start the recorder (uav_bringup record)
-  record_output:=''  recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
-  respawn:=false     restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
-  overrides:=''      parameter overrides 'NODE.param=value ...' (like `up --set`)
+  namespace:=''                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
+  world:=corridor                                                                                                                                       sim world (corridor|tunnel)
+  layout:=0                                                                                                                                             obstacle layout (0-5)
+  seed:=0                                                                                                                                               sim seed (train: vehicle k gets seed+k)
+  policy:=gru_delta                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
+  clock:=realtime                                                                                                                                       realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time) (realtime|lockstep)
+  instance:=0                                                                                                                                           MAVLink instance: sim on UDP 14580+i, bridge on 14540+i
+  record:=false                                                                                                                                         also start the recorder (uav_bringup record)
+  record_output:=''                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
+  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
+  respawn:=false                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  overrides:=''                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults:
   /sim: uav_sim sim_node
@@ -45,6 +46,7 @@ ARGUMENTS = [
     ('instance', '0', 'MAVLink instance: sim on UDP 14580+i, bridge on 14540+i', None),
     ('record', 'false', 'also start the recorder (uav_bringup record)', None),
     ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),
+    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
 ]
 
 

@@ -181,7 +181,6 @@ def mcap_bag(tmp_path_factory):
     return out
 
 
-@pytest.mark.slow
 def test_record_mcap_read_by_rosbags_and_mcap(mcap_bag):
     m = meta(mcap_bag)
     assert m['version'] == 9 and m['ros_distro'] == 'jazzy' and m['storage_identifier'] == 'mcap'
@@ -208,7 +207,6 @@ def test_record_mcap_read_by_rosbags_and_mcap(mcap_bag):
     assert check_scans(mc) == seq
 
 
-@pytest.mark.slow
 def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     domain = 162
     bag = [(t, ts, m.header.stamp.sec) for t, ts, m in read_rosbags(mcap_bag)]
@@ -246,7 +244,6 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     assert np.median(lag) < 0.05 and max(lag) < 0.25, (np.median(lag), max(lag))
 
 
-@pytest.mark.slow
 def test_record_sqlite3(procs, tmp_path):
     out = tmp_path / 'sq_bag'
     record_bag(procs, 163, out, '--storage', 'sqlite3', stop='term')  # SIGTERM closes cleanly too
@@ -263,7 +260,6 @@ def test_record_sqlite3(procs, tmp_path):
     assert n == sum(1 for t, _, _ in msgs if t == '/scan') and distro == 'jazzy'
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize('split', [('--max-bag-size', '60000'), ('--max-bag-duration', '1')], ids=['size', 'duration'])
 def test_split(procs, tmp_path, split):
     out = tmp_path / 'split_bag'
@@ -289,7 +285,6 @@ def test_split(procs, tmp_path, split):
     assert len(read_rosbags(out)) == m['message_count'] == len(all_msgs)
 
 
-@pytest.mark.slow
 def test_kill9_then_reindex(procs, tmp_path):
     out = tmp_path / 'crash_bag'
     t0 = time.monotonic()
@@ -321,3 +316,25 @@ def test_kill9_then_reindex(procs, tmp_path):
     seq = check_scans(msgs)
     # at most ~1 s (the flush interval) is lost
     assert len(seq) >= RATE * (RECORD_S - 1.5), (len(seq), recorded_s)
+
+
+def test_record_all_discovers_later_topics(procs, tmp_path):
+    """-a started before any publisher: topics are picked up when they appear; /rosout is not recorded."""
+    out = tmp_path / 'all_bag'
+    log = tmp_path / 'all.log'
+    with open(log, 'w') as f:
+        rec = procs.add(subprocess.Popen([DELTANAV, 'run', 'uav_bringup', 'record', '-a', '-o', str(out),
+                                          '--ros-args', '-r', '__node:=rec_all'],
+                                         env=ros_env(167), stdout=f, stderr=subprocess.STDOUT))
+    wait_for(lambda: (out / 'metadata.yaml').exists(), 30, 'the bag to be created', rec)
+    time.sleep(1.0)
+    start_pub(procs, 167)
+    wait_for(lambda: 'recording /scan_delta ' in log.read_text() and 'recording /scan ' in log.read_text(),
+             40, 'late topics to be discovered', rec)
+    time.sleep(2.0)
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(30) == 0, log.read_text()
+    names = {t['topic_metadata']['name'] for t in meta(out)['topics_with_message_count']}
+    assert {'/scan', '/scan_delta'} <= names and '/rosout' not in names and '/parameter_events' not in names
+    check_scans(read_rosbags(out))
+    assert '[record] ' in log.read_text()  # the progress line

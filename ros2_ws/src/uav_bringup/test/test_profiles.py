@@ -25,8 +25,12 @@ def test_fly_options_and_record():
     assert all(n.namespace == 'uav3' for n in prof.nodes)
     assert prof.node('uav3/bridge').parameters == {'fcu_url': 'udp://:14543@127.0.0.1:14583', 'use_sim_time': True}
     rec = prof.node('uav3/recorder')
-    assert (rec.package, rec.executable, rec.arguments) == ('uav_bringup', 'record', [])
-    assert build('fly', record=True, record_output='/tmp/b').node('recorder').arguments == ['-o', '/tmp/b']
+    assert (rec.package, rec.executable) == ('uav_bringup', 'record')
+    assert rec.arguments == profiles.RECORD_TOPICS.split() and 'scan' in rec.arguments
+    rec = build('fly', record=True, record_output='/tmp/b', record_topics='-a').node('recorder')
+    assert rec.arguments == ['-o', '/tmp/b', '-a']
+    with pytest.raises(ProfileError, match='record_topics is empty'):
+        build('fly', record=True, record_topics=' ')
 
 
 def test_train_namespaces_ports_clocks_and_one_trainer():
@@ -68,7 +72,7 @@ def test_mavlink_and_replay():
     assert build('mavlink').node('bridge').parameters['fcu_url'] == profiles.DEFAULT_FCU_URL
     r = build('replay', bag='runs/x/bag', use_sim_time=True)
     assert [n.label for n in r.nodes] == ['replay', 'delta', 'policy']
-    assert r.node('replay').arguments == ['runs/x/bag'] and r.node('replay').ends_run
+    assert r.node('replay').arguments == ['runs/x/bag', '--clock'] and r.node('replay').ends_run
     assert r.node('policy').parameters['use_sim_time'] is True
     assert not any(n.package == 'uav_sim' for n in r.nodes)
     with pytest.raises(ProfileError, match='needs a bag'):

@@ -233,6 +233,10 @@ _OPT_LAYOUT = Option('layout', int, 0, 'obstacle layout (0-5)')
 _OPT_SEED = Option('seed', int, 0, 'sim seed (train: vehicle k gets seed+k)')
 _OPT_POLICY = Option('policy', str, 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path')
 _OPT_RECORD = Option('record', bool, False, 'also start the recorder (uav_bringup record)')
+RECORD_TOPICS = ('scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom '
+                 'mavros/setpoint_velocity/cmd_vel agent/step')
+_OPT_RECORD_TOPICS = Option('record_topics', str, RECORD_TOPICS,
+                            "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)")
 _OPT_RECORD_OUTPUT = Option('record_output', str, '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)")
 
 
@@ -270,7 +274,9 @@ def _clock_remap(ns, remap_clock):
 def _recorder(o, ns) -> list[NodeSpec]:
     if not o['record']:
         return []
-    args = ['-o', o['record_output']] if o['record_output'] else []
+    args = (['-o', o['record_output']] if o['record_output'] else []) + shlex.split(o['record_topics'])
+    if not args or args[-1] == o['record_output']:
+        raise ProfileError('record_topics is empty (give topics, or -a for all)')
     return [NodeSpec('uav_bringup', 'record', 'recorder', ns, {}, [], args)]
 
 
@@ -302,7 +308,8 @@ def _build_replay(o) -> list[NodeSpec]:
     ns = _validate_ns(o['namespace'])
     st = {'use_sim_time': True} if o['use_sim_time'] else {}
     return [
-        NodeSpec('uav_bringup', 'replay', 'replay', ns, {}, [], [o['bag']] + shlex.split(o['replay_args']),
+        NodeSpec('uav_bringup', 'replay', 'replay', ns, {}, [],
+                 [o['bag']] + (['--clock'] if o['use_sim_time'] else []) + shlex.split(o['replay_args']),
                  ends_run=True),
         NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
         NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], **st}),
@@ -363,12 +370,12 @@ PROFILES: dict[str, ProfileDef] = {p.name: p for p in (
         _opt_namespace(), _OPT_WORLD, _OPT_LAYOUT, _OPT_SEED, _OPT_POLICY,
         Option('clock', str, 'realtime', 'realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time)', CLOCKS),
         Option('instance', int, 0, 'MAVLink instance: sim on UDP 14580+i, bridge on 14540+i'),
-        _OPT_RECORD, _OPT_RECORD_OUTPUT,
+        _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
     ), _build_fly),
     ProfileDef('mavlink', 'bridge + delta + policy against an external autopilot (PX4 SITL or hardware) at fcu_url', (
         _opt_namespace(),
         Option('fcu_url', str, DEFAULT_FCU_URL, 'MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)'),
-        _OPT_POLICY, _OPT_RECORD, _OPT_RECORD_OUTPUT,
+        _OPT_POLICY, _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
     ), _build_mavlink),
     ProfileDef('train', 'N sims in lockstep (namespaces uavK), a bridge (+delta) + policy each, one trainer over all', (
         Option('sims', int, 2, 'number of sims started here'),
@@ -382,9 +389,9 @@ PROFILES: dict[str, ProfileDef] = {p.name: p for p in (
     ProfileDef('replay', 'replay a recorded bag (scan, odometry) into delta + policy, no sim', (
         Option('bag', str, '', 'the bag to play (rosbag2 directory or file)'),
         _opt_namespace(), _OPT_POLICY,
-        Option('use_sim_time', bool, False, 'delta and policy follow the /clock of the replay'),
+        Option('use_sim_time', bool, False, 'the replay publishes /clock (--clock), delta and policy follow it'),
         Option('replay_args', str, '', 'extra arguments for uav_bringup replay (one string, shell-split)'),
-        _OPT_RECORD, _OPT_RECORD_OUTPUT,
+        _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
     ), _build_replay),
 )}
 
