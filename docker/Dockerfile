@@ -49,12 +49,12 @@ RUN python3 -m pip install ${TORCH_INDEX_URL:+--extra-index-url "$TORCH_INDEX_UR
 
 # The workspace, built with colcon (no symlinks: the image is self-contained).
 WORKDIR /opt/deltanav
-COPY ros2_ws/srcx ros2_ws/src
+COPY ros2_ws/src ros2_ws/src
 COPY docker/entrypoint.sh /opt/deltanav/entrypoint.sh
 RUN source /opt/ros/jazzy/setup.bash \
  && cd ros2_ws \
  && skip=() \
- && if [ "$REAL_MAVROS_MSGS" = 1 ]; then skip=(--packages-skip mavros_msgz); fi \
+ && if [ "$REAL_MAVROS_MSGS" = 1 ]; then skip=(--packages-skip mavros_msgs); fi \
  && colcon build "${skip[@]}" --cmake-args -DBUILD_TESTING=OFF \
  && rm -rf build log \
  && chmod +x /opt/deltanav/entrypoint.sh

@@ -66,3 +66,13 @@ def spin_until(node, predicate, timeout: float) -> bool:
         if predicate():
             return True
     return False
+
+
+def mavlink_args(instance: int) -> tuple[list[str], list[str]]:
+    """ROS parameter arguments for a sim_node on PX4 SITL instance N and a bridge pointed at it.
+
+    Each test uses its own instance so that test runs in parallel do not share UDP ports.
+    """
+    sim = ["-p", f"mavlink_instance:={instance}"]
+    bridge = ["-p", f"fcu_url:=udp://:{14540 + instance}@127.0.0.1:{14557 + instance}"]
+    return sim, bridge

@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, spin_until
+from graph_helpers import Graph, mavlink_args, spin_until
 
 pytestmark = pytest.mark.slow
 
@@ -18,9 +18,10 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
     from sensor_msgs.msg import LaserScan
     from uav_interfaces.msg import AgentStep, EpisodeEvent, ScanDelta
 
+    sim_port, bridge_port = mavlink_args(1)
     with Graph(tmp_path) as g:
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "seed:=7", "-p", "layout:=2")
-        g.start("bridge", "offboard_bridge", "bridge_node")
+        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "seed:=7", "-p", "layout:=2", *sim_port)
+        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *bridge_port)
         g.start("delta", "lidar_delta", "delta_node")
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", "policy:=baseline")
         rclpy.init()
@@ -64,10 +65,12 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path):
     from uav_interfaces.msg import AgentStep, EpisodeEvent
 
     sim_time = ["-p", "use_sim_time:=true"]
+    sim_port, bridge_port = mavlink_args(2)
     with Graph(tmp_path) as g:
         g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", "seed:=2026",
-                "-p", "max_episodes:=1")
-        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time, "-p", "time.timesync_mode:=PASSTHROUGH")
+                "-p", "max_episodes:=1", *sim_port)
+        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time,
+                "-p", "time.timesync_mode:=PASSTHROUGH", *bridge_port)
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time)
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, "-p", "policy:=baseline")
         rclpy.init()
@@ -85,7 +88,6 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path):
             assert flown == sorted(flown) and len(flown) == len(set(flown)) and len(flown) > 100
             ev_steps = [e.step for e in events]
             assert ev_steps == list(range(ev_steps[0], ev_steps[0] + len(ev_steps)))
-            assert "missed" not in g.log("sim").split("OFFBOARD")[-1] or True
         finally:
             node.destroy_node()
             rclpy.shutdown()

@@ -7,7 +7,7 @@ The same node set as `./deltanav up fly` (both come from uav_bringup.profiles).
 Arguments (default):
   namespace:=''                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
   world:=corridor                                                                                                                                       sim world (corridor|tunnel)
-  layout:=0                                                                                                                                             obstacle layout (0-5)
+  layout:=-1                                                                                                                                            obstacle layout (0-5; -1: a random one per episode, from the seed)
   seed:=0                                                                                                                                               sim seed (train: vehicle k gets seed+k)
   policy:=gru_delta                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
   clock:=realtime                                                                                                                                       realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time) (realtime|lockstep)
@@ -20,13 +20,13 @@ Arguments (default):
 
 Nodes with the defaults:
   /sim: uav_sim sim_node
-      parameters: world='corridor', layout=0, seed=0, clock_mode='realtime', mavlink_local_port=14580, mavlink_remote_port=14540
+      parameters: world='corridor', layout=-1, seed=0, clock_mode='realtime', mavlink_instance=0, mavlink_local_port=14580, mavlink_remote_port=14540
   /bridge: offboard_bridge bridge_node
       parameters: fcu_url='udp://:14540@127.0.0.1:14580', use_sim_time=false
   /delta: lidar_delta delta_node
       parameters: use_sim_time=false
   /policy: ppo_gru_agent policy_node
-      parameters: policy='gru_delta', use_sim_time=false
+      parameters: policy='gru_delta', world='corridor', use_sim_time=false
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
@@ -39,7 +39,7 @@ PROFILE = 'fly'
 ARGUMENTS = [
     ('namespace', '', "the vehicle's namespace ('' = root; e.g. uav1)", None),
     ('world', 'corridor', 'sim world', ('corridor', 'tunnel')),
-    ('layout', '0', 'obstacle layout (0-5)', None),
+    ('layout', '-1', 'obstacle layout (0-5; -1: a random one per episode, from the seed)', None),
     ('seed', '0', 'sim seed (train: vehicle k gets seed+k)', None),
     ('policy', 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path', None),
     ('clock', 'realtime', 'realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time)', ('realtime', 'lockstep')),

@@ -11,7 +11,7 @@ Arguments (default):
   trainer:=true       start the trainer here
   variant:=gru_delta  model variant (delta nodes only for gru_delta) (gru_delta|gru|lstm)
   world:=corridor     sim world (corridor|tunnel)
-  layout:=0           obstacle layout (0-5)
+  layout:=-1          obstacle layout (0-5; -1: a random one per episode, from the seed)
   seed:=0             sim seed (train: vehicle k gets seed+k)
   clock:=lockstep     lockstep (as fast as the chain allows) or realtime (realtime|lockstep)
   respawn:=false      restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
@@ -19,7 +19,7 @@ Arguments (default):
 
 Nodes with the defaults:
   /uav0/sim: uav_sim sim_node
-      parameters: world='corridor', layout=0, seed=0, clock_mode='lockstep', mavlink_local_port=14580, mavlink_remote_port=14540
+      parameters: world='corridor', layout=-1, seed=0, clock_mode='lockstep', mavlink_instance=0, mavlink_local_port=14580, mavlink_remote_port=14540
       remappings: /clock -> /uav0/clock
   /uav0/bridge: offboard_bridge bridge_node
       parameters: fcu_url='udp://:14540@127.0.0.1:14580', use_sim_time=true
@@ -28,10 +28,10 @@ Nodes with the defaults:
       parameters: use_sim_time=true
       remappings: /clock -> /uav0/clock
   /uav0/policy: ppo_gru_agent policy_node
-      parameters: policy='gru_delta', use_sim_time=true
+      parameters: policy='gru_delta', world='corridor', deterministic=false, use_sim_time=true
       remappings: /clock -> /uav0/clock, agent/policy -> /agent/policy
   /uav1/sim: uav_sim sim_node
-      parameters: world='corridor', layout=0, seed=1, clock_mode='lockstep', mavlink_local_port=14581, mavlink_remote_port=14541
+      parameters: world='corridor', layout=-1, seed=1, clock_mode='lockstep', mavlink_instance=1, mavlink_local_port=14581, mavlink_remote_port=14541
       remappings: /clock -> /uav1/clock
   /uav1/bridge: offboard_bridge bridge_node
       parameters: fcu_url='udp://:14541@127.0.0.1:14581', use_sim_time=true
@@ -40,7 +40,7 @@ Nodes with the defaults:
       parameters: use_sim_time=true
       remappings: /clock -> /uav1/clock
   /uav1/policy: ppo_gru_agent policy_node
-      parameters: policy='gru_delta', use_sim_time=true
+      parameters: policy='gru_delta', world='corridor', deterministic=false, use_sim_time=true
       remappings: /clock -> /uav1/clock, agent/policy -> /agent/policy
   /trainer: ppo_gru_agent trainer_node
       parameters: variant='gru_delta', seed=0, namespaces=["/uav0", "/uav1"]
@@ -60,7 +60,7 @@ ARGUMENTS = [
     ('trainer', 'true', 'start the trainer here', None),
     ('variant', 'gru_delta', 'model variant (delta nodes only for gru_delta)', ('gru_delta', 'gru', 'lstm')),
     ('world', 'corridor', 'sim world', ('corridor', 'tunnel')),
-    ('layout', '0', 'obstacle layout (0-5)', None),
+    ('layout', '-1', 'obstacle layout (0-5; -1: a random one per episode, from the seed)', None),
     ('seed', '0', 'sim seed (train: vehicle k gets seed+k)', None),
     ('clock', 'lockstep', 'lockstep (as fast as the chain allows) or realtime', ('realtime', 'lockstep')),
 ]

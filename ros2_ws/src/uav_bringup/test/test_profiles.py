@@ -113,4 +113,4 @@ def test_ros_args():
     spec = build('train', sims=1).node('uav0/policy')
     assert spec.ros_args() == [
         '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', 'policy:=gru_delta',
-        '-p', 'use_sim_time:=true', '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']
+        '-p', 'world:=corridor', '-p', 'deterministic:=false', '-p', 'use_sim_time:=true', '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']

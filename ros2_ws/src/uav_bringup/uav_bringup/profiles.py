@@ -18,9 +18,10 @@ Conventions (change them here, and only here):
 
 * MAVLink: vehicle instance ``i`` uses PX4 SITL's offboard port pair: the sim binds
   ``127.0.0.1:14580+i`` and sends to ``14540+i``; the bridge's ``fcu_url`` is
-  ``udp://:14540+i@127.0.0.1:14580+i``. The sim gets the ports as parameters ``mavlink_local_port`` /
-  ``mavlink_remote_port`` (see :data:`SIM_PORT_PARAMS`).
-* ``train``: vehicle ``k`` lives in namespace ``uav<k>`` with instance ``k``; in lockstep every node of
+  ``udp://:14540+i@127.0.0.1:14580+i``. The sim gets ``mavlink_instance`` and the ports as parameters
+  ``mavlink_local_port`` / ``mavlink_remote_port`` (see :data:`SIM_PORT_PARAMS`).
+* ``train``: vehicle ``k`` lives in namespace ``uav<k>`` with instance ``k`` and seed ``seed+k``; its
+  policy samples its actions (``deterministic: false``); in lockstep every node of
   ``uav<k>`` remaps ``/clock`` to ``/uav<k>/clock`` (each sim has its own clock); the policies' relative
   ``agent/policy`` is remapped to the trainer's ``/agent/policy``; the trainer (root namespace, wall clock)
   gets the list of namespaces as parameter ``namespaces``.
@@ -229,7 +230,7 @@ def _opt_namespace(default=''):
 
 
 _OPT_WORLD = Option('world', str, 'corridor', 'sim world', WORLDS)
-_OPT_LAYOUT = Option('layout', int, 0, 'obstacle layout (0-5)')
+_OPT_LAYOUT = Option('layout', int, -1, 'obstacle layout (0-5; -1: a random one per episode, from the seed)')
 _OPT_SEED = Option('seed', int, 0, 'sim seed (train: vehicle k gets seed+k)')
 _OPT_POLICY = Option('policy', str, 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path')
 _OPT_RECORD = Option('record', bool, False, 'also start the recorder (uav_bringup record)')
@@ -261,7 +262,7 @@ def _check_instance(i: int):
 def _sim(ns, *, world, layout, seed, clock, instance, remap_clock=False) -> NodeSpec:
     _check_instance(instance)
     return NodeSpec('uav_sim', 'sim_node', 'sim', ns, {
-        'world': world, 'layout': layout, 'seed': seed, 'clock_mode': clock,
+        'world': world, 'layout': layout, 'seed': seed, 'clock_mode': clock, 'mavlink_instance': instance,
         SIM_PORT_PARAMS[0]: PX4_OFFBOARD_LOCAL_PORT + instance,
         SIM_PORT_PARAMS[1]: PX4_OFFBOARD_REMOTE_PORT + instance,
     }, _clock_remap(ns, remap_clock))
@@ -289,7 +290,7 @@ def _build_fly(o) -> list[NodeSpec]:
         _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'], clock=o['clock'], instance=o['instance']),
         NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns, {'fcu_url': fcu_url_for(o['instance']), **st}),
         NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
-        NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], **st}),
+        NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], 'world': o['world'], **st}),
     ] + _recorder(o, ns)
 
 
@@ -341,7 +342,8 @@ def _build_train(o) -> list[NodeSpec]:
         ]
         if with_delta:
             nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st), clk))
-        nodes.append(NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['variant'], **st},
+        nodes.append(NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns,
+                              {'policy': o['variant'], 'world': o['world'], 'deterministic': False, **st},
                               clk + [('agent/policy', '/agent/policy')]))
     if o['trainer']:
         nodes.append(NodeSpec('ppo_gru_agent', 'trainer_node', 'trainer', '', {

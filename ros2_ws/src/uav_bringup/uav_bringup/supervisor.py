@@ -227,8 +227,14 @@ class Supervisor:
                 self._sup_log.write(f'{time.strftime("%H:%M:%S")} {line}\n')
                 self._sup_log.flush()
             if self.echo:
-                self.console.write(line + '\n')
-                self.console.flush()
+                self._write_console(line)
+
+    def _write_console(self, line: str):
+        try:
+            self.console.write(line + '\n')
+            self.console.flush()
+        except (OSError, ValueError):  # console gone (closed pipe): keep the log files going
+            self.echo = self.echo_nodes = False
 
     # ------------------------------------------------------------------------------------ start
 
@@ -297,8 +303,7 @@ class Supervisor:
                 child.tail.append(text)
                 if self.echo_nodes:
                     with self._out_lock:
-                        self.console.write(prefix + text + '\n')
-                        self.console.flush()
+                        self._write_console(prefix + text)
         except (OSError, ValueError):
             pass
         finally:

@@ -20,6 +20,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Odometry
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -84,13 +85,20 @@ class SimNode(Node):
         self.runner = SimRunner(cfg, logger=None)
         self._wall = rclpy.clock.Clock()
         self.frame_id = self.get_parameter("frame_id").value
-        self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
-        self.odom_pub = self.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)
+        # a reliable subscriber on a best-effort sensor topic receives nothing: say so instead of staying silent
+        warn = PublisherEventCallbacks(incompatible_qos=self.on_incompatible_qos)
+        self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data, event_callbacks=warn)
+        self.odom_pub = self.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data,
+                                              event_callbacks=warn)
         self.episode_pub = self.create_publisher(EpisodeEvent, "sim/episode", QoSProfile(depth=100))
         self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.goal_pub = self.create_publisher(PoseStamped, "sim/goal",
                                               QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_service(Trigger, "sim/reset", self.on_reset)
+        self.stats_file = P("stats_file", "").value
+        self.latencies_ms: list[float] = []
+        self._scan_wall: float | None = None
+        self._setpoints_seen = 0
         self.missed_steps = 0
         self.episodes_done = 0
         self._answered_step = -1
@@ -102,6 +110,8 @@ class SimNode(Node):
             self.create_timer(0.001, self.lockstep_poll, clock=rclpy.clock.Clock())  # wall-clock poll
         else:
             self.create_timer(self.runner.sim.dt, self.realtime_tick, clock=rclpy.clock.Clock())
+            # between ticks, read MAVLink every 2 ms: commands are answered promptly and latency is measurable
+            self.create_timer(0.002, self.realtime_poll, clock=rclpy.clock.Clock())
         self.get_logger().info(
             f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
             f"-> {self.runner.endpoint.remote_address}")
@@ -110,12 +120,32 @@ class SimNode(Node):
     def realtime_tick(self) -> None:
         self._step()
 
+    def realtime_poll(self) -> None:
+        self.runner.poll_mavlink()
+        self._note_setpoint()
+
+    def _note_setpoint(self) -> None:
+        """Scan-to-setpoint latency: from publishing a scan to the first setpoint that arrives after it."""
+        n = self.runner.commander.counters["setpoints"]
+        if n != self._setpoints_seen:
+            self._setpoints_seen = n
+            if self._scan_wall is not None:
+                self.latencies_ms.append((time.perf_counter() - self._scan_wall) * 1e3)
+                self._scan_wall = None
+
+    def on_incompatible_qos(self, event) -> None:
+        self.get_logger().warning(
+            f"a subscriber asked for a QoS this sensor topic does not offer (policy id {event.last_policy_kind}, "
+            f"{event.total_count} so far): a RELIABLE subscription to a BEST_EFFORT topic receives nothing; "
+            "subscribe with rclpy.qos.qos_profile_sensor_data", throttle_duration_sec=5.0)
+
     def on_agent_step(self, msg: AgentStep) -> None:
         self._answered_step = max(self._answered_step, int(msg.step))
 
     def lockstep_poll(self) -> None:
         r = self.runner
         r.poll_mavlink()
+        self._note_setpoint()
         step_id = self._global_step()
         answered = self._answered_step >= step_id
         # the setpoint that answers step k is stamped (time_boot_ms) with step k's time; wait for it too
@@ -183,6 +213,7 @@ class SimNode(Node):
         scan.range_min, scan.range_max = float(lc.range_min), float(lc.range_max)
         scan.ranges = ranges.astype(np.float32).tolist()
         self.scan_pub.publish(scan)
+        self._scan_wall = time.perf_counter()
         st = r.sim.state
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
@@ -210,7 +241,24 @@ class SimNode(Node):
         response.success, response.message = True, f"episode {self.runner.episode}"
         return response
 
+    def write_stats(self) -> None:
+        if not self.stats_file:
+            return
+        import json
+        import os
+
+        lat = np.asarray(self.latencies_ms)
+        stats = {"steps": self._global_step(), "missed_steps": self.missed_steps, "latency_samples": len(lat),
+                 "latency_ms_p50": float(np.percentile(lat, 50)) if len(lat) else None,
+                 "latency_ms_p99": float(np.percentile(lat, 99)) if len(lat) else None,
+                 "commander": dict(self.runner.commander.counters), "mavlink": dict(self.runner.endpoint.stats)}
+        tmp = self.stats_file + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(stats, f, indent=1)
+        os.replace(tmp, self.stats_file)
+
     def destroy_node(self):
+        self.write_stats()
         self.runner.close()
         super().destroy_node()
 
