@@ -146,6 +146,61 @@ def bench_inference(quick: bool) -> dict:
     return out
 
 
+def _group_cpu_seconds(pgid: int) -> float:
+    """utime + stime of every process in a process group, from /proc (no psutil needed)."""
+    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid:  # field 5 of stat: pgrp
+            total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
+@benchmark("graph")
+def bench_graph(quick: bool) -> dict:
+    """Scan-to-setpoint latency through the graph (sim -> delta -> policy -> bridge -> MAVLink -> sim) at 20 Hz,
+    and the CPU share of each node, all real processes."""
+    import signal
+    import tempfile
+
+    sys.path.insert(0, str(HERE.parent / "tests"))
+    from graph_helpers import Graph, mavlink_args
+
+    policy = "gru_delta"
+    try:
+        from ppo_gru_agent.evaluate import shipped_checkpoint
+        shipped_checkpoint(policy)
+    except Exception:
+        policy = "baseline"
+    tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-graph-"))
+    stats_file = tmp / "sim_stats.json"
+    sim_port, bridge_port = mavlink_args(9)
+    warmup, window = (6.0, 8.0) if quick else (8.0, 30.0)
+    with Graph(tmp) as g:
+        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"stats_file:={stats_file}", "-p", "seed:=11",
+                *sim_port)
+        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *bridge_port)
+        g.start("delta", "lidar_delta", "delta_node")
+        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", f"policy:={policy}")
+        time.sleep(warmup)
+        cpu0 = {n: _group_cpu_seconds(p.pid) for n, p in g.procs.items()}
+        t0 = time.perf_counter()
+        time.sleep(window)
+        dt = time.perf_counter() - t0
+        cpu = {n: (_group_cpu_seconds(p.pid) - cpu0[n]) / dt for n, p in g.procs.items()}
+        g.kill("sim", signal.SIGINT)
+    stats = json.loads(stats_file.read_text())
+    return {"policy": policy, "latency_ms_p50": stats["latency_ms_p50"], "latency_ms_p99": stats["latency_ms_p99"],
+            "latency_samples": stats["latency_samples"],
+            "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
+            "targets": {"latency_ms_p99": "< 10 ms"}}
+
+
 # ---------------------------------------------------------------------------------------------------------
 def render_markdown(results: dict) -> str:
     lines = ["# deltanav benchmarks", "",

@@ -3,6 +3,25 @@
 Plain Python (no rclpy), so ``policy_node`` stays a thin shell and these rules are unit-tested. The
 observation is built by :func:`uav_sim.observation.build_observation`, the very function the gymnasium
 env uses, from what MAVROS (or our bridge) publishes.
+
+Defined behaviour for bad input (design.md section 7; ``policy_node`` logs each kind, rate-limited):
+
+- odometry with NaN/inf or a quaternion whose norm is off by more than 10 %: dropped
+  (:meth:`VehicleOdometry.from_odometry_fields` returns None); the last good odometry is kept, and a scan
+  whose stamp is more than ``max_odom_age`` from it gets a hold (zero velocity) instead of an action;
+- a scan with the wrong beam count (or a delta of the wrong length): no action, a hold is sent;
+- NaN or negative ranges: read as "no return" (+inf), as :mod:`lidar_delta.stream` does, so a raw-scan
+  policy and a delta policy see the same scan; +inf -> range_max, -inf -> 0 (REP 117); NaN delta -> 0;
+- a scan stamp not after the last one acted on: dropped (:class:`StampGate`); one more than
+  ``clock_jump_back`` s older means the clock was reset (a bag looped, the sim restarted): accepted, and the
+  gate starts over;
+- a clock that jumps back (``/clock`` under ``use_sim_time``): :class:`OffboardHandshake` and
+  :class:`Watchdog` rebase their timers instead of waiting for the clock to catch up (so the setpoint
+  keep-alive and the OFFBOARD retries never stall);
+- ``mavros/state`` silent for ``state_timeout`` s (the bridge died; a live MAVROS publishes on every FCU
+  heartbeat, 1 Hz): the FCU link is treated as lost (``connected`` false, no OFFBOARD/arming requests, not
+  flying) until a state message comes again;
+- an action with NaN/inf from the policy: a hold is sent instead, never a NaN setpoint.
 """
 
 from __future__ import annotations
@@ -62,11 +81,16 @@ class ObservationAssembler:
     range_max: float = 5.0
     num_beams: int = 360
     limits: ActionLimits = field(default_factory=ActionLimits)
+    invalid_beams: int = 0
+    """NaN / negative ranges read as no return so far."""
 
     def build(self, ranges, delta, odom: VehicleOdometry, goal: np.ndarray) -> np.ndarray:
-        r = np.asarray(ranges, dtype=np.float64)
+        r = np.asarray(ranges, dtype=np.float64).reshape(-1)
         if r.shape != (self.num_beams,):
             raise ValueError(f"scan has {r.shape[0]} ranges, the policy expects {self.num_beams}")
+        invalid = np.isnan(r) | (r < 0)
+        self.invalid_beams += int(invalid.sum())
+        r = np.where(invalid, np.inf, r)  # NaN / negative: no return, as lidar_delta.stream reads them
         if self.delta_lidar:
             if delta is None or len(delta) != self.num_beams:
                 raise ValueError("this policy needs Delta-LiDAR (scan_delta) with one value per beam")
@@ -96,10 +120,12 @@ class OffboardHandshake:
     requests: dict = field(default_factory=lambda: {"set_mode": 0, "arming": 0})
 
     def note_setpoint_sent(self, now: float) -> None:
-        if self._streaming_since is None:
+        if self._streaming_since is None or now < self._streaming_since:
             self._streaming_since = now
 
     def decide(self, now: float, connected: bool, mode: str, armed: bool) -> str | None:
+        if now < self._last_request:  # the clock jumped back: keep the retry period, do not wait it out
+            self._last_request = now - self.retry_period_s
         if not self.enabled or not connected or self._streaming_since is None:
             return None
         if now - self._streaming_since < self.stream_before_request_s or now - self._last_request < self.retry_period_s:
@@ -116,3 +142,49 @@ class OffboardHandshake:
 
     def flying(self, mode: str, armed: bool) -> bool:
         return mode == "OFFBOARD" and armed
+
+
+@dataclass
+class StampGate:
+    """Drops observations whose stamp is not after the last accepted one (out of order or repeated); a stamp
+    more than ``clock_jump_back`` s older is a clock reset and starts the gate over."""
+
+    clock_jump_back: float = 1.0
+    last: float | None = None
+    counters: dict = field(default_factory=lambda: {"accepted": 0, "dropped_out_of_order": 0, "clock_resets": 0})
+
+    def accept(self, stamp: float) -> bool:
+        if not math.isfinite(stamp):
+            self.counters["dropped_out_of_order"] += 1
+            return False
+        if self.last is not None:
+            if stamp < self.last - self.clock_jump_back:
+                self.counters["clock_resets"] += 1
+            elif stamp <= self.last:
+                self.counters["dropped_out_of_order"] += 1
+                return False
+        self.last = stamp
+        self.counters["accepted"] += 1
+        return True
+
+
+@dataclass
+class Watchdog:
+    """Says whether something that should arrive regularly is overdue; a clock that jumps back rebases it
+    (the age is measured from the jump), so nothing waits for the clock to catch up."""
+
+    timeout: float
+    last: float | None = None
+
+    def feed(self, now: float) -> None:
+        self.last = now
+
+    def age(self, now: float) -> float:
+        if self.last is None:
+            return math.inf
+        if now < self.last:
+            self.last = now
+        return now - self.last
+
+    def expired(self, now: float) -> bool:
+        return self.age(now) > self.timeout
