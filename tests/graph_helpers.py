@@ -74,5 +74,5 @@ def mavlink_args(instance: int) -> tuple[list[str], list[str]]:
     Each test uses its own instance so that test runs in parallel do not share UDP ports.
     """
     sim = ["-p", f"mavlink_instance:={instance}"]
-    bridge = ["-p", f"fcu_url:=udp://:{14540 + instance}@127.0.0.1:{14557 + instance}"]
+    bridge = ["-p", f"fcu_url:=udp://127.0.0.1:{14540 + instance}@127.0.0.1:{14557 + instance}"]
     return sim, bridge

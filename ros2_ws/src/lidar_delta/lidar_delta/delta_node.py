@@ -1,8 +1,14 @@
-"""``delta_node``: ``scan`` + ``mavros/local_position/odom`` -> ``scan_delta`` (uav_interfaces/ScanDelta)."""
+"""``delta_node``: ``scan`` + ``mavros/local_position/odom`` -> ``scan_delta`` (uav_interfaces/ScanDelta).
+
+Bad input follows :mod:`lidar_delta.stream` (dropped and counted, or NaN/negative beams read as no return);
+each kind of problem gets its own warning, at most one per 5 s, with the counters.
+"""
 
 from __future__ import annotations
 
 import math
+import re
+import time
 
 import rclpy
 from geometry_msgs.msg import Pose2D
@@ -30,6 +36,7 @@ class DeltaNode(Node):
         geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, range_max)
         self.stream = DeltaStream(geometry, max_pose_age=self.get_parameter("max_pose_age").value)
         self._headers: dict[float, tuple] = {}
+        self._warned: dict[str, float] = {}
         self.pub = self.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, qos_profile_sensor_data)
@@ -61,10 +68,17 @@ class DeltaNode(Node):
         for result, note in self.stream.ready_results(self._wall_s()):
             self.publish(result, note)
 
+    def _warn(self, note: str, text: str, period: float = 5.0) -> None:
+        """Rate-limited per kind of problem (the note with its numbers blanked)."""
+        key = re.sub(r"[-+]?\d[\d.e+-]*", "#", note)
+        now = time.monotonic()
+        if now - self._warned.get(key, -math.inf) >= period:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
     def publish(self, result, note) -> None:
         if note:
-            self.get_logger().warning(f"{'dropped scan: ' if result is None else ''}{note} "
-                                      f"(counters: {self.stream.counters})", throttle_duration_sec=5.0)
+            self._warn(note, f"{'dropped scan: ' if result is None else ''}{note} (counters: {self.stream.counters})")
         if result is None:
             return
         header, range_min = self._headers.pop(result.stamp, (None, 0.0))

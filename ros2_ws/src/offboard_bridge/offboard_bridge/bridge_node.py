@@ -17,12 +17,17 @@ services
 
 Deviations from MAVROS, documented: header stamps are the receive time on this node's clock (no FCU time
 sync), and setpoints with NaN/inf in a used field are dropped here with a throttled warning (MAVROS would
-forward them). ``imu/data`` has no linear acceleration (covariance[0] = -1).
+forward them). Setpoints beyond PX4's limits are passed on as MAVROS does; the autopilot (PX4, or the sim's
+commander) clips them to MPC_XY_VEL_MAX / MPC_Z_VEL_MAX_* / MC_YAWRATE_MAX. ``imu/data`` has no linear
+acceleration (covariance[0] = -1). The default ``fcu_url`` binds loopback only. On shutdown (SIGINT / SIGTERM)
+a last ``mavros/state`` with ``connected: false`` goes out; after a SIGKILL nothing can, so clients should
+treat a silent ``mavros/state`` (MAVROS publishes on every FCU heartbeat) as a lost link, as policy_node does.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import rclpy
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -39,8 +44,10 @@ from . import frames
 from .fcu_link import (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FcuLink,
                        FcuState)
 
-DEFAULT_FCU_URL = "udp://:14540@127.0.0.1:14557"
-"""MAVROS' px4.launch default; reaches PX4 SITL instance 0 and deltanav's sim endpoint alike."""
+DEFAULT_FCU_URL = "udp://127.0.0.1:14540@127.0.0.1:14557"
+"""MAVROS' px4.launch default (``udp://:14540@127.0.0.1:14557``) but bound to loopback only; reaches PX4 SITL
+instance 0 and deltanav's sim endpoint alike. Give ``udp://:14540@...`` (all interfaces) to accept an FCU on
+another machine."""
 
 _FRAMES = {"LOCAL_NED": FRAME_LOCAL_NED, "LOCAL_OFFSET_NED": FRAME_LOCAL_OFFSET_NED, "BODY_NED": FRAME_BODY_NED,
            "BODY_OFFSET_NED": FRAME_BODY_OFFSET_NED}
@@ -137,6 +144,10 @@ class BridgeNode(Node):
 
     def destroy_node(self):
         try:
+            try:
+                self.publish_state(replace(self.link.state, connected=False))  # tell subscribers we are gone
+            except Exception:  # noqa: BLE001 (shutting down anyway)
+                pass
             self.link.close()
         finally:
             super().destroy_node()

@@ -69,11 +69,18 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # disk full, read-only, killed mid-write: no partial file is left behind
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
     try:
         fd = os.open(path.parent, os.O_RDONLY)
         try:
@@ -82,6 +89,32 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
             os.close(fd)
     except OSError:
         pass
+
+
+def check_output_dir(path: str | os.PathLike, need_bytes: int = 16 << 20) -> None:
+    """Fail early, with a clear message, when ``path`` cannot take the files a run will write: create it,
+    then write (and remove) a probe of ``need_bytes``, which catches a read-only folder, a full disk and a
+    file-size limit alike. Raises :class:`OSError` whose message names the folder and the cause."""
+    path = Path(path)
+    probe = path / f".write-probe-{os.getpid()}"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with open(probe, "wb") as f:
+            chunk = b"\0" * (1 << 20)
+            left = int(need_bytes)
+            while left > 0:
+                f.write(chunk[:min(left, len(chunk))])
+                left -= len(chunk)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as exc:
+        raise OSError(exc.errno, f"output folder {path} cannot take {need_bytes / 2**20:.0f} MiB of output "
+                                 f"({exc.strerror or exc}); nothing was started") from exc
+    finally:
+        try:
+            os.unlink(probe)
+        except OSError:
+            pass
 
 
 def save_checkpoint(path: str | os.PathLike, model: RecurrentActorCritic, obs_norm: RunningNormalizer,

@@ -5,6 +5,13 @@ Listens to ``scan_delta`` (delta variants) or ``scan`` (raw variants), ``mavros/
 ``mavros/setpoint_velocity/cmd_vel`` (stamped with the scan's stamp) and an ``agent/step`` record; performs the
 OFFBOARD handshake through ``mavros/set_mode`` and ``mavros/cmd/arming``; resets its recurrent state when
 ``sim/episode`` reports an episode end; hot-swaps weights from ``agent/policy``.
+
+Bad input and faults (the rules live in :mod:`ppo_gru_agent.onboard`): bad odometry is dropped (the last good
+one is kept), a scan without odometry of its instant, with the wrong beam count or giving a non-finite action
+gets a hold (zero velocity) instead, out-of-order scan stamps are dropped, NaN / negative ranges read as no
+return, a ``/clock`` jumping back does not stall the keep-alive, and ``mavros/state`` silent for
+``state_timeout`` s (default 3; the bridge died) counts as a lost FCU link: no requests, not flying, until
+the bridge is back. Each kind has its own rate-limited log line.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import CheckpointError, LearnedPolicy
 from .evaluate import load_policy
-from .onboard import ObservationAssembler, OffboardHandshake, VehicleOdometry
+from .onboard import ObservationAssembler, OffboardHandshake, StampGate, VehicleOdometry, Watchdog
 
 GOAL_SCALES = {"corridor": (30.0, 6.0, 3.0), "tunnel": (30.0, 3.6, 3.0)}
 
@@ -52,6 +59,10 @@ class PolicyNode(Node):
         self.odom: VehicleOdometry | None = None
         self.goal: np.ndarray | None = None
         self.state = State()
+        self.state_watch = Watchdog(float(P("state_timeout", 3.0).value))
+        self.link_lost = False
+        self.stamp_gate = StampGate()
+        self.keep_alive_watch = Watchdog(0.25)
         self.reset_pending = True
         self.policy_version = int(getattr(self.policy, "policy_version", 0))
         self.counters = {"observations": 0, "answered": 0, "dropped_no_odom": 0, "dropped_no_goal": 0,
@@ -77,6 +88,7 @@ class PolicyNode(Node):
         self.pending = None
         self.max_wait = float(P("max_wait", 0.05).value)
         self.create_timer(0.01, self.flush, clock=self.wall)
+        self.create_timer(0.5, self.check_link, clock=self.wall)
         self._last_cmd_time = -1.0
         self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "
                                f"({'scan_delta' if self.delta_lidar else 'scan'} input)")
@@ -84,6 +96,19 @@ class PolicyNode(Node):
     # -------------------------------------------------------------------------------------- inputs
     def on_state(self, msg: State) -> None:
         self.state = msg
+        self.state_watch.feed(self._wall_s())
+        if self.link_lost:
+            self.link_lost = False
+            self.get_logger().info(f"mavros/state back (connected: {msg.connected}, mode {msg.mode})")
+
+    def check_link(self) -> None:
+        """No mavros/state for state_timeout s: the bridge is gone; its last (latched) state is not the truth."""
+        if not self.link_lost and self.state_watch.last is not None and self.state_watch.expired(self._wall_s()):
+            self.link_lost = True
+            self.state = State(connected=False, armed=self.state.armed, mode=self.state.mode)
+            self.get_logger().warning(f"no mavros/state for {self.state_watch.timeout:.1f} s: FCU link considered "
+                                      "lost (connected: false); holding, no OFFBOARD requests until it is back",
+                                      throttle_duration_sec=5.0)
 
     def on_odom(self, msg: Odometry) -> None:
         p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
@@ -144,6 +169,11 @@ class PolicyNode(Node):
     def act(self, stamp, ranges, delta) -> None:
         self.counters["observations"] += 1
         t = stamp_seconds(stamp)
+        if not self.stamp_gate.accept(t):
+            self.get_logger().warning(f"dropped a scan stamped {t:.3f}, not after the last one "
+                                      f"({self.stamp_gate.last:.3f}) (counters: {self.stamp_gate.counters})",
+                                      throttle_duration_sec=5.0)
+            return
         if self.odom is None or abs(self.odom.stamp - t) > self.max_odom_age:
             self.counters["dropped_no_odom"] += 1
             self.get_logger().warning("no recent odometry for this scan: holding (zero velocity)", throttle_duration_sec=5.0)
@@ -161,7 +191,7 @@ class PolicyNode(Node):
             self.get_logger().warning(f"bad observation, holding: {e}", throttle_duration_sec=5.0)
             self.send(stamp, np.zeros(3), 0.0)
             return
-        flying = self.handshake.flying(self.state.mode, self.state.armed)
+        flying = self.state.connected and self.handshake.flying(self.state.mode, self.state.armed)
         if self.reset_pending and flying:
             self.policy.reset()
             self.reset_pending = False
@@ -169,7 +199,12 @@ class PolicyNode(Node):
             action, value, logp = self.policy.step(obs)
         else:
             action, value, logp = self.policy.act(obs), 0.0, 0.0
-        velocity, yaw_rate = action_to_velocity_command(action, self.odom.yaw, "px4_4", self.limits)
+        try:
+            velocity, yaw_rate = action_to_velocity_command(action, self.odom.yaw, "px4_4", self.limits)
+        except ValueError as e:  # NaN / inf action: never a NaN setpoint
+            self.counters["bad_observation"] += 1
+            self.get_logger().error(f"policy gave a bad action, holding: {e}", throttle_duration_sec=5.0)
+            velocity, yaw_rate, flying = np.zeros(3), 0.0, False
         if not flying:
             velocity, yaw_rate = np.zeros(3), 0.0
         self.send(stamp, velocity, yaw_rate)
@@ -191,12 +226,13 @@ class PolicyNode(Node):
         self.cmd_pub.publish(msg)
         now = self.get_clock().now().nanoseconds * 1e-9
         self._last_cmd_time = now
+        self.keep_alive_watch.feed(now)
         self.handshake.note_setpoint_sent(now)
         self.request_offboard(now)
 
     def keep_alive(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
-        if now - self._last_cmd_time > 0.25:
+        if self.keep_alive_watch.expired(now):  # a /clock that jumped back rebases it, never stalls it
             # no observation lately: keep the stream alive with a hold, PX4 needs >= 2 Hz
             self.send(self.get_clock().now().to_msg(), np.zeros(3), 0.0)
 

@@ -32,8 +32,8 @@ import numpy as np
 import torch
 
 from . import VARIANTS
-from .checkpoint import (CheckpointError, LearnedPolicy, build_model, load_checkpoint, load_optimizer_state,
-                         save_checkpoint)
+from .checkpoint import (CheckpointError, LearnedPolicy, build_model, check_output_dir, load_checkpoint,
+                         load_optimizer_state, save_checkpoint)
 from .dataclass_args import add_dataclass_args, given_fields
 from .model import ModelConfig, count_parameters
 from .ppo import PPOConfig, RecurrentPPO
@@ -175,7 +175,11 @@ def main(argv: list[str] | None = None) -> int:
     if "action_layout" in env_args:
         policy_env_kwargs["action_layout"] = env_args["action_layout"]
     env_kwargs = {**(variant_env if deltanav else {}), **env_args}
-    out.mkdir(parents=True, exist_ok=True)
+    try:  # a read-only or full output folder: say so now, not at the first checkpoint after minutes of work
+        check_output_dir(out)
+    except OSError as e:
+        print(f"train: {e}", file=sys.stderr)
+        return 2
 
     # ---- learner
     env_fns = [functools.partial(make_env, tcfg.env_id, env_kwargs) for _ in range(ppo_cfg.num_envs)]

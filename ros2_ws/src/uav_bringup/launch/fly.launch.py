@@ -5,24 +5,24 @@ Profile `fly`: sim + bridge + delta + policy: one vehicle flies the shipped poli
 The same node set as `./deltanav up fly` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  namespace:=''                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
-  world:=corridor                                                                                                                                       sim world (corridor|tunnel)
-  layout:=-1                                                                                                                                            obstacle layout (0-5; -1: a random one per episode, from the seed)
-  seed:=0                                                                                                                                               sim seed (train: vehicle k gets seed+k)
-  policy:=gru_delta                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
-  clock:=realtime                                                                                                                                       realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time) (realtime|lockstep)
-  instance:=0                                                                                                                                           MAVLink instance: sim on UDP 14580+i, bridge on 14540+i
-  record:=false                                                                                                                                         also start the recorder (uav_bringup record)
-  record_output:=''                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
-  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
-  respawn:=false                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
-  overrides:=''                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
+  namespace:=''                                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
+  world:=corridor                                                                                                                                                       sim world (corridor|tunnel)
+  layout:=-1                                                                                                                                                            obstacle layout (0-5; -1: a random one per episode, from the seed)
+  seed:=0                                                                                                                                                               sim seed (train: vehicle k gets seed+k)
+  policy:=gru_delta                                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
+  clock:=realtime                                                                                                                                                       realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time) (realtime|lockstep)
+  instance:=0                                                                                                                                                           MAVLink instance: sim on UDP 14580+i, bridge on 14540+i
+  record:=false                                                                                                                                                         also start the recorder (uav_bringup record)
+  record_output:=''                                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
+  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
+  respawn:=false                                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  overrides:=''                                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults:
   /sim: uav_sim sim_node
       parameters: world='corridor', layout=-1, seed=0, clock_mode='realtime', mavlink_instance=0, mavlink_local_port=14580, mavlink_remote_port=14540
   /bridge: offboard_bridge bridge_node
-      parameters: fcu_url='udp://:14540@127.0.0.1:14580', use_sim_time=false
+      parameters: fcu_url='udp://127.0.0.1:14540@127.0.0.1:14580', use_sim_time=false
   /delta: lidar_delta delta_node
       parameters: use_sim_time=false
   /policy: ppo_gru_agent policy_node
@@ -46,7 +46,7 @@ ARGUMENTS = [
     ('instance', '0', 'MAVLink instance: sim on UDP 14580+i, bridge on 14540+i', None),
     ('record', 'false', 'also start the recorder (uav_bringup record)', None),
     ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),
-    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
+    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
 ]
 
 

@@ -5,14 +5,14 @@ Profile `mavlink`: bridge + delta + policy against an external autopilot (PX4 SI
 The same node set as `./deltanav up mavlink` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  namespace:=''                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
-  fcu_url:=udp://:14540@127.0.0.1:14557                                                                                                                 MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)
-  policy:=gru_delta                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
-  record:=false                                                                                                                                         also start the recorder (uav_bringup record)
-  record_output:=''                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
-  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
-  respawn:=false                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
-  overrides:=''                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
+  namespace:=''                                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
+  fcu_url:=udp://:14540@127.0.0.1:14557                                                                                                                                 MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)
+  policy:=gru_delta                                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
+  record:=false                                                                                                                                                         also start the recorder (uav_bringup record)
+  record_output:=''                                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
+  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
+  respawn:=false                                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  overrides:=''                                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults:
   /bridge: offboard_bridge bridge_node
@@ -35,7 +35,7 @@ ARGUMENTS = [
     ('policy', 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path', None),
     ('record', 'false', 'also start the recorder (uav_bringup record)', None),
     ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),
-    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
+    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
 ]
 
 

@@ -5,16 +5,16 @@ Profile `replay`: replay a recorded bag (scan, odometry) into delta + policy, no
 The same node set as `./deltanav up replay` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  bag:=''                                                                                                                                               the bag to play (rosbag2 directory or file)
-  namespace:=''                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
-  policy:=gru_delta                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
-  use_sim_time:=false                                                                                                                                   the replay publishes /clock (--clock), delta and policy follow it
-  replay_args:=''                                                                                                                                       extra arguments for uav_bringup replay (one string, shell-split)
-  record:=false                                                                                                                                         also start the recorder (uav_bringup record)
-  record_output:=''                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
-  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
-  respawn:=false                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
-  overrides:=''                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
+  bag:=''                                                                                                                                                               the bag to play (rosbag2 directory or file)
+  namespace:=''                                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
+  policy:=gru_delta                                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
+  use_sim_time:=false                                                                                                                                                   the replay publishes /clock (--clock), delta and policy follow it
+  replay_args:=''                                                                                                                                                       extra arguments for uav_bringup replay (one string, shell-split)
+  record:=false                                                                                                                                                         also start the recorder (uav_bringup record)
+  record_output:=''                                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
+  record_topics:=scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
+  respawn:=false                                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  overrides:=''                                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults and bag:=BAG:
   /replay: uav_bringup replay BAG
@@ -38,7 +38,7 @@ ARGUMENTS = [
     ('replay_args', '', 'extra arguments for uav_bringup replay (one string, shell-split)', None),
     ('record', 'false', 'also start the recorder (uav_bringup record)', None),
     ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),
-    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
+    ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),
 ]
 
 

@@ -22,7 +22,7 @@ Nodes with the defaults:
       parameters: world='corridor', layout=-1, seed=0, clock_mode='lockstep', mavlink_instance=0, mavlink_local_port=14580, mavlink_remote_port=14540
       remappings: /clock -> /uav0/clock
   /uav0/bridge: offboard_bridge bridge_node
-      parameters: fcu_url='udp://:14540@127.0.0.1:14580', use_sim_time=true
+      parameters: fcu_url='udp://127.0.0.1:14540@127.0.0.1:14580', use_sim_time=true, time.timesync_mode='PASSTHROUGH'
       remappings: /clock -> /uav0/clock
   /uav0/delta: lidar_delta delta_node
       parameters: use_sim_time=true
@@ -34,7 +34,7 @@ Nodes with the defaults:
       parameters: world='corridor', layout=-1, seed=1, clock_mode='lockstep', mavlink_instance=1, mavlink_local_port=14581, mavlink_remote_port=14541
       remappings: /clock -> /uav1/clock
   /uav1/bridge: offboard_bridge bridge_node
-      parameters: fcu_url='udp://:14541@127.0.0.1:14581', use_sim_time=true
+      parameters: fcu_url='udp://127.0.0.1:14541@127.0.0.1:14581', use_sim_time=true, time.timesync_mode='PASSTHROUGH'
       remappings: /clock -> /uav1/clock
   /uav1/delta: lidar_delta delta_node
       parameters: use_sim_time=true

@@ -16,14 +16,15 @@ def test_fly_is_sim_bridge_delta_policy_with_matching_mavlink_ports():
     assert sim.parameters['clock_mode'] == 'realtime' and not bridge.parameters['use_sim_time']
     # PX4 SITL instance 0 offboard pair: sim binds 14580 and talks to 14540, where the bridge listens
     assert (sim.parameters['mavlink_local_port'], sim.parameters['mavlink_remote_port']) == (14580, 14540)
-    assert bridge.parameters['fcu_url'] == 'udp://:14540@127.0.0.1:14580'
+    assert bridge.parameters['fcu_url'] == 'udp://127.0.0.1:14540@127.0.0.1:14580'
     assert prof.node('policy').parameters['policy'] == 'gru_delta'
 
 
 def test_fly_options_and_record():
     prof = build('fly', {'namespace': '/uav3', 'instance': '3', 'clock': 'lockstep', 'record': 'true'})
     assert all(n.namespace == 'uav3' for n in prof.nodes)
-    assert prof.node('uav3/bridge').parameters == {'fcu_url': 'udp://:14543@127.0.0.1:14583', 'use_sim_time': True}
+    assert prof.node('uav3/bridge').parameters == {'fcu_url': 'udp://127.0.0.1:14543@127.0.0.1:14583', 'use_sim_time': True,
+                                                    'time.timesync_mode': 'PASSTHROUGH'}
     rec = prof.node('uav3/recorder')
     assert (rec.package, rec.executable) == ('uav_bringup', 'record')
     assert rec.arguments == profiles.RECORD_TOPICS.split() and 'scan' in rec.arguments
@@ -42,7 +43,7 @@ def test_train_namespaces_ports_clocks_and_one_trainer():
         sim = prof.node(f'uav{k}/sim')
         assert sim.parameters['seed'] == k and sim.parameters['clock_mode'] == 'lockstep'
         ports |= {sim.parameters['mavlink_local_port'], sim.parameters['mavlink_remote_port']}
-        assert prof.node(f'uav{k}/bridge').parameters['fcu_url'] == f'udp://:{14540 + k}@127.0.0.1:{14580 + k}'
+        assert prof.node(f'uav{k}/bridge').parameters['fcu_url'] == f'udp://127.0.0.1:{14540 + k}@127.0.0.1:{14580 + k}'
         for name in ('sim', 'bridge', 'delta', 'policy'):
             assert ('/clock', f'/uav{k}/clock') in prof.node(f'uav{k}/{name}').remappings
         assert ('agent/policy', '/agent/policy') in prof.node(f'uav{k}/policy').remappings

@@ -39,7 +39,7 @@ def test_profile_starts_every_node_with_its_ros_args_and_logs(standins, tmp_path
             assert set(got['params']) == set(spec.parameters)
         assert infos['sim']['params']['seed'] == '7'
         assert infos['sim']['params']['mavlink_local_port'] == '14582'
-        assert infos['bridge']['params']['fcu_url'] == "'udp://:14542@127.0.0.1:14582'"
+        assert infos['bridge']['params']['fcu_url'] == "'udp://127.0.0.1:14542@127.0.0.1:14582'"
         assert sup.wait(0.3) is None  # still running
     finally:
         t0 = time.monotonic()

@@ -18,7 +18,7 @@ Conventions (change them here, and only here):
 
 * MAVLink: vehicle instance ``i`` uses PX4 SITL's offboard port pair: the sim binds
   ``127.0.0.1:14580+i`` and sends to ``14540+i``; the bridge's ``fcu_url`` is
-  ``udp://:14540+i@127.0.0.1:14580+i``. The sim gets ``mavlink_instance`` and the ports as parameters
+  ``udp://127.0.0.1:14540+i@127.0.0.1:14580+i`` (loopback only). The sim gets ``mavlink_instance`` and the ports as parameters
   ``mavlink_local_port`` / ``mavlink_remote_port`` (see :data:`SIM_PORT_PARAMS`).
 * ``train``: vehicle ``k`` lives in namespace ``uav<k>`` with instance ``k`` and seed ``seed+k``; its
   policy samples its actions (``deterministic: false``); in lockstep every node of
@@ -46,7 +46,7 @@ PX4_OFFBOARD_LOCAL_PORT = 14580   # PX4 SITL udp_offboard_port_local = 14580 + i
 PX4_OFFBOARD_REMOTE_PORT = 14540  # PX4 SITL udp_offboard_port_remote = 14540 + instance (the bridge binds it)
 MAX_INSTANCES = PX4_OFFBOARD_LOCAL_PORT - PX4_OFFBOARD_REMOTE_PORT  # 40: beyond, the two port ranges overlap
 SIM_PORT_PARAMS = ('mavlink_local_port', 'mavlink_remote_port')
-DEFAULT_FCU_URL = 'udp://:14540@127.0.0.1:14557'  # MAVROS's px4.launch default for PX4 SITL
+DEFAULT_FCU_URL = 'udp://127.0.0.1:14540@127.0.0.1:14557'  # MAVROS's px4.launch default for PX4 SITL, bound to loopback only
 VARIANTS = ('gru_delta', 'gru', 'lstm')
 WORLDS = ('corridor', 'tunnel')
 CLOCKS = ('realtime', 'lockstep')
@@ -234,8 +234,8 @@ _OPT_LAYOUT = Option('layout', int, -1, 'obstacle layout (0-5; -1: a random one 
 _OPT_SEED = Option('seed', int, 0, 'sim seed (train: vehicle k gets seed+k)')
 _OPT_POLICY = Option('policy', str, 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path')
 _OPT_RECORD = Option('record', bool, False, 'also start the recorder (uav_bringup record)')
-RECORD_TOPICS = ('scan scan_delta sim/ground_truth/odom sim/episode mavros/state mavros/local_position/odom '
-                 'mavros/setpoint_velocity/cmd_vel agent/step')
+RECORD_TOPICS = ('scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom '
+                 'mavros/setpoint_velocity/cmd_vel agent/step /clock')
 _OPT_RECORD_TOPICS = Option('record_topics', str, RECORD_TOPICS,
                             "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)")
 _OPT_RECORD_OUTPUT = Option('record_output', str, '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)")
@@ -250,7 +250,7 @@ def _validate_ns(ns: str) -> str:
 
 def fcu_url_for(instance: int) -> str:
     """The bridge's fcu_url for the sim of ``instance`` (PX4 SITL offboard port pair)."""
-    return f'udp://:{PX4_OFFBOARD_REMOTE_PORT + instance}@127.0.0.1:{PX4_OFFBOARD_LOCAL_PORT + instance}'
+    return f'udp://127.0.0.1:{PX4_OFFBOARD_REMOTE_PORT + instance}@127.0.0.1:{PX4_OFFBOARD_LOCAL_PORT + instance}'  # loopback only
 
 
 def _check_instance(i: int):
@@ -283,12 +283,18 @@ def _recorder(o, ns) -> list[NodeSpec]:
 
 # ---------------------------------------------------------------------------------------- profiles
 
+def _timesync(clock: str) -> dict:
+    """In lockstep the FCU's time is the sim time: pass it through so each pose is stamped with its own step."""
+    return {'time.timesync_mode': 'PASSTHROUGH'} if clock == 'lockstep' else {}
+
+
 def _build_fly(o) -> list[NodeSpec]:
     ns = _validate_ns(o['namespace'])
     st = {'use_sim_time': o['clock'] == 'lockstep'}
     return [
         _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'], clock=o['clock'], instance=o['instance']),
-        NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns, {'fcu_url': fcu_url_for(o['instance']), **st}),
+        NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns,
+                 {'fcu_url': fcu_url_for(o['instance']), **st, **_timesync(o['clock'])}),
         NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
         NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], 'world': o['world'], **st}),
     ] + _recorder(o, ns)
@@ -338,7 +344,8 @@ def _build_train(o) -> list[NodeSpec]:
         nodes += [
             _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'] + k, clock=o['clock'], instance=k,
                  remap_clock=lockstep),
-            NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns, {'fcu_url': fcu_url_for(k), **st}, clk),
+            NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns,
+                     {'fcu_url': fcu_url_for(k), **st, **_timesync(o['clock'])}, clk),
         ]
         if with_delta:
             nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st), clk))

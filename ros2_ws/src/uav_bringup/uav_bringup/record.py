@@ -9,6 +9,10 @@ their receive time. Each topic is subscribed when a publisher appears, with a Qo
 its publishers' offered QoS (best effort unless every publisher is reliable, transient local only when
 every publisher is), and those offered profiles are stored in the bag for replay. The bag format and
 the crash-safety design are described in :mod:`uav_bringup.bag_io`.
+
+Before anything is subscribed, the output's folder must take ``--min-free-mb`` (default 8) MiB: a probe of that
+size is written and removed there, so a read-only folder, a full disk or a file-size limit give a clear error
+and exit status 2 with no bag started (nothing half-written to repair later).
 """
 
 from __future__ import annotations
@@ -170,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('-e', '--exclude', metavar='REGEX', help='with -a: skip topics matching REGEX')
     ap.add_argument('--include-hidden-topics', action='store_true')
     ap.add_argument('-o', '--output', metavar='OUT', help='bag directory to create (default rosbag2_<date>-<time>)')
+    ap.add_argument('--min-free-mb', type=float, default=8.0,
+                    help='refuse to start unless the output folder takes this many MiB (default 8)')
     ap.add_argument('-s', '--storage', choices=sorted(bag_io.STORAGES), default='mcap')
     ap.add_argument('-b', '--max-bag-size', type=int, default=0, metavar='BYTES', help='split at this file size')
     ap.add_argument('-d', '--max-bag-duration', type=float, default=0.0, metavar='SEC',
@@ -181,6 +187,28 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--node-name', default='deltanav_recorder')
     ap.add_argument('--reindex', metavar='BAG', help='repair BAG after a crash and rebuild its metadata.yaml, then exit')
     return ap
+
+
+def check_output_folder(folder: str, need_bytes: int) -> None:
+    """Create ``folder`` and write / remove a probe of ``need_bytes`` there; OSError with a clear message if not."""
+    probe = os.path.join(folder, f'.record-probe-{os.getpid()}')
+    try:
+        os.makedirs(folder, exist_ok=True)
+        with open(probe, 'wb') as f:
+            left = need_bytes
+            while left > 0:
+                f.write(b'\0' * min(left, 1 << 20))
+                left -= 1 << 20
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as exc:
+        raise OSError(exc.errno, f'folder {folder} cannot take {need_bytes / 2**20:.0f} MiB '
+                                 f'({exc.strerror or exc}); not recording') from exc
+    finally:
+        try:
+            os.unlink(probe)
+        except OSError:
+            pass
 
 
 def main(args=None) -> int:
@@ -197,10 +225,15 @@ def main(args=None) -> int:
     if not opts.all and not opts.topics:
         build_parser().error('give topics to record, or -a')
     out = opts.output or bag_io.default_bag_name()
-    writer = bag_io.BagWriter(out, opts.storage, max_bag_size=opts.max_bag_size,
-                              max_bag_duration=opts.max_bag_duration, flush_interval=opts.flush_interval,
-                              compression=opts.compression_format,
-                              custom_data={'recorded_with': 'uav_bringup record'})
+    try:
+        check_output_folder(os.path.dirname(os.path.abspath(out)), int(opts.min_free_mb * 2**20))
+        writer = bag_io.BagWriter(out, opts.storage, max_bag_size=opts.max_bag_size,
+                                  max_bag_duration=opts.max_bag_duration, flush_interval=opts.flush_interval,
+                                  compression=opts.compression_format,
+                                  custom_data={'recorded_with': 'uav_bringup record'})
+    except OSError as exc:
+        sys.stderr.write(f'[record] cannot record to {os.path.abspath(out)}: {exc}\n')
+        return 2
     sys.stderr.write(f'[record] recording to {os.path.abspath(out)} ({opts.storage}); Ctrl-C to stop\n')
     # Our own SIGINT/SIGTERM handler only sets a flag: rclpy's default one raises KeyboardInterrupt
     # wherever the main thread is, possibly inside a half-written mcap chunk.

@@ -176,6 +176,9 @@ class SimNode(Node):
             self.runner.poll_mavlink()
             return
         res = self.runner.tick()
+        if res is None:  # not armed yet: the episode has not started, keep the sensors and the clock going
+            self._publish_observation(self.runner.first_scan())
+            return
         ev = EpisodeEvent()
         ev.header.stamp = self._stamp()
         ev.header.frame_id = "map"

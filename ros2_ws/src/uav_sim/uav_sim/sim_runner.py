@@ -73,13 +73,11 @@ class SimRunner:
         self.step_in_episode = 0
         self.time = 0.0
         """Sim time (s) since the node started; it never goes back across episodes."""
-        self._time_offset = 0.0
         self.new_episode(first=True)
 
     def new_episode(self, first: bool = False, seed: int | None = None) -> None:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        self._time_offset = self.time
         self.sim.reset(self.rng)
         if first or not self.cfg.keep_flying_between_episodes:
             self.commander.reset(self.sim.state)
@@ -91,11 +89,19 @@ class SimRunner:
         """Handle MAVLink that arrived (commands, setpoints) without advancing the sim."""
         return self.endpoint.poll(self.time, self.sim.state)
 
-    def tick(self) -> TickResult:
-        """Advance one control period with whatever setpoint the commander holds now."""
+    def tick(self) -> TickResult | None:
+        """Advance one control period with whatever setpoint the commander holds now.
+
+        Until the vehicle is armed the episode does not start: the clock runs (the autopilot's timers, the
+        offboard handshake) but the world and the episode's step count stand still, so the episode a client
+        flies is the one the same seed gives in the gymnasium env, from its first step. Returns None then.
+        """
         self.poll_mavlink()
-        outcome = self.sim.step(self.commander.update(self.time, self.sim.state))
-        self.time = self._time_offset + self.sim.state.time
+        setpoint = self.commander.update(self.time, self.sim.state)
+        self.time = round(self.time + self.sim.dt, 9)
+        if not self.commander.armed and self.step_in_episode == 0:
+            return None
+        outcome = self.sim.step(setpoint)
         self.step_in_episode += 1
         st = self.sim.state
         reward, terms = self.reward_fn(velocity=st.velocity, roll=st.roll, pitch=st.pitch,

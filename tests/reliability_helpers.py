@@ -1,0 +1,95 @@
+"""Shared bits of the tests/test_reliability_*.py files: result notes for bench/reliability.md, UDP ports,
+the UDP sockets a process group has bound, probe QoS."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def note(test: str, kind: str, what: str, count: int, outcome: str, ok: bool = True, **extra) -> None:
+    """One line of evidence for bench/reliability.md (``bench/reliability_table.py`` renders them). Written only
+    when DELTANAV_RELIABILITY_JSONL names a file, so ordinary test runs leave the tree clean."""
+    path = os.environ.get("DELTANAV_RELIABILITY_JSONL")
+    if not path:
+        return
+    rec = dict(test=test, kind=kind, what=what, count=int(count), outcome=outcome, ok=bool(ok),
+               time=time.strftime("%Y-%m-%dT%H:%M:%S"), **extra)
+    with open(path, "a") as f:
+        f.write(json.dumps(rec, default=str) + "\n")
+
+
+def free_udp_ports(n: int) -> list[int]:
+    socks, ports = [], []
+    for _ in range(n):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", 0))
+        socks.append(s)
+        ports.append(s.getsockname()[1])
+    for s in socks:
+        s.close()
+    return ports
+
+
+def group_pids(pgid: int) -> list[int]:
+    """Processes of a process group (./deltanav run starts the node in its own session)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            fields = open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid:
+            out.append(int(d))
+    return out
+
+
+def udp_binds(pids: list[int]) -> list[tuple[str, int]]:
+    """(local address, port) of every IPv4/IPv6 UDP socket the processes hold (from /proc/net/udp*)."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                try:
+                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                except OSError:
+                    continue
+                if target.startswith("socket:["):
+                    inodes.add(target[8:-1])
+        except OSError:
+            continue
+    binds = []
+    for table, v6 in (("/proc/net/udp", False), ("/proc/net/udp6", True)):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            parts = line.split()
+            if parts[9] not in inodes:
+                continue
+            hexaddr, hexport = parts[1].split(":")
+            if v6:
+                raw = bytes.fromhex(hexaddr)
+                addr = socket.inet_ntop(socket.AF_INET6, b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4)))
+            else:
+                addr = socket.inet_ntoa(bytes.fromhex(hexaddr)[::-1])
+            binds.append((addr, int(hexport, 16)))
+    return binds
+
+
+def dds_port(port: int, domain: int) -> bool:
+    """RTPS well-known ports of a domain (PB 7400, DG 250): discovery and user traffic, multicast and unicast."""
+    base = 7400 + 250 * domain
+    return base <= port < base + 250
+
+
+def count_lines(text: str, needle: str) -> int:
+    return sum(1 for line in text.splitlines() if needle in line)
