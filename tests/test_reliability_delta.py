@@ -11,7 +11,7 @@ import pytest
 from graph_helpers import Graph, spin_until
 from reliability_helpers import count_lines, note
 
-pytestmark = pytest.mark.slow  # about 20 s on a loaded 2-core machine
+
 
 N = 360
 

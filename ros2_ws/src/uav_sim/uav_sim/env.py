@@ -41,7 +41,8 @@ class UavNavEnv(gym.Env):
                  lidar_noise_std: float | None = None, obstacle_speed_scale: float = 1.0,
                  num_dynamic_obstacles: int | None = None, max_episode_steps: int = 600, delta_lidar: bool = True,
                  action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
-                 reward: dict[str, float] | None = None, render_mode: str | None = None):
+                 reward: dict[str, float] | None = None, curriculum_steps: int = 0,
+                 render_mode: str | None = None):
         if action_layout not in ACTION_LAYOUTS:
             raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
         if world not in DEFAULT_NOISE:
@@ -69,6 +70,13 @@ class UavNavEnv(gym.Env):
         self.observation_space = observation_space(self.observation_layout)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_LAYOUTS[action_layout],), dtype=np.float32)
         self.render_mode = render_mode
+        if not (isinstance(curriculum_steps, (int, np.integer)) and curriculum_steps >= 0):
+            raise ValueError(f"curriculum_steps must be an integer >= 0, got {curriculum_steps!r}")
+        self.curriculum_steps = int(curriculum_steps)
+        """> 0: a training curriculum. The share of obstacles present grows linearly from 0 to all over this many
+        steps of this env instance (flying an empty corridor first makes the goal reachable by exploration, so
+        progress pays before collisions are avoidable). 0 (default): the full world, always."""
+        self._lifetime_steps = 0
         self._initial_seed = seed
         self._prev_ranges: np.ndarray | None = None
         self._prev_pose: np.ndarray | None = None
@@ -80,6 +88,8 @@ class UavNavEnv(gym.Env):
         if seed is None and self._initial_seed is not None:
             seed, self._initial_seed = self._initial_seed, None
         super().reset(seed=seed)
+        if self.curriculum_steps:
+            self.sim.cfg.world.obstacle_fraction = min(1.0, self._lifetime_steps / self.curriculum_steps)
         self.spec_world = self.sim.reset(self.np_random)
         self.vehicle.start_offboard()
         st = self.sim.state
@@ -99,6 +109,7 @@ class UavNavEnv(gym.Env):
                                        distance_to_goal=outcome.distance_to_goal,
                                        collision_onset=outcome.collision_onset, goal_reached=outcome.goal_reached)
         self._steps += 1
+        self._lifetime_steps += 1
         terminated = bool(outcome.goal_reached)
         truncated = bool(not terminated and self._steps >= self.max_episode_steps)
         obs = self._observe()

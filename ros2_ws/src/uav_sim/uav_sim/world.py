@@ -118,6 +118,9 @@ class WorldConfig:
     narrower tunnel."""
     obstacle_speed_scale: float = 1.0
     """Multiplies every mover's speed (drawn in 0.3-1.0 m/s)."""
+    obstacle_fraction: float = 1.0
+    """Share of the static obstacles (not walls) and of the movers that are present: < 1 only during a training
+    curriculum (see ``UavNavEnv(curriculum_steps=...)``)."""
     mover_clearance: float = 0.4
     """Minimum gap between a mover's path and any static obstacle (m)."""
     start_lateral_range: float = 1.5
@@ -133,6 +136,8 @@ class WorldConfig:
         if self.num_dynamic_obstacles is not None and not (
                 isinstance(self.num_dynamic_obstacles, (int, np.integer)) and 0 <= self.num_dynamic_obstacles <= 20):
             raise ValueError(f"num_dynamic_obstacles must be an integer in 0..20, got {self.num_dynamic_obstacles!r}")
+        if not (math.isfinite(self.obstacle_fraction) and 0.0 <= self.obstacle_fraction <= 1.0):
+            raise ValueError(f"obstacle_fraction must be in [0, 1], got {self.obstacle_fraction!r}")
         if not (math.isfinite(self.obstacle_speed_scale) and 0.0 <= self.obstacle_speed_scale <= 5.0):
             raise ValueError(f"obstacle_speed_scale must be in [0, 5], got {self.obstacle_speed_scale!r}")
 
@@ -264,6 +269,7 @@ def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldC
     count = cfg.num_dynamic_obstacles
     if count is None:
         count = DEFAULT_MOVERS[cfg.world]
+    count = int(round(count * cfg.obstacle_fraction))
     for i in range(count):
         kind = kinds[i]
         radius = {"human": 0.25, "ball": 0.3, "cylinder": 0.3}[kind]
@@ -289,9 +295,24 @@ def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldC
     return tuple(movers)
 
 
+def _thin(static: tuple[Shape, ...], fraction: float) -> tuple[Shape, ...]:
+    """Keep the walls and the first ``fraction`` of the other static obstacles."""
+    walls = [s for s in static if isinstance(s, Box) and max(s.half_extents[:2]) > 2.0]
+    others = [s for s in static if s not in walls]
+    return tuple(walls + others[:int(round(len(others) * fraction))])
+
+
 def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
     """Draw one episode's world. The same rng state gives the same world."""
     cfg.validate()
+    spec = _generate_world(cfg, rng)
+    if cfg.obstacle_fraction < 1.0:
+        from dataclasses import replace
+        spec = replace(spec, static=_thin(spec.static, cfg.obstacle_fraction))
+    return spec
+
+
+def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
     if cfg.world == "corridor":
         layout = int(cfg.layout) if cfg.layout is not None else int(rng.integers(NUM_CORRIDOR_LAYOUTS))
         static = corridor_static(layout)
