@@ -135,3 +135,33 @@ def test_bad_env_arguments_raise_clear_errors(kwargs, match):
 def test_tunnel_is_noisier_by_default():
     assert UavNavEnv(world="tunnel").sim_cfg.lidar.noise_std == 0.03
     assert UavNavEnv(world="corridor").sim_cfg.lidar.noise_std == 0.01
+
+
+def test_curriculum_grows_the_obstacle_share_and_is_off_by_default():
+    env = UavNavEnv(seed=0, curriculum_steps=100)
+    shares = []
+    for _ in range(4):
+        env.reset()
+        shares.append((env.sim.cfg.world.obstacle_fraction, len(env.spec_world.static), len(env.spec_world.movers)))
+        for _ in range(40):
+            env.step(np.zeros(4, dtype=np.float32))
+    assert [s[0] for s in shares] == [0.0, 0.4, 0.8, 1.0]
+    assert shares[0][1:] == (4, 0)  # walls only
+    assert shares[-1][1:] == (10, 7)  # the full corridor
+    full = UavNavEnv(seed=0)
+    full.reset()
+    assert len(full.spec_world.static) == 10 and len(full.spec_world.movers) == 7
+    with pytest.raises(ValueError, match="curriculum_steps"):
+        UavNavEnv(curriculum_steps=-5)
+
+
+def test_sim_node_and_env_draw_the_same_world_for_a_seed():
+    """What is trained is what flies: sim_node's runner and the env build identical worlds from one seed."""
+    from uav_sim.simulator import SimConfig, Simulator
+    from uav_sim.world import WorldConfig
+
+    env = UavNavEnv(seed=42)
+    env.reset()
+    sim = Simulator(SimConfig(world=WorldConfig()))
+    spec = sim.reset(np.random.default_rng(42))
+    assert spec == env.spec_world

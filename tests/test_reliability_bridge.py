@@ -1,0 +1,149 @@
+"""Bad input into a running bridge_node (the MAVROS emulation), both sides: setpoints with NaN/inf or far beyond
+PX4's limits from ROS, and bad MAVLink from the FCU side (a fake PX4 on loopback UDP: heartbeats from another
+system id, bad CRC, garbage, a flood, then silence). What reaches the FCU is checked on the wire."""
+
+import math
+import os
+import socket
+import time
+
+import pytest
+
+from graph_helpers import Graph, spin_until
+from reliability_helpers import free_udp_ports, group_pids, note, udp_binds
+
+os.environ.setdefault("MAVLINK20", "1")
+
+
+class FakeFcu:
+    """A PX4 stand-in: heartbeats from (sysid, 1), records what the bridge sends."""
+
+    def __init__(self, port: int, bridge_port: int):
+        from pymavlink.dialects.v20 import common as mav
+        self.mav = mav
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.setblocking(False)
+        self.peer = ("127.0.0.1", bridge_port)
+        self.rx = mav.MAVLink(None)
+        self.rx.robust_parsing = True
+        self.got = []
+
+    def packer(self, sysid=1):
+        m = self.mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        return m
+
+    def heartbeat_bytes(self, sysid=1):
+        mav = self.mav
+        msg = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 1 | 128 | 8, 6 << 16,
+                                            mav.MAV_STATE_ACTIVE, 3)
+        return msg.pack(self.packer(sysid))
+
+    def send(self, data: bytes):
+        self.sock.sendto(data, self.peer)
+
+    def pump(self):
+        while True:
+            try:
+                data, _ = self.sock.recvfrom(65535)
+            except BlockingIOError:
+                return
+            for m in self.rx.parse_buffer(data) or []:
+                self.got.append(m)
+
+    def setpoints(self):
+        return [m for m in self.got if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+
+
+@pytest.mark.slow
+def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from mavros_msgs.msg import PositionTarget, State
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+
+    fcu_port, bridge_port = free_udp_ports(2)
+    fcu = FakeFcu(fcu_port, bridge_port)
+    with Graph(tmp_path) as g:
+        proc = g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args",
+                       "-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", "-p", "conn_timeout:=2.0")
+        rclpy.init()
+        node = Node("probe_bridge")
+        states: list[State] = []
+        node.create_subscription(State, "mavros/state", states.append,
+                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        cmd = node.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+        raw = node.create_publisher(PositionTarget, "mavros/setpoint_raw/local", qos_profile_sensor_data)
+
+        def spin(sec, hb=None):
+            end = time.monotonic() + sec
+            while time.monotonic() < end:
+                if hb is not None:
+                    fcu.send(fcu.heartbeat_bytes(hb))
+                rclpy.spin_once(node, timeout_sec=0.05)
+                fcu.pump()
+                time.sleep(0.05)
+
+        try:
+            assert spin_until(node, lambda: bool(states), 30), "no mavros/state:\n" + g.log("bridge")[-2000:]
+            # the FCU side: heartbeats from system 7 (not our target), bad CRC and garbage, a flood: never connected
+            hb = bytearray(fcu.heartbeat_bytes(1))
+            hb[-1] ^= 0xFF
+            for _ in range(30):
+                fcu.send(bytes(hb))
+                fcu.send(b"\xfd\x09garbage\x00\x00\x00")
+            spin(1.5, hb=7)
+            assert not any(s.connected for s in states), "connected to a heartbeat with a bad CRC / another system"
+            note("bridge_node", "MAVLink", "heartbeat from unexpected system id 7", 15, "ignored, stays disconnected")
+            note("bridge_node", "MAVLink", "bad CRC", 30, "dropped, stays disconnected")
+            note("bridge_node", "MAVLink", "garbage datagram", 30, "dropped")
+            for _ in range(3000):
+                fcu.send(bytes(hb))
+            spin(2.0, hb=1)
+            assert states[-1].connected and states[-1].mode == "OFFBOARD", states[-1]
+            note("bridge_node", "MAVLink", "flood (3000 bad-CRC datagrams)", 3000, "survived; connects to the real FCU")
+
+            # ROS side: NaN / inf setpoints are dropped; far beyond the limits passes on as MAVROS does (PX4 clips)
+            fcu.got.clear()
+            sent_bad = 0
+            for k in range(20):
+                m = TwistStamped()
+                m.twist.linear.x = float("nan") if k % 2 else float("inf")
+                m.twist.angular.z = 0.1
+                cmd.publish(m)
+                p = PositionTarget(coordinate_frame=1, type_mask=1479)
+                p.velocity.x, p.yaw_rate = 1.0, float("nan")
+                raw.publish(p)
+                sent_bad += 2
+                spin(0.02, hb=1)
+            big = TwistStamped()
+            big.twist.linear.x, big.twist.linear.z, big.twist.angular.z = 1e6, -1e6, 1e3
+            for _ in range(5):
+                cmd.publish(big)
+                spin(0.05, hb=1)
+            spin(0.5, hb=1)
+            sps = fcu.setpoints()
+            for m in sps:
+                assert all(math.isfinite(v) for v in (m.vx, m.vy, m.vz, m.yaw_rate, m.x, m.y, m.z, m.yaw)), m
+            assert sps and all(abs(m.vy) == 1e6 for m in sps), [(m.vx, m.vy, m.vz) for m in sps]
+            note("bridge_node", "setpoint", "cmd_vel / setpoint_raw with NaN or inf", sent_bad,
+                 "dropped, counted, warning; none reached the FCU")
+            log = g.log("bridge")
+            assert log.count("with NaN/inf dropped") <= 2, "the NaN warning is rate-limited"
+
+            # the FCU goes silent: connected false after conn_timeout
+            t0 = time.monotonic()
+            ok = spin_until(node, lambda: not states[-1].connected, 5.0)
+            assert ok and time.monotonic() - t0 < 4.0, "connected did not go false after the FCU went silent"
+            note("bridge_node", "fault", "FCU heartbeats stop", 1,
+                 f"connected: false after {time.monotonic() - t0:.1f} s (conn_timeout 2 s)")
+
+            # access: the bridge's MAVLink socket is bound to loopback
+            binds = udp_binds(group_pids(proc.pid))
+            assert ("127.0.0.1", bridge_port) in binds, binds
+            assert proc.poll() is None, "bridge died"
+        finally:
+            node.destroy_node()
+            rclpy.shutdown()
+            fcu.sock.close()
