@@ -146,6 +146,119 @@ def bench_inference(quick: bool) -> dict:
     return out
 
 
+def _bare_env_rate(num_envs: int, seconds: float, **env_kwargs) -> float:
+    """Steps/s of ``num_envs`` envs stepped round-robin with random actions in this one process (one core)."""
+    from uav_sim.env import UavNavEnv
+
+    envs = [UavNavEnv(seed=i, **env_kwargs) for i in range(num_envs)]
+    for e in envs:
+        e.reset()
+    rng = np.random.default_rng(0)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for e in envs:
+            _, _, term, trunc, _ = e.step(rng.uniform(-1, 1, 4).astype(np.float32))
+            if term or trunc:
+                e.reset()
+        n += num_envs
+    rate = n / (time.perf_counter() - t0)
+    for e in envs:
+        e.close()
+    return rate
+
+
+def _train_rate(variant: str, steps: int, num_envs: int = 16, workers: int = 2, rollout: int = 512) -> dict:
+    """Run the in-process trainer for ``steps`` env steps and read its measured rate back from progress.csv."""
+    import csv
+    import tempfile
+
+    out = Path(tempfile.mkdtemp(prefix="deltanav-bench-train-"))
+    cmd = [sys.executable, "-m", "ppo_gru_agent.train", "--variant", variant, "--total-steps", str(steps),
+           "--num-envs", str(num_envs), "--workers", str(workers), "--rollout-steps", str(rollout),
+           "--out", str(out), "--eval-every", str(10 ** 9), "--no-progress"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    rows = list(csv.DictReader(open(out / "progress.csv")))
+    rows = rows[1:] if len(rows) > 1 else rows  # the first update pays for process start-up
+    sps = [float(r["sps"]) for r in rows]
+    upd = [float(r["update_time_s"]) for r in rows]
+    rol = [float(r["rollout_time_s"]) for r in rows]
+    return {"steps_per_s": float(np.median(sps)), "wall_s": wall, "out": out,
+            "update_share": float(np.sum(upd) / (np.sum(upd) + np.sum(rol)))}
+
+
+@benchmark("train")
+def bench_train(quick: bool) -> dict:
+    """In-process training throughput on both cores next to the bare env rate (one core), measured back to back."""
+    steps = 49_152 if quick else 163_840
+    bare = _bare_env_rate(16, 5.0 if quick else 15.0)
+    train = _train_rate("gru_delta", steps)
+    bare_after = _bare_env_rate(16, 5.0 if quick else 15.0)
+    bare_mean = 0.5 * (bare + bare_after)
+    return {"bare_env_steps_per_s_one_core": bare_mean, "train_steps_per_s_two_workers": train["steps_per_s"],
+            "ppo_update_share_of_time": train["update_share"],
+            "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
+            "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"}}
+
+
+@benchmark("sb3")
+def bench_sb3(quick: bool) -> dict:
+    """deltanav's recurrent PPO vs sb3-contrib RecurrentPPO (LSTM) on deltanav's env, matched settings:
+    8 envs, 4 epochs, the same rollout size (8 x 256), minibatch of 64 sequences x 32 steps = 2048 samples."""
+    import tempfile
+
+    from ppo_gru_agent.evaluation import evaluate_policy
+
+    steps = 16_384 if quick else 65_536
+    eval_episodes = 3 if quick else 10
+    ours = _train_rate("lstm", steps, num_envs=8, workers=2, rollout=256)
+    from ppo_gru_agent.checkpoint import LearnedPolicy
+
+    ours_eval = evaluate_policy(LearnedPolicy.from_checkpoint(ours["out"] / "last.safetensors"), episodes=eval_episodes,
+                                seed=1_000_000, keep_trajectories=False)
+    # sb3-contrib: SubprocVecEnv over the same 8 envs, RecurrentPPO with matched PPO settings
+    code = f"""
+import time, json, sys
+import numpy as np
+from stable_baselines3.common.vec_env import SubprocVecEnv
+from sb3_contrib import RecurrentPPO
+from uav_sim.env import UavNavEnv
+def make(i):
+    return lambda: UavNavEnv(seed=i, delta_lidar=False)
+if __name__ == "__main__":
+    venv = SubprocVecEnv([make(i) for i in range(8)], start_method="forkserver")
+    model = RecurrentPPO("MlpLstmPolicy", venv, n_steps=256, batch_size=2048, n_epochs=4, gamma=0.99,
+                         gae_lambda=0.95, clip_range=0.2, learning_rate=3e-4, ent_coef=0.01, vf_coef=0.5,
+                         max_grad_norm=0.5, policy_kwargs=dict(net_arch=[256, 128], lstm_hidden_size=128),
+                         seed=0, device="cpu", verbose=0)
+    t0 = time.perf_counter()
+    model.learn({steps})
+    rate = {steps} / (time.perf_counter() - t0)
+    venv.close()
+    successes = 0
+    for ep in range({eval_episodes}):
+        env = UavNavEnv(seed=1_000_000 + ep, delta_lidar=False)
+        obs, _ = env.reset()
+        state, start, done = None, np.ones((1,), dtype=bool), False
+        while not done:
+            action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
+            obs, r, term, trunc, info = env.step(action)
+            start, done = np.zeros((1,), dtype=bool), term or trunc
+        successes += int(info["goal_reached"])
+    print(json.dumps({{"steps_per_s": rate, "success_rate": successes / {eval_episodes}}}))
+"""
+    tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-sb3-")) / "sb3_run.py"
+    tmp.write_text(code)
+    res = subprocess.run([sys.executable, str(tmp)], check=True, capture_output=True, text=True)
+    sb3 = json.loads(res.stdout.strip().splitlines()[-1])
+    return {"deltanav_lstm_steps_per_s": ours["steps_per_s"], "sb3_recurrent_ppo_steps_per_s": sb3["steps_per_s"],
+            "ratio_deltanav_vs_sb3": ours["steps_per_s"] / sb3["steps_per_s"], "env_steps_each": steps,
+            "deltanav_success_rate_at_equal_steps": ours_eval["success_rate"],
+            "sb3_success_rate_at_equal_steps": sb3["success_rate"], "eval_episodes": eval_episodes,
+            "targets": {"ratio_deltanav_vs_sb3": ">= 3.5"}}
+
+
 def _group_cpu_seconds(pgid: int) -> float:
     """utime + stime of every process in a process group, from /proc (no psutil needed)."""
     total, tick = 0.0, os.sysconf("SC_CLK_TCK")

@@ -53,7 +53,8 @@ class DeltaNode(Node):
 
     def on_episode(self, msg: EpisodeEvent) -> None:
         if msg.terminated or msg.truncated:
-            self.stream.reset()  # the vehicle is moved to a new start: no delta across episodes
+            # the vehicle is moved to a new start: no delta across episodes (by stamp, for replay parity)
+            self.stream.reset_at(stamp_seconds(msg.header.stamp))
 
     def on_scan(self, msg: LaserScan) -> None:
         self._headers[stamp_seconds(msg.header.stamp)] = (msg.header, msg.range_min)

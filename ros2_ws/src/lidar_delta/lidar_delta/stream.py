@@ -15,6 +15,12 @@ Defined behaviour for bad input (design.md section 7), each counted in ``counter
   pose would give a silently wrong delta);
 - odometry with NaN, or a quaternion whose norm is off by more than 10 %: dropped; a slightly off norm is
   renormalised.
+
+Determinism (replay parity): given the same stamped inputs, the output does not depend on their arrival
+times, as long as the odometry stamped at or after a scan arrives within ``max_wait`` (then the pose is
+interpolated between the two poses that bracket the scan's stamp, whatever else has arrived), and an episode
+reset (:meth:`reset_at`) applies by stamp: to the first scan stamped at or after the reset. Only the
+``max_wait`` fallback (odometry late or lost) depends on timing; it is counted in ``counters['pose_timeouts']``.
 """
 
 from __future__ import annotations
@@ -60,13 +66,15 @@ class DeltaStream:
     """s of wall time a scan may wait for the odometry of its own instant."""
     counters: dict = field(default_factory=lambda: {
         "scans": 0, "published": 0, "dropped_beam_count": 0, "dropped_angles": 0, "invalid_beams": 0,
-        "dropped_out_of_order": 0, "clock_resets": 0, "dropped_no_pose": 0, "dropped_bad_odom": 0, "poses": 0, "teleports": 0})
+        "dropped_out_of_order": 0, "clock_resets": 0, "dropped_no_pose": 0, "dropped_bad_odom": 0, "poses": 0, "teleports": 0,
+        "pose_timeouts": 0, "episode_resets": 0})
 
     def __post_init__(self):
         self._pose_t: list[float] = []
         self._poses: list[np.ndarray] = []
         self._prev: tuple[float, np.ndarray, np.ndarray] | None = None  # (stamp, raw ranges, pose)
         self._pending: list[tuple[float, tuple]] = []  # (wall arrival, scan args)
+        self._reset_from: float | None = None  # stamp of an episode reset not yet applied
 
     # ------------------------------------------------------------------------------------------ input
     def add_pose(self, stamp: float, x: float, y: float, qx: float, qy: float, qz: float, qw: float) -> bool:
@@ -128,6 +136,8 @@ class DeltaStream:
             if newest_pose < args[0] - 1e-6 and wall - arrived < self.max_wait:
                 break
             self._pending.pop(0)
+            if newest_pose < args[0] - 1e-6:
+                self.counters["pose_timeouts"] += 1
             out.append(self.add_scan(*args))
         return out
 
@@ -145,6 +155,11 @@ class DeltaStream:
             elif stamp <= self._prev[0]:
                 self.counters["dropped_out_of_order"] += 1
                 return None, f"scan stamp {stamp:.3f} is not after the previous one ({self._prev[0]:.3f})"
+        if self._reset_from is not None and stamp >= self._reset_from - 1e-9:
+            if self._prev is not None and self._prev[0] < self._reset_from - 1e-9:
+                self._prev = None  # the first scan of a new episode: no delta across the reset
+                self.counters["episode_resets"] += 1
+            self._reset_from = None
         invalid = np.isnan(r) | (r < 0)
         if invalid.any():
             self.counters["invalid_beams"] += int(invalid.sum())
@@ -169,3 +184,11 @@ class DeltaStream:
 
     def reset(self) -> None:
         self._prev = None
+
+    def reset_at(self, stamp: float) -> None:
+        """An episode reset at ``stamp``: the first scan stamped at or after it starts a new stream (no delta
+        against a scan stamped before it), whether the reset arrives before or after scans still queued."""
+        if not math.isfinite(stamp) or stamp <= 0.0:  # unstamped: reset now
+            self.reset()
+            return
+        self._reset_from = stamp if self._reset_from is None else min(self._reset_from, stamp)

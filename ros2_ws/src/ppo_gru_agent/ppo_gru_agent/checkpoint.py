@@ -271,9 +271,16 @@ class LearnedPolicy:
     def reset(self) -> None:
         self._state = self.model.initial_state(1)
 
-    @torch.no_grad()
     def step(self, obs: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Advance one step. Returns ``(action in [-1,1]^A, value, log_prob of the unclipped action)``."""
+        return self.step_sample(obs)[:3]
+
+    @torch.no_grad()
+    def step_sample(self, obs: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+        """Advance one step. Returns ``(action in [-1,1]^A, value, log_prob, sample)``: ``sample`` is the
+        UNCLIPPED Gaussian sample (the mean when deterministic) whose log-probability ``log_prob`` is; the
+        env / vehicle gets the clipped action, PPO's ratio needs the sample (what the policy node puts in
+        ``AgentStep.action``; the in-process PPO stores the same)."""
         obs = np.asarray(obs, np.float32).reshape(-1)
         if obs.shape[0] != self.obs_dim:
             raise ValueError(f"observation has {obs.shape[0]} values, policy {self.name!r} expects {self.obs_dim}"
@@ -286,7 +293,8 @@ class LearnedPolicy:
         else:
             a = mean + dist.stddev * torch.randn(mean.shape, generator=self._gen)
         logp = float(dist.log_prob(a).sum())
-        return a.clamp(-1.0, 1.0)[0].numpy().astype(np.float32), float(value[0]), logp
+        return (a.clamp(-1.0, 1.0)[0].numpy().astype(np.float32), float(value[0]), logp,
+                a[0].numpy().astype(np.float32))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.step(obs)[0]

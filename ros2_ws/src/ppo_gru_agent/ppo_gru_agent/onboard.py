@@ -26,6 +26,7 @@ Defined behaviour for bad input (design.md section 7; ``policy_node`` logs each 
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -188,3 +189,61 @@ class Watchdog:
 
     def expired(self, now: float) -> bool:
         return self.age(now) > self.timeout
+
+
+@dataclass
+class StampedHistory:
+    """Recent values (odometry, vehicle state) by header stamp, so that what the node does for a scan depends
+    on the stamps of its inputs and not on the order in which they happened to arrive: a replay of the same
+    stamped inputs, at any rate, gives the same answers.
+
+    ``in_force(t)``: the latest value stamped at or before ``t`` (the state the vehicle was in at the scan's
+    instant); ``first_from(t)``: the first value stamped at or after ``t`` (the odometry of the scan's
+    instant). A stamp more than ``clock_jump_back`` s older than the newest one is a clock reset (a bag
+    looped, the sim restarted): the history starts over. If every value is stamped more than ``max_skew`` s
+    after ``t``, the publishers' clocks disagree with the scan's and ``in_force`` falls back to the newest
+    value (never "no state at all" because of a time base mismatch).
+    """
+
+    maxlen: int = 64
+    clock_jump_back: float = 1.0
+    max_skew: float = 5.0
+
+    def __post_init__(self):
+        self._t: list[float] = []
+        self._v: list = []
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    def add(self, stamp: float, value) -> None:
+        if not math.isfinite(stamp):
+            return
+        if self._t and stamp < self._t[-1] - self.clock_jump_back:
+            self._t.clear()
+            self._v.clear()
+        i = bisect.bisect_right(self._t, stamp)
+        self._t.insert(i, stamp)
+        self._v.insert(i, value)
+        if len(self._t) > self.maxlen:
+            del self._t[0], self._v[0]
+
+    @property
+    def newest(self):
+        return self._v[-1] if self._v else None
+
+    @property
+    def newest_stamp(self) -> float:
+        return self._t[-1] if self._t else -math.inf
+
+    def first_from(self, t: float, tol: float = 1e-6):
+        i = bisect.bisect_left(self._t, t - tol)
+        return self._v[i] if i < len(self._v) else None
+
+    def in_force(self, t: float, tol: float = 1e-6):
+        i = bisect.bisect_right(self._t, t + tol)
+        if i:
+            return self._v[i - 1]
+        if self._t and self._t[0] - t > self.max_skew:
+            return self._v[-1]
+        return None

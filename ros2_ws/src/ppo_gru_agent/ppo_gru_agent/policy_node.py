@@ -12,9 +12,18 @@ gets a hold (zero velocity) instead, out-of-order scan stamps are dropped, NaN /
 return, a ``/clock`` jumping back does not stall the keep-alive, and ``mavros/state`` silent for
 ``state_timeout`` s (default 3; the bridge died) counts as a lost FCU link: no requests, not flying, until
 the bridge is back. Each kind has its own rate-limited log line.
+
+Determinism (replay parity): the answer to a scan depends on the stamps of the inputs, not on their arrival
+order, so replaying a recorded flight (``uav_bringup replay``) reproduces the recorded setpoints. Scans wait in
+a queue (in order, none overwritten) for the odometry of their instant; the odometry used is the first one
+stamped at or after the scan (the newest one if none comes within ``max_wait``); the vehicle state is the
+``mavros/state`` in force at the scan's stamp; the recurrent state is reset at the first flying scan stamped
+at or after the ``sim/episode`` event that ended the episode.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import rclpy
@@ -31,7 +40,7 @@ from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import CheckpointError, LearnedPolicy
 from .evaluate import load_policy
-from .onboard import ObservationAssembler, OffboardHandshake, StampGate, VehicleOdometry, Watchdog
+from .onboard import ObservationAssembler, OffboardHandshake, StampedHistory, StampGate, VehicleOdometry, Watchdog
 
 GOAL_SCALES = {"corridor": (30.0, 6.0, 3.0), "tunnel": (30.0, 3.6, 3.0)}
 
@@ -59,11 +68,13 @@ class PolicyNode(Node):
         self.odom: VehicleOdometry | None = None
         self.goal: np.ndarray | None = None
         self.state = State()
+        self.odoms = StampedHistory(maxlen=64)
+        self.states = StampedHistory(maxlen=32)
         self.state_watch = Watchdog(float(P("state_timeout", 3.0).value))
         self.link_lost = False
         self.stamp_gate = StampGate()
         self.keep_alive_watch = Watchdog(0.25)
-        self.reset_pending = True
+        self.reset_from: float | None = -math.inf  # reset the memory at the first flying scan stamped >= this
         self.policy_version = int(getattr(self.policy, "policy_version", 0))
         self.counters = {"observations": 0, "answered": 0, "dropped_no_odom": 0, "dropped_no_goal": 0,
                          "bad_observation": 0, "weights_loaded": 0, "weights_rejected": 0}
@@ -85,7 +96,8 @@ class PolicyNode(Node):
         # keep-alive: the setpoint stream must not stop while no observation comes (PX4 would fail safe)
         self.create_timer(0.1, self.keep_alive)
         self.wall = rclpy.clock.Clock()
-        self.pending = None
+        self.pending: list[tuple] = []  # (wall arrival, stamp, ranges, delta), in arrival order
+        self.max_pending = 20
         self.max_wait = float(P("max_wait", 0.05).value)
         self.create_timer(0.01, self.flush, clock=self.wall)
         self.create_timer(0.5, self.check_link, clock=self.wall)
@@ -96,6 +108,7 @@ class PolicyNode(Node):
     # -------------------------------------------------------------------------------------- inputs
     def on_state(self, msg: State) -> None:
         self.state = msg
+        self.states.add(stamp_seconds(msg.header.stamp), msg)
         self.state_watch.feed(self._wall_s())
         if self.link_lost:
             self.link_lost = False
@@ -118,6 +131,7 @@ class PolicyNode(Node):
             self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion", throttle_duration_sec=5.0)
             return
         self.odom = od
+        self.odoms.add(od.stamp, od)
         self.flush()
 
     def on_goal(self, msg: PoseStamped) -> None:
@@ -126,7 +140,8 @@ class PolicyNode(Node):
 
     def on_episode(self, msg: EpisodeEvent) -> None:
         if msg.terminated or msg.truncated:
-            self.reset_pending = True
+            t = stamp_seconds(msg.header.stamp)
+            self.reset_from = t if self.reset_from is None else min(self.reset_from, t)
 
     def on_weights(self, msg: PolicyWeights) -> None:
         if msg.version <= self.policy_version and self.counters["weights_loaded"]:
@@ -145,24 +160,30 @@ class PolicyNode(Node):
         self.counters["weights_loaded"] += 1
 
     def on_scan_delta(self, msg: ScanDelta) -> None:
-        self.pending = (self._wall_s(), msg.header.stamp, msg.ranges, msg.delta)
-        self.flush()
+        self._queue((self._wall_s(), msg.header.stamp, msg.ranges, msg.delta))
 
     def on_scan(self, msg: LaserScan) -> None:
-        self.pending = (self._wall_s(), msg.header.stamp, msg.ranges, None)
+        self._queue((self._wall_s(), msg.header.stamp, msg.ranges, None))
+
+    def _queue(self, item) -> None:
+        self.pending.append(item)
+        if len(self.pending) > self.max_pending:  # only if odometry stopped and the timers starve
+            self.pending.pop(0)
+            self.get_logger().warning("observation queue full: dropped the oldest scan", throttle_duration_sec=5.0)
         self.flush()
 
     def _wall_s(self) -> float:
         return self.wall.now().nanoseconds * 1e-9
 
     def flush(self) -> None:
-        """Act on the pending observation once the odometry of its instant is in (or after ``max_wait``)."""
-        if self.pending is None:
-            return
-        arrived, stamp, ranges, delta = self.pending
-        have_odom = self.odom is not None and self.odom.stamp >= stamp_seconds(stamp) - 1e-6
-        if have_odom or self._wall_s() - arrived > self.max_wait:
-            self.pending = None
+        """Act on the queued observations, in order, once the odometry of each one's instant is in (or after
+        ``max_wait``)."""
+        while self.pending:
+            arrived, stamp, ranges, delta = self.pending[0]
+            have_odom = self.odoms.newest_stamp >= stamp_seconds(stamp) - 1e-6
+            if not (have_odom or self._wall_s() - arrived > self.max_wait):
+                return
+            self.pending.pop(0)
             self.act(stamp, ranges, delta)
 
     # ----------------------------------------------------------------------------------------- act
@@ -174,7 +195,8 @@ class PolicyNode(Node):
                                       f"({self.stamp_gate.last:.3f}) (counters: {self.stamp_gate.counters})",
                                       throttle_duration_sec=5.0)
             return
-        if self.odom is None or abs(self.odom.stamp - t) > self.max_odom_age:
+        odom = self.odoms.first_from(t) or self.odoms.newest  # the odometry of the scan's instant
+        if odom is None or abs(odom.stamp - t) > self.max_odom_age:
             self.counters["dropped_no_odom"] += 1
             self.get_logger().warning("no recent odometry for this scan: holding (zero velocity)", throttle_duration_sec=5.0)
             self.send(stamp, np.zeros(3), 0.0)
@@ -185,22 +207,28 @@ class PolicyNode(Node):
             self.send(stamp, np.zeros(3), 0.0)
             return
         try:
-            obs = self.assembler.build(ranges, delta, self.odom, self.goal)
+            obs = self.assembler.build(ranges, delta, odom, self.goal)
         except ValueError as e:
             self.counters["bad_observation"] += 1
             self.get_logger().warning(f"bad observation, holding: {e}", throttle_duration_sec=5.0)
             self.send(stamp, np.zeros(3), 0.0)
             return
-        flying = self.state.connected and self.handshake.flying(self.state.mode, self.state.armed)
-        if self.reset_pending and flying:
+        state = self.states.in_force(t) or State()  # the vehicle's state at the scan's instant
+        flying = not self.link_lost and state.connected and self.handshake.flying(state.mode, state.armed)
+        if flying and self.reset_from is not None and (t >= self.reset_from - 1e-6
+                                                       or self.reset_from - t > self.stamp_gate.clock_jump_back):
             self.policy.reset()
-            self.reset_pending = False
-        if hasattr(self.policy, "step"):
+            self.reset_from = None
+        if hasattr(self.policy, "step_sample"):  # sample: the unclipped action whose log-prob logp is (for PPO)
+            action, value, logp, sample = self.policy.step_sample(obs)
+        elif hasattr(self.policy, "step"):
             action, value, logp = self.policy.step(obs)
+            sample = action
         else:
             action, value, logp = self.policy.act(obs), 0.0, 0.0
+            sample = action
         try:
-            velocity, yaw_rate = action_to_velocity_command(action, self.odom.yaw, "px4_4", self.limits)
+            velocity, yaw_rate = action_to_velocity_command(action, odom.yaw, "px4_4", self.limits)
         except ValueError as e:  # NaN / inf action: never a NaN setpoint
             self.counters["bad_observation"] += 1
             self.get_logger().error(f"policy gave a bad action, holding: {e}", throttle_duration_sec=5.0)
@@ -213,7 +241,7 @@ class PolicyNode(Node):
         rec.step = int(round(t / self.control_dt))
         rec.policy_version = self.policy_version
         rec.observation = obs.tolist()
-        rec.action = np.asarray(action, dtype=np.float32).tolist()
+        rec.action = np.asarray(sample, dtype=np.float32).tolist()  # unclipped; the vehicle flew clip(sample)
         rec.log_prob, rec.value, rec.active = float(logp), float(value), bool(flying)
         self.step_pub.publish(rec)
         self.counters["answered"] += 1

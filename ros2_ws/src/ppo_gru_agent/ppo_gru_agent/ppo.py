@@ -113,18 +113,24 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last
 class RecurrentPPO:
     """Learner state: model, optimiser, normaliser, envs, the rollout buffer and the step counters."""
 
-    def __init__(self, cfg: PPOConfig, model_cfg: ModelConfig, env_fns: list[Callable], seed: int = 0):
+    def __init__(self, cfg: PPOConfig, model_cfg: ModelConfig, env_fns: Optional[list[Callable]], seed: int = 0):
+        """``env_fns=None``: a learner without envs (the topic trainer feeds :meth:`update` with rollouts it
+        builds itself); the model's sizes are then ``model_cfg``'s and no rollout buffer is allocated."""
         cfg.validate()
-        assert len(env_fns) == cfg.num_envs
+        assert env_fns is None or len(env_fns) == cfg.num_envs
         self.cfg, self.seed = cfg, seed
         torch.set_num_threads(max(1, cfg.torch_threads))
         torch.manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         # training episodes use seeds below 1_000_000 (held-out evaluation uses seeds >= 1_000_000)
         self.env_seeds = [(seed * 1009 + i) % 1_000_000 for i in range(cfg.num_envs)]
-        self.envs = SubprocVecEnv(env_fns, cfg.num_workers, self.env_seeds)
-        obs_dim = int(np.prod(self.envs.observation_space.shape))
-        act_dim = int(np.prod(self.envs.action_space.shape))
+        if env_fns is None:
+            self.envs = None
+            obs_dim, act_dim = model_cfg.obs_dim, model_cfg.action_dim
+        else:
+            self.envs = SubprocVecEnv(env_fns, cfg.num_workers, self.env_seeds)
+            obs_dim = int(np.prod(self.envs.observation_space.shape))
+            act_dim = int(np.prod(self.envs.action_space.shape))
         if model_cfg.obs_dim != obs_dim or model_cfg.action_dim != act_dim:
             model_cfg = ModelConfig(**{**model_cfg.__dict__, "obs_dim": obs_dim, "action_dim": act_dim})
         self.model_cfg = model_cfg
@@ -137,6 +143,8 @@ class RecurrentPPO:
         self.recent = deque(maxlen=100)  # stats of the last finished training episodes
         self._started = False
 
+        if self.envs is None:
+            return
         T, N, S = cfg.rollout_steps, cfg.num_envs, self.model.state_size
         self.buf_obs = torch.zeros(T, N, obs_dim)
         self.buf_starts = torch.zeros(T, N)
@@ -204,14 +212,16 @@ class RecurrentPPO:
         return {"episodes": finished, "rollout_time": time.perf_counter() - t0}
 
     # ---------------------------------------------------------------------------------------- update
-    def update(self) -> dict:
-        """PPO epochs over sequence minibatches of the last rollout. Returns mean losses and diagnostics."""
-        cfg, model = self.cfg, self.model
-        t0 = time.perf_counter()
-        if cfg.anneal_lr:
-            frac = max(0.0, 1.0 - (self.global_step - cfg.steps_per_update()) / cfg.total_steps)
-            self.optimizer.param_groups[0]["lr"] = frac * cfg.learning_rate
+    def rollout_sequences(self) -> dict:
+        """The last collected rollout as the sequence batch :meth:`update` trains on.
 
+        Keys (``L = seq_len`` steps, ``S`` sequences): ``obs [L, S, D]``, ``starts [L, S]`` (1 where the
+        recurrent state is zeroed before that step), ``actions [L, S, A]`` (the unclipped samples),
+        ``logprobs``, ``values``, ``advantages``, ``returns`` (``[L, S]``), ``init_states [S, state]`` (the
+        behaviour policy's recurrent state before each sequence's first step), and ``values_np`` /
+        ``returns_np`` (flat float64, for the explained variance). The topic trainer
+        (:mod:`ppo_gru_agent.topic_rollouts`) builds the same dict from ROS messages."""
+        cfg = self.cfg
         # [T, N, ...] -> [L, num_seq, ...]: chunk c of env n is sequence (c * N + n)
         L, N = cfg.seq_len, cfg.num_envs
         C = cfg.rollout_steps // L
@@ -219,13 +229,31 @@ class RecurrentPPO:
         def seqs(x: torch.Tensor) -> torch.Tensor:
             return x.reshape(C, L, N, *x.shape[2:]).transpose(0, 1).reshape(L, C * N, *x.shape[2:])
 
-        obs, starts, actions = seqs(self.buf_obs), seqs(self.buf_starts), seqs(self.buf_actions)
-        old_logprobs = seqs(self.buf_logprobs)
-        old_values = seqs(torch.as_tensor(self.buf_values, dtype=torch.float32))
-        advantages = seqs(torch.as_tensor(self.advantages, dtype=torch.float32))
-        returns = seqs(torch.as_tensor(self.returns, dtype=torch.float32))
-        init_states = self.buf_states[0::L].reshape(C * N, -1)  # state before each chunk's first step
-        num_seq = C * N
+        return {"obs": seqs(self.buf_obs), "starts": seqs(self.buf_starts), "actions": seqs(self.buf_actions),
+                "logprobs": seqs(self.buf_logprobs),
+                "values": seqs(torch.as_tensor(self.buf_values, dtype=torch.float32)),
+                "advantages": seqs(torch.as_tensor(self.advantages, dtype=torch.float32)),
+                "returns": seqs(torch.as_tensor(self.returns, dtype=torch.float32)),
+                "init_states": self.buf_states[0::L].reshape(C * N, -1),  # state before each chunk's first step
+                "values_np": self.buf_values.ravel(), "returns_np": self.returns.ravel()}
+
+    def update(self, rollout: Optional[dict] = None) -> dict:
+        """PPO epochs over sequence minibatches of ``rollout`` (default: the last collected one, see
+        :meth:`rollout_sequences` for the keys). The learning rate anneals with ``self.global_step``, which
+        already counts the rollout's steps. Returns mean losses and diagnostics."""
+        cfg, model = self.cfg, self.model
+        t0 = time.perf_counter()
+        if rollout is None:
+            rollout = self.rollout_sequences()
+        if cfg.anneal_lr:
+            frac = max(0.0, 1.0 - (self.global_step - cfg.steps_per_update()) / cfg.total_steps)
+            self.optimizer.param_groups[0]["lr"] = frac * cfg.learning_rate
+
+        obs, starts, actions = rollout["obs"], rollout["starts"], rollout["actions"]
+        old_logprobs, old_values = rollout["logprobs"], rollout["values"]
+        advantages, returns = rollout["advantages"], rollout["returns"]
+        init_states = rollout["init_states"]
+        num_seq = obs.shape[1]
         mb = min(cfg.minibatch_sequences, num_seq)
 
         log = {k: [] for k in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm")}
@@ -273,7 +301,7 @@ class RecurrentPPO:
             if stop:
                 break
 
-        y_pred, y_true = self.buf_values.ravel(), self.returns.ravel()
+        y_pred, y_true = np.asarray(rollout["values_np"], np.float64), np.asarray(rollout["returns_np"], np.float64)
         var_y = np.var(y_true)
         out = {k: float(np.mean(v)) if v else float("nan") for k, v in log.items()}
         out["explained_variance"] = float("nan") if var_y == 0 else float(1 - np.var(y_true - y_pred) / var_y)
@@ -285,7 +313,8 @@ class RecurrentPPO:
         return out
 
     def close(self) -> None:
-        self.envs.close()
+        if self.envs is not None:
+            self.envs.close()
 
     def config_dict(self) -> dict:
         return asdict(self.cfg)

@@ -149,12 +149,14 @@ class Probe:
     """Collects outputs of the nodes under test, keyed by header stamp (ns)."""
 
     def __init__(self, node, topics: dict):
-        from rclpy.qos import qos_profile_sensor_data
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)  # deep: no loss while we spin
 
         self.got = {name: {} for name in topics}
         for name, (cls, topic) in topics.items():
             node.create_subscription(cls, topic, lambda m, n=name: self.got[n].setdefault(stamp_ns(m.header.stamp), m),
-                                     qos_profile_sensor_data)
+                                     qos)
 
 
 def match(recorded: list, replayed: dict) -> tuple[list, list]:
@@ -218,7 +220,9 @@ def _report(name, recorded, pairs, missing, bad):
 @pytest.mark.slow
 def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     got, logs = replayed
-    recorded = read_bag(flight[0], '/scan_delta')
+    last_odom = max(stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/mavros/local_position/odom'))
+    # a scan after the bag's last odometry was answered live with odometry the bag does not hold
+    recorded = [m for m in read_bag(flight[0], '/scan_delta') if stamp_ns(m.header.stamp) < last_odom]
     assert len(recorded) > 50
     pairs, missing = match(recorded, got['scan_delta'])
     bad = [stamp_ns(a.header.stamp) for a, b in pairs[WARMUP:]
@@ -232,8 +236,16 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
         'the flight produced no delta at all: a vacuous comparison'
 
 
+def answers(bag: Path, topic: str) -> list:
+    """The recorded setpoints that answered a scan of the bag (keep-alive holds are stamped with the node's
+    clock instead), up to the bag's last odometry (a later scan was answered with odometry the bag lacks)."""
+    scans = {stamp_ns(m.header.stamp) for m in read_bag(bag, '/scan')}
+    last_odom = max(stamp_ns(m.header.stamp) for m in read_bag(bag, '/mavros/local_position/odom'))
+    return [m for m in read_bag(bag, topic) if stamp_ns(m.header.stamp) in scans and stamp_ns(m.header.stamp) < last_odom]
+
+
 def _check_setpoints(recorded, replayed, name, logs):
-    """Every recorded setpoint that answered a scan (its stamp is a scan stamp) is reproduced."""
+    """Every recorded setpoint that answered a scan is reproduced."""
     pairs, missing = match(recorded, replayed)
     bad = [stamp_ns(a.header.stamp) for a, b in pairs[WARMUP:]
            if not _close([a.twist.linear.x, a.twist.linear.y, a.twist.linear.z, a.twist.angular.z],
@@ -248,15 +260,10 @@ def _check_setpoints(recorded, replayed, name, logs):
 @pytest.mark.slow
 def test_replay_into_policy_node_reproduces_setpoints(flight, replayed):
     got, logs = replayed
-    scans = {stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/scan')}
-    recorded = [m for m in read_bag(flight[0], '/mavros/setpoint_velocity/cmd_vel')
-                if stamp_ns(m.header.stamp) in scans]  # keep-alive holds are stamped with the node's clock
-    _check_setpoints(recorded, got['cmd_vel'], 'policy', logs)
+    _check_setpoints(answers(flight[0], '/mavros/setpoint_velocity/cmd_vel'), got['cmd_vel'], 'policy', logs)
 
 
 @pytest.mark.slow
 def test_replay_into_learned_gru_policy_reproduces_setpoints(flight, replayed):
     got, logs = replayed
-    scans = {stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/scan')}
-    recorded = [m for m in read_bag(flight[0], '/learned/cmd_vel') if stamp_ns(m.header.stamp) in scans]
-    _check_setpoints(recorded, got['learned'], 'learned', logs)
+    _check_setpoints(answers(flight[0], '/learned/cmd_vel'), got['learned'], 'learned', logs)
