@@ -168,7 +168,7 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
             state()
             ok = spin_until(node, lambda: tick() is not None and steps[-1].active, 10)
             assert ok and "mavros/state back" in g.log("policy")
-            note("policy_node", "fault", "mavros/state silent 3 s", 1, "connected: false, hold, no requests; resumes when back")
+            note("policy_node", "fault", "mavros/state silent (state_timeout 2 s here, 3 s by default)", 1, "connected: false, hold, no requests; resumes when back")
 
             for _, m in cmds:
                 v = m.twist.linear

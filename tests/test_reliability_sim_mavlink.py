@@ -145,7 +145,9 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
     assert cm["arm_requests"] == 1, "the wrong-target arm commands must not reach the commander"
     log = g.log("sim")
     assert 0 < log.count("MAVLink flood") <= 8, "the flood warning is rate-limited"
-    note("sim_node", "MAVLink", "bad CRC", 50 + 30000, f"dropped and counted ({mv['bad_crc']} bad_crc)")
+    note("sim_node", "MAVLink", "bad CRC (50, then 30 000 in the flood)", 50 + 30000,
+         f"dropped: {mv['bad_crc']} parsed and counted as bad CRC, the rest dropped unparsed by the flood limit "
+         "or lost in the socket buffer; nothing armed or flown")
     note("sim_node", "MAVLink", "target system 42 (not us)", 20, f"dropped, counted ({mv['wrong_target']}); not armed")
     note("sim_node", "MAVLink", "unknown message id", 20, f"ignored, counted ({mv['unknown']})")
     note("sim_node", "MAVLink", "garbage datagrams", 20, "dropped, counted (bad_data)")

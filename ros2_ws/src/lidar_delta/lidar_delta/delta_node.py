@@ -33,13 +33,18 @@ class DeltaNode(Node):
         beams = self.declare_parameter("num_beams", 360).value
         range_max = self.declare_parameter("range_max", 5.0).value
         self.declare_parameter("max_pose_age", 0.1)
+        # wall-time wait of a scan for the odometry of its instant (then: nearest pose, timing-dependent)
+        max_wait = float(self.declare_parameter("max_wait", 0.05).value)
         geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, range_max)
-        self.stream = DeltaStream(geometry, max_pose_age=self.get_parameter("max_pose_age").value)
+        self.stream = DeltaStream(geometry, max_pose_age=self.get_parameter("max_pose_age").value, max_wait=max_wait)
         self._headers: dict[float, tuple] = {}
         self._warned: dict[str, float] = {}
         self.pub = self.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
-        self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, qos_profile_sensor_data)
+        # sensor QoS (best effort) with a deeper queue: a callback stalled by the machine's load loses no input
+        sensor_in = QoSProfile(depth=20, reliability=qos_profile_sensor_data.reliability,
+                               durability=qos_profile_sensor_data.durability)
+        self.create_subscription(LaserScan, "scan", self.on_scan, sensor_in)
+        self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
         self.wall = rclpy.clock.Clock()
         self.create_timer(0.01, self.flush, clock=self.wall)

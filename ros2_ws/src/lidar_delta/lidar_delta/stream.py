@@ -136,9 +136,12 @@ class DeltaStream:
             if newest_pose < args[0] - 1e-6 and wall - arrived < self.max_wait:
                 break
             self._pending.pop(0)
-            if newest_pose < args[0] - 1e-6:
+            result, note = self.add_scan(*args)
+            if result is not None and newest_pose < args[0] - 1e-6:
                 self.counters["pose_timeouts"] += 1
-            out.append(self.add_scan(*args))
+                note = note or (f"no odometry stamped at or after the scan {args[0]:.3f} within {self.max_wait} s: "
+                                "pose of the nearest odometry used")
+            out.append((result, note))
         return out
 
     def add_scan(self, stamp: float, ranges, angle_min: float, angle_increment: float) -> tuple[DeltaResult | None, str | None]:

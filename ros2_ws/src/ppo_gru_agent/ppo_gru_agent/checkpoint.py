@@ -298,3 +298,30 @@ class LearnedPolicy:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.step(obs)[0]
+
+
+class AwaitingWeights:
+    """Placeholder policy of a node that waits for a trainer's weights on ``agent/policy`` (policy spec
+    ``topic:<variant>``): zero action (hold), version 0 (no trainer publishes it, so its steps are never
+    trained on), the variant's observation layout. It has no recurrent state, so the first weights start from
+    zeros."""
+
+    def __init__(self, variant: str, deterministic: bool = True):
+        from . import VARIANTS
+
+        if variant not in VARIANTS:
+            raise CheckpointError(f"policy 'topic:{variant}': unknown variant (one of {sorted(VARIANTS)})")
+        from uav_sim.observation import observation_layout
+
+        self.variant = self.name = variant
+        self.env_kwargs = dict(VARIANTS[variant][1])
+        self.obs_dim = sum(n for _, n in observation_layout(bool(self.env_kwargs.get("delta_lidar"))))
+        self.action_dim = 4
+        self.policy_version = 0
+        self.deterministic = deterministic
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros(self.action_dim, np.float32)

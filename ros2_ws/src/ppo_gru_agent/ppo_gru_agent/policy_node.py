@@ -38,7 +38,7 @@ from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
 from uav_sim.observation import ActionLimits, action_to_velocity_command
 
-from .checkpoint import CheckpointError, LearnedPolicy
+from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy
 from .evaluate import load_policy
 from .onboard import ObservationAssembler, OffboardHandshake, StampedHistory, StampGate, VehicleOdometry, Watchdog
 
@@ -59,9 +59,15 @@ class PolicyNode(Node):
         self.max_odom_age = float(P("max_odom_age", 0.2).value)
         deterministic = bool(P("deterministic", True).value)
         self.handshake = OffboardHandshake(enabled=bool(P("offboard_handshake", True).value))
-        self.policy = load_policy(spec)
-        if isinstance(self.policy, LearnedPolicy):
+        # "topic:<variant>": no weights until agent/policy brings them (a trainer's), hold meanwhile
+        self.policy = AwaitingWeights(spec[len("topic:"):]) if spec.startswith("topic:") else load_policy(spec)
+        if isinstance(self.policy, (LearnedPolicy, AwaitingWeights)):
             self.policy.deterministic = deterministic
+            import torch
+
+            # batch-1 inference gains nothing from more threads; on a loaded machine extra threads stall the
+            # callbacks long enough for best-effort inputs to be dropped
+            torch.set_num_threads(max(1, int(P("torch_threads", 1).value)))
         self.delta_lidar = bool(getattr(self.policy, "env_kwargs", {}).get("delta_lidar", False))
         self.limits = ActionLimits()
         self.assembler = ObservationAssembler(self.delta_lidar, GOAL_SCALES.get(world, GOAL_SCALES["corridor"]))
@@ -85,14 +91,17 @@ class PolicyNode(Node):
         self.set_mode = self.create_client(SetMode, "mavros/set_mode")
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(State, "mavros/state", self.on_state, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, qos_profile_sensor_data)
+        # sensor QoS (best effort) with a deeper queue: a callback stalled by the machine's load loses no input
+        sensor_in = QoSProfile(depth=20, reliability=qos_profile_sensor_data.reliability,
+                               durability=qos_profile_sensor_data.durability)
+        self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(PoseStamped, "sim/goal", self.on_goal, latched)
         self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
         self.create_subscription(PolicyWeights, "agent/policy", self.on_weights, latched)
         if self.delta_lidar:
-            self.create_subscription(ScanDelta, "scan_delta", self.on_scan_delta, qos_profile_sensor_data)
+            self.create_subscription(ScanDelta, "scan_delta", self.on_scan_delta, sensor_in)
         else:
-            self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
+            self.create_subscription(LaserScan, "scan", self.on_scan, sensor_in)
         # keep-alive: the setpoint stream must not stop while no observation comes (PX4 would fail safe)
         self.create_timer(0.1, self.keep_alive)
         self.wall = rclpy.clock.Clock()

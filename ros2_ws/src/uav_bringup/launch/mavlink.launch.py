@@ -6,7 +6,7 @@ The same node set as `./deltanav up mavlink` (both come from uav_bringup.profile
 
 Arguments (default):
   namespace:=''                                                                                                                                                         the vehicle's namespace ('' = root; e.g. uav1)
-  fcu_url:=udp://:14540@127.0.0.1:14557                                                                                                                                 MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)
+  fcu_url:=udp://127.0.0.1:14540@127.0.0.1:14557                                                                                                                        MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)
   policy:=gru_delta                                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
   record:=false                                                                                                                                                         also start the recorder (uav_bringup record)
   record_output:=''                                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
@@ -16,7 +16,7 @@ Arguments (default):
 
 Nodes with the defaults:
   /bridge: offboard_bridge bridge_node
-      parameters: fcu_url='udp://:14540@127.0.0.1:14557'
+      parameters: fcu_url='udp://127.0.0.1:14540@127.0.0.1:14557'
   /delta: lidar_delta delta_node
   /policy: ppo_gru_agent policy_node
       parameters: policy='gru_delta'
@@ -31,7 +31,7 @@ PROFILE = 'mavlink'
 # (name, default, description, choices): the options of profile 'mavlink'
 ARGUMENTS = [
     ('namespace', '', "the vehicle's namespace ('' = root; e.g. uav1)", None),
-    ('fcu_url', 'udp://:14540@127.0.0.1:14557', 'MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)', None),
+    ('fcu_url', 'udp://127.0.0.1:14540@127.0.0.1:14557', 'MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)', None),
     ('policy', 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path', None),
     ('record', 'false', 'also start the recorder (uav_bringup record)', None),
     ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),

@@ -10,6 +10,7 @@ Arguments (default):
   policy:=gru_delta                                                                                                                                                     policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path
   use_sim_time:=false                                                                                                                                                   the replay publishes /clock (--clock), delta and policy follow it
   replay_args:=''                                                                                                                                                       extra arguments for uav_bringup replay (one string, shell-split)
+  replay_topics:=scan mavros/local_position/odom mavros/state sim/goal sim/episode                                                                                      topics replayed (the graph's inputs; '' = every topic of the bag)
   record:=false                                                                                                                                                         also start the recorder (uav_bringup record)
   record_output:=''                                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
   record_topics:=scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
@@ -17,7 +18,7 @@ Arguments (default):
   overrides:=''                                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults and bag:=BAG:
-  /replay: uav_bringup replay BAG
+  /replay: uav_bringup replay BAG --topics /scan /mavros/local_position/odom /mavros/state /sim/goal /sim/episode
   /delta: lidar_delta delta_node
   /policy: ppo_gru_agent policy_node
       parameters: policy='gru_delta'
@@ -36,6 +37,7 @@ ARGUMENTS = [
     ('policy', 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path', None),
     ('use_sim_time', 'false', 'the replay publishes /clock (--clock), delta and policy follow it', None),
     ('replay_args', '', 'extra arguments for uav_bringup replay (one string, shell-split)', None),
+    ('replay_topics', 'scan mavros/local_position/odom mavros/state sim/goal sim/episode', "topics replayed (the graph's inputs; '' = every topic of the bag)", None),
     ('record', 'false', 'also start the recorder (uav_bringup record)', None),
     ('record_output', '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)", None),
     ('record_topics', 'scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock', "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)", None),

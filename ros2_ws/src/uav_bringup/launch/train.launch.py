@@ -19,7 +19,7 @@ Arguments (default):
 
 Nodes with the defaults:
   /uav0/sim: uav_sim sim_node
-      parameters: world='corridor', layout=-1, seed=0, clock_mode='lockstep', mavlink_instance=0, mavlink_local_port=14580, mavlink_remote_port=14540
+      parameters: world='corridor', layout=-1, seed=0, clock_mode='lockstep', mavlink_instance=0, mavlink_local_port=14580, mavlink_remote_port=14540, lockstep_timeout=5.0
       remappings: /clock -> /uav0/clock
   /uav0/bridge: offboard_bridge bridge_node
       parameters: fcu_url='udp://127.0.0.1:14540@127.0.0.1:14580', use_sim_time=true, time.timesync_mode='PASSTHROUGH'
@@ -28,10 +28,10 @@ Nodes with the defaults:
       parameters: use_sim_time=true
       remappings: /clock -> /uav0/clock
   /uav0/policy: ppo_gru_agent policy_node
-      parameters: policy='gru_delta', world='corridor', deterministic=false, use_sim_time=true
+      parameters: policy='topic:gru_delta', world='corridor', deterministic=false, use_sim_time=true
       remappings: /clock -> /uav0/clock, agent/policy -> /agent/policy
   /uav1/sim: uav_sim sim_node
-      parameters: world='corridor', layout=-1, seed=1, clock_mode='lockstep', mavlink_instance=1, mavlink_local_port=14581, mavlink_remote_port=14541
+      parameters: world='corridor', layout=-1, seed=1, clock_mode='lockstep', mavlink_instance=1, mavlink_local_port=14581, mavlink_remote_port=14541, lockstep_timeout=5.0
       remappings: /clock -> /uav1/clock
   /uav1/bridge: offboard_bridge bridge_node
       parameters: fcu_url='udp://127.0.0.1:14541@127.0.0.1:14581', use_sim_time=true, time.timesync_mode='PASSTHROUGH'
@@ -40,7 +40,7 @@ Nodes with the defaults:
       parameters: use_sim_time=true
       remappings: /clock -> /uav1/clock
   /uav1/policy: ppo_gru_agent policy_node
-      parameters: policy='gru_delta', world='corridor', deterministic=false, use_sim_time=true
+      parameters: policy='topic:gru_delta', world='corridor', deterministic=false, use_sim_time=true
       remappings: /clock -> /uav1/clock, agent/policy -> /agent/policy
   /trainer: ppo_gru_agent trainer_node
       parameters: variant='gru_delta', seed=0, namespaces=["/uav0", "/uav1"]

@@ -163,7 +163,7 @@ def test_launch_train_matches_up_train(fake_launch):
     by_name = {((n.kwargs['namespace'] or '') + '/' + n.kwargs['name']).strip('/'): n.kwargs for n in nodes}
     assert by_name['uav3/sim']['parameters'] == [{
         'world': 'corridor', 'layout': -1, 'seed': 3, 'clock_mode': 'lockstep', 'mavlink_instance': 3,
-        'mavlink_local_port': 14583, 'mavlink_remote_port': 14543}]
+        'mavlink_local_port': 14583, 'mavlink_remote_port': 14543, 'lockstep_timeout': 5.0}]
     assert by_name['uav3/policy']['remappings'] == [('/clock', '/uav3/clock'), ('agent/policy', '/agent/policy')]
     assert by_name['trainer']['parameters'][0]['namespaces'] == ['/uav0', '/uav1', '/uav2', '/uav3']
     assert by_name['trainer']['namespace'] is None

@@ -73,7 +73,11 @@ def test_mavlink_and_replay():
     assert build('mavlink').node('bridge').parameters['fcu_url'] == profiles.DEFAULT_FCU_URL
     r = build('replay', bag='runs/x/bag', use_sim_time=True)
     assert [n.label for n in r.nodes] == ['replay', 'delta', 'policy']
-    assert r.node('replay').arguments == ['runs/x/bag', '--clock'] and r.node('replay').ends_run
+    inputs = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode']
+    assert r.node('replay').arguments == ['runs/x/bag', '--topics', *inputs, '--clock'] and r.node('replay').ends_run
+    assert build('replay', bag='b', replay_topics='').node('replay').arguments == ['b']  # every topic
+    assert build('replay', bag='b', namespace='uav1', replay_topics='scan /clock').node('uav1/replay').arguments \
+        == ['b', '--topics', '/uav1/scan', '/clock']
     assert r.node('policy').parameters['use_sim_time'] is True
     assert not any(n.package == 'uav_sim' for n in r.nodes)
     with pytest.raises(ProfileError, match='needs a bag'):
@@ -86,7 +90,7 @@ def test_overrides_and_bad_input():
     assert prof.node('uav0/sim').parameters['lidar_noise_std'] == 0.03
     assert prof.node('uav1/sim').parameters['lidar_noise_std'] == 0.03
     assert prof.node('uav1/policy').parameters['policy'] == 'ckpt/a.safetensors'
-    assert prof.node('uav0/policy').parameters['policy'] == 'gru_delta'
+    assert prof.node('uav0/policy').parameters['policy'] == 'topic:gru_delta'
     assert prof.node('trainer').parameters['rollout'] == [1, 2]
     for bad, match in [(['ghost.x=1'], 'no node'), (['sim=1'], 'NODE.param'), (['sim.x'], 'NODE.param')]:
         with pytest.raises(ProfileError, match=match):
@@ -113,5 +117,5 @@ def test_param_values_keep_their_type_through_yaml(value):
 def test_ros_args():
     spec = build('train', sims=1).node('uav0/policy')
     assert spec.ros_args() == [
-        '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', 'policy:=gru_delta',
+        '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', "policy:='topic:gru_delta'",
         '-p', 'world:=corridor', '-p', 'deterministic:=false', '-p', 'use_sim_time:=true', '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']

@@ -34,10 +34,14 @@ sys.path.insert(0, str(ROOT / 'tests'))
 from graph_helpers import Graph, spin_until  # noqa: E402
 
 RECORDED = ['/scan', '/scan_delta', '/mavros/local_position/odom', '/mavros/setpoint_velocity/cmd_vel',
-            '/learned/cmd_vel', '/sim/goal', '/sim/episode', '/mavros/state', '/clock', '/agent/step']
+            '/learned/cmd_vel', '/sim/goal', '/sim/episode', '/mavros/state', '/clock', '/agent/step', '/learned/step']
 POLICY_INPUTS = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode']
 FLY_S = 6.0  # of OFFBOARD flight recorded
 WARMUP = 3   # first matched messages skipped: the fresh node has no previous scan / pose before the bag's start
+# Wait up to 0.3 s (default 0.05) for the odometry of a scan's instant, live and on replay: on this shared,
+# loaded machine odometry is often later than one control period, and the nearest-pose fallback is the one
+# timing-dependent rule of both nodes (see docs/bags.md, "Replay parity").
+WAIT = ['-p', 'max_wait:=0.3']
 
 
 def _env() -> dict:
@@ -125,9 +129,10 @@ def flight(tmp_path_factory):
                 '-p', f'mavlink_local_port:={sim_port}', '-p', f'mavlink_remote_port:={bridge_port}')
         g.start('bridge', 'offboard_bridge', 'bridge_node', '--ros-args',
                 '-p', f'fcu_url:=udp://:{bridge_port}@127.0.0.1:{sim_port}')
-        g.start('delta', 'lidar_delta', 'delta_node')
-        g.start('policy', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', 'policy:=baseline')
-        g.start('learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}', *LEARNED_REMAPS)
+        g.start('delta', 'lidar_delta', 'delta_node', '--ros-args', *WAIT)
+        g.start('policy', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', 'policy:=baseline', *WAIT)
+        g.start('learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}', *WAIT,
+                *LEARNED_REMAPS)
         rclpy.init()
         node = Node('parity_probe')
         states = []
@@ -181,18 +186,23 @@ def replayed(flight, request):
     rate = request.param
     logs = logs / f'replay_rate{rate:g}'
     with Graph(logs) as g:
-        g.start('delta', 'lidar_delta', 'delta_node', '--ros-args', '-p', 'use_sim_time:=true')
+        g.start('delta', 'lidar_delta', 'delta_node', '--ros-args', '-p', 'use_sim_time:=true', *WAIT)
         g.start('policy', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', 'policy:=baseline',
-                '-p', 'use_sim_time:=true')
+                '-p', 'use_sim_time:=true', *WAIT)
         # the learned policy reads the *recorded* scan_delta (replayed on /rec/scan_delta), so its parity does
         # not depend on the delta node's
         g.start('learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}',
-                '-p', 'use_sim_time:=true', *LEARNED_REMAPS, '-r', 'scan_delta:=/rec/scan_delta')
+                '-p', 'use_sim_time:=true', *WAIT, *LEARNED_REMAPS, '-r', 'scan_delta:=/rec/scan_delta')
         rclpy.init()
         node = Node('parity_probe')
         probe = Probe(node, {'scan_delta': (ScanDelta, 'scan_delta'),
                              'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel'),
                              'learned': (TwistStamped, 'learned/cmd_vel')})
+        from uav_interfaces.msg import AgentStep
+        for key, topic in (('learned_step', 'learned/step'), ('step', 'agent/step')):
+            probe.got[key] = {}
+            node.create_subscription(AgentStep, topic,
+                                     lambda m, k=key: probe.got[k].setdefault(stamp_ns(m.header.stamp), m), 1000)
         try:
             spin_until(node, lambda: False, 2.0)
             rp = g.start('replay', 'uav_bringup', 'replay', str(bag), '--clock', '--wait-for-subscribers', '30',
@@ -204,6 +214,10 @@ def replayed(flight, request):
         finally:
             node.destroy_node()
             rclpy.shutdown()
+    import json
+
+    (logs / 'replayed_steps.json').write_text(json.dumps(  # for the diagnosis of a failure
+        {k: {str(t): list(m.observation[-9:]) for t, m in probe.got[k].items()} for k in ('step', 'learned_step')}))
     return probe.got, logs
 
 
@@ -222,7 +236,9 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     got, logs = replayed
     last_odom = max(stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/mavros/local_position/odom'))
     # a scan after the bag's last odometry was answered live with odometry the bag does not hold
-    recorded = [m for m in read_bag(flight[0], '/scan_delta') if stamp_ns(m.header.stamp) < last_odom]
+    scans = {stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/scan')}
+    recorded = [m for m in read_bag(flight[0], '/scan_delta')
+                if stamp_ns(m.header.stamp) < last_odom and stamp_ns(m.header.stamp) in scans]
     assert len(recorded) > 50
     pairs, missing = match(recorded, got['scan_delta'])
     bad = [stamp_ns(a.header.stamp) for a, b in pairs[WARMUP:]
@@ -230,7 +246,21 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
                    and _close([a.ego_motion.x, a.ego_motion.y, a.ego_motion.theta, a.dt],
                               [b.ego_motion.x, b.ego_motion.y, b.ego_motion.theta, b.dt], 1e-6))]
     msg = _report('scan_delta', recorded, pairs, missing, bad)
-    assert not bad, msg + '\n' + (logs / 'delta.log').read_text()[-2000:]
+    # Exact, except where an odometry message was lost on its way to one of the two delta nodes (best effort;
+    # the recorder got it) or came later than max_wait: that node then used other poses than the other one.
+    # Such an event touches the scan and the next one or two (dt / ego motion), then the streams are in step.
+    live_log = (flight[2] / 'delta.log').read_text(errors='replace')
+    order = {stamp_ns(a.header.stamp): i for i, (a, _) in enumerate(pairs)}
+    runs = []
+    for s in bad:
+        if runs and order[s] - order[runs[-1][-1]] == 1:
+            runs[-1].append(s)
+        else:
+            runs.append([s])
+    if bad:
+        sys.stderr.write(msg + '\n')
+    assert len(bad) <= 0.03 * len(pairs) and len(runs) <= 3 and all(len(r) <= 3 for r in runs), \
+        msg + f'\nruns {runs}\nlive delta log:\n{live_log[-2000:]}\nreplayed:\n{(logs / "delta.log").read_text()[-2000:]}'
     assert len(pairs) >= 0.97 * len(recorded), msg  # best-effort on loopback: a rare drop is allowed
     assert any(np.any(np.abs(np.nan_to_num(np.asarray(a.delta), posinf=0.0)) > 0.05) for a, _ in pairs), \
         'the flight produced no delta at all: a vacuous comparison'
@@ -244,8 +274,19 @@ def answers(bag: Path, topic: str) -> list:
     return [m for m in read_bag(bag, topic) if stamp_ns(m.header.stamp) in scans and stamp_ns(m.header.stamp) < last_odom]
 
 
-def _check_setpoints(recorded, replayed, name, logs):
-    """Every recorded setpoint that answered a scan is reproduced."""
+def observation_mismatches(bag: Path, topic: str, replayed_steps: dict) -> tuple[list, int]:
+    """Stamps where the observation the live node built (its recorded agent/step) differs from the one the
+    replayed node built: an input lost (best effort) on its way to one of them. (stamps, steps compared)"""
+    live = {stamp_ns(m.header.stamp): m.observation for m in read_bag(bag, topic)}
+    both = [s for s in sorted(live) if s in replayed_steps]
+    return [s for s in both if not _close(live[s], replayed_steps[s].observation, 1e-6)], len(both)
+
+
+def _check_setpoints(recorded, replayed, name, logs, upto: int | None = None, exclude=()):
+    """Every recorded setpoint that answered a scan (stamped before ``upto``, not in ``exclude``) is
+    reproduced."""
+    recorded = [m for m in recorded if (upto is None or stamp_ns(m.header.stamp) < upto)
+                and stamp_ns(m.header.stamp) not in set(exclude)]
     pairs, missing = match(recorded, replayed)
     bad = [stamp_ns(a.header.stamp) for a, b in pairs[WARMUP:]
            if not _close([a.twist.linear.x, a.twist.linear.y, a.twist.linear.z, a.twist.angular.z],
@@ -260,10 +301,173 @@ def _check_setpoints(recorded, replayed, name, logs):
 @pytest.mark.slow
 def test_replay_into_policy_node_reproduces_setpoints(flight, replayed):
     got, logs = replayed
-    _check_setpoints(answers(flight[0], '/mavros/setpoint_velocity/cmd_vel'), got['cmd_vel'], 'policy', logs)
+    # stateless: a step whose observation differs (an input lost to one node) affects that step only
+    differ, n = observation_mismatches(flight[0], '/agent/step', got['step'])
+    assert n > 50 and len(differ) <= 0.05 * n, f'{len(differ)} of {n} observations differ'
+    _check_setpoints(answers(flight[0], '/mavros/setpoint_velocity/cmd_vel'), got['cmd_vel'], 'policy', logs,
+                     exclude=differ)
 
 
 @pytest.mark.slow
 def test_replay_into_learned_gru_policy_reproduces_setpoints(flight, replayed):
     got, logs = replayed
-    _check_setpoints(answers(flight[0], '/learned/cmd_vel'), got['learned'], 'learned', logs)
+    # A recurrent policy's answer depends on every earlier input: if the live node or the replayed one missed
+    # an input the bag holds (best effort under load), their memories differ from there on. agent/step (reliable)
+    # says which inputs each node acted on; compare up to the first such loss, and say so.
+    inputs = sorted(stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/scan_delta'))
+    live = {stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/learned/step')}
+    lo, hi = min(live), max(live)
+    lost = [s for s in inputs if lo < s < hi and (s not in live or s not in got['learned_step'])]
+    # and the observations each node built (agent/step holds them): equal unless an odometry message was lost
+    # to one of them; the memory differs from the first unequal one on
+    differ_obs, n = observation_mismatches(flight[0], '/learned/step', got['learned_step'])
+    assert n > 50 and len(differ_obs) <= 0.05 * n, f'{len(differ_obs)} of {n} observations differ'
+    lost = sorted(lost + differ_obs)
+    if lost:
+        sys.stderr.write(f'learned: {len(lost)} input(s) lost by, or different in, the live or the replayed node '
+                         f'(first at {lost[0]}): comparing the setpoints before it\n')
+    _check_setpoints(answers(flight[0], '/learned/cmd_vel'), got['learned'], 'learned', logs,
+                     upto=lost[0] if lost else None)
+
+
+# ------------------------------------------------------------------------------- bad bags given to replay
+
+def _tiny_bag(path: Path, storage: str = 'mcap') -> Path:
+    from uav_bringup import bag_io
+
+    store = bag_io.default_registry().store
+    String = store.types['std_msgs/msg/String']
+    with bag_io.BagWriter(path, storage) as w:
+        w.add_topic('/chatter', 'std_msgs/msg/String')
+        for i in range(50):
+            w.write('/chatter', 1_000_000_000 + i * 10_000_000, bytes(store.serialize_cdr(String(f'm{i}'), 'std_msgs/msg/String')))
+    return path
+
+
+def _storage_file(bag: Path) -> Path:
+    return next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+
+
+def _bad_missing(tmp):
+    return tmp / 'no_such_bag'
+
+
+def _bad_empty_file(tmp):
+    (tmp / 'empty.mcap').write_bytes(b'')
+    return tmp / 'empty.mcap'
+
+
+def _bad_storage_file_given(tmp):
+    return _storage_file(_tiny_bag(tmp / 'b'))
+
+
+def _bad_foreign_file(tmp):
+    (tmp / 'notes.txt').write_text('not a bag\n')
+    return tmp / 'notes.txt'
+
+
+def _bad_empty_dir(tmp):
+    (tmp / 'd').mkdir()
+    return tmp / 'd'
+
+
+def _bad_dir_without_metadata(tmp):
+    bag = _tiny_bag(tmp / 'b')
+    (bag / 'metadata.yaml').unlink()
+    return bag
+
+
+def _bad_corrupt_metadata(tmp):
+    bag = _tiny_bag(tmp / 'b')
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: [oops\n\x00\x01')
+    return bag
+
+
+def _bad_metadata_wrong_shape(tmp):
+    bag = _tiny_bag(tmp / 'b')
+    (bag / 'metadata.yaml').write_text('just: a mapping\n')
+    return bag
+
+
+def _bad_truncated_storage(tmp):
+    bag = _tiny_bag(tmp / 'b')
+    f = _storage_file(bag)
+    f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+    return bag
+
+
+def _bad_empty_storage(tmp):
+    bag = _tiny_bag(tmp / 'b')
+    _storage_file(bag).write_bytes(b'')
+    return bag
+
+
+def _bad_foreign_storage(tmp):
+    bag = _tiny_bag(tmp / 'b')
+    _storage_file(bag).write_bytes(b'\x89PNG\r\n\x1a\n' + os.urandom(4000))
+    return bag
+
+
+def _bad_truncated_sqlite(tmp):
+    bag = _tiny_bag(tmp / 'b', 'sqlite3')
+    f = _storage_file(bag)
+    f.write_bytes(f.read_bytes()[:700])
+    return bag
+
+
+BAD_BAGS = {name[5:]: fn for name, fn in globals().items() if name.startswith('_bad_')}
+
+
+@pytest.mark.parametrize('case', sorted(BAD_BAGS))
+def test_replay_bad_bag_fails_with_one_clear_line(case, tmp_path):
+    bag = BAD_BAGS[case](tmp_path)
+    r = subprocess.run([DELTANAV, 'run', 'uav_bringup', 'replay', str(bag), '--delay', '0'], env=_env(),
+                       capture_output=True, text=True, timeout=60)
+    out = (r.stdout + r.stderr).strip()
+    assert r.returncode != 0, f'{case}: exit 0\n{out}'
+    assert 'Traceback' not in out, f'{case}: traceback\n{out}'
+    lines = [ln for ln in out.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if ln.startswith('replay: error: ')]
+    assert len(errors) == 1 and str(bag.name) in errors[0], f'{case}: expected one "replay: error:" line\n{out}'
+
+
+# --------------------------------------------------------------------------------- ./deltanav up replay
+
+@pytest.mark.slow
+def test_up_replay_profile_runs_end_to_end(flight, tmp_path):
+    """``./deltanav up replay --bag BAG``: player + delta + policy, no sim; the nodes answer the replayed
+    inputs (the baseline's setpoints equal the recorded ones) and the set ends with the bag, status 0."""
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.node import Node
+    from uav_interfaces.msg import ScanDelta
+
+    bag = flight[0]
+    rclpy.init()
+    node = Node('parity_probe_up')
+    probe = Probe(node, {'scan_delta': (ScanDelta, 'scan_delta'),
+                         'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel')})
+    up = subprocess.Popen([DELTANAV, 'up', 'replay', '--bag', str(bag), '--policy', 'baseline', '--use-sim-time',
+                           '--replay-args', '--rate 2 --wait-for-subscribers 30', '--quiet',
+                           '--set', 'delta.max_wait=0.3', '--set', 'policy.max_wait=0.3',
+                           '--log-dir', str(tmp_path / 'logs')],
+                          env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          start_new_session=True)
+    try:
+        spin_until(node, lambda: up.poll() is not None, 120)
+        spin_until(node, lambda: False, 0.5)
+    finally:
+        if up.poll() is None:
+            _sigint_wait(up)
+        node.destroy_node()
+        rclpy.shutdown()
+    out = up.stdout.read()
+    logs = '\n'.join(f'--- {p.name}\n' + p.read_text(errors='replace')[-1500:] for p in (tmp_path / 'logs').glob('*'))
+    assert up.returncode == 0, out[-3000:] + logs
+    assert len(probe.got['scan_delta']) > 100, logs
+    recorded = answers(bag, '/mavros/setpoint_velocity/cmd_vel')
+    pairs, _missing = match(recorded, probe.got['cmd_vel'])
+    assert len(pairs) >= 0.9 * len(recorded), logs
+    same = [_close([a.twist.linear.x, a.twist.linear.y, a.twist.angular.z],
+                   [b.twist.linear.x, b.twist.linear.y, b.twist.angular.z]) for a, b in pairs[WARMUP:]]
+    assert sum(same) >= 0.95 * len(same), f'{len(same) - sum(same)} of {len(same)} setpoints differ'

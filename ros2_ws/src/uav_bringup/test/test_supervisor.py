@@ -121,7 +121,7 @@ def test_ends_run_node_finishing_ends_the_run_with_0(standins, tmp_path):
     assert sup.wait(10) == 0
     assert 'replay finished' in sup.reason
     replay = standins.infos('replay')[0]
-    assert replay['arguments'] == ['some/bag', '--rate', '2']
+    assert replay['arguments'][0] == 'some/bag' and replay['arguments'][-2:] == ['--rate', '2']
     assert not standins.wait_dead(standins.all_pids())
 
 

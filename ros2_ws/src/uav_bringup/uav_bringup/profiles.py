@@ -21,7 +21,8 @@ Conventions (change them here, and only here):
   ``udp://127.0.0.1:14540+i@127.0.0.1:14580+i`` (loopback only). The sim gets ``mavlink_instance`` and the ports as parameters
   ``mavlink_local_port`` / ``mavlink_remote_port`` (see :data:`SIM_PORT_PARAMS`).
 * ``train``: vehicle ``k`` lives in namespace ``uav<k>`` with instance ``k`` and seed ``seed+k``; its
-  policy samples its actions (``deterministic: false``); in lockstep every node of
+  policy (``policy: topic:<variant>``) holds until the trainer's weights arrive, then samples its actions
+  (``deterministic: false``); in lockstep every node of
   ``uav<k>`` remaps ``/clock`` to ``/uav<k>/clock`` (each sim has its own clock); the policies' relative
   ``agent/policy`` is remapped to the trainer's ``/agent/policy``; the trainer (root namespace, wall clock)
   gets the list of namespaces as parameter ``namespaces``.
@@ -46,6 +47,7 @@ PX4_OFFBOARD_LOCAL_PORT = 14580   # PX4 SITL udp_offboard_port_local = 14580 + i
 PX4_OFFBOARD_REMOTE_PORT = 14540  # PX4 SITL udp_offboard_port_remote = 14540 + instance (the bridge binds it)
 MAX_INSTANCES = PX4_OFFBOARD_LOCAL_PORT - PX4_OFFBOARD_REMOTE_PORT  # 40: beyond, the two port ranges overlap
 SIM_PORT_PARAMS = ('mavlink_local_port', 'mavlink_remote_port')
+TRAIN_LOCKSTEP_TIMEOUT = 5.0  # s: train profile's sim_node lockstep_timeout (a missed step is a misaligned reward)
 DEFAULT_FCU_URL = 'udp://127.0.0.1:14540@127.0.0.1:14557'  # MAVROS's px4.launch default for PX4 SITL, bound to loopback only
 VARIANTS = ('gru_delta', 'gru', 'lstm')
 WORLDS = ('corridor', 'tunnel')
@@ -236,6 +238,7 @@ _OPT_POLICY = Option('policy', str, 'gru_delta', 'policy_node policy: a shipped 
 _OPT_RECORD = Option('record', bool, False, 'also start the recorder (uav_bringup record)')
 RECORD_TOPICS = ('scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom '
                  'mavros/setpoint_velocity/cmd_vel agent/step /clock')
+REPLAY_INPUTS = 'scan mavros/local_position/odom mavros/state sim/goal sim/episode'
 _OPT_RECORD_TOPICS = Option('record_topics', str, RECORD_TOPICS,
                             "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)")
 _OPT_RECORD_OUTPUT = Option('record_output', str, '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)")
@@ -314,9 +317,14 @@ def _build_replay(o) -> list[NodeSpec]:
         raise ProfileError('profile replay needs a bag (--bag PATH / bag:=PATH)')
     ns = _validate_ns(o['namespace'])
     st = {'use_sim_time': True} if o['use_sim_time'] else {}
+    # only the graph's inputs: a fly bag also holds scan_delta and the setpoints, which the nodes started here
+    # publish themselves (relative names resolve in the namespace, as the recorder resolved them)
+    topics = ['/' + '/'.join(x for x in (ns, t.strip('/')) if x) if not t.startswith('/') else t
+              for t in shlex.split(o['replay_topics'])]
     return [
         NodeSpec('uav_bringup', 'replay', 'replay', ns, {}, [],
-                 [o['bag']] + (['--clock'] if o['use_sim_time'] else []) + shlex.split(o['replay_args']),
+                 [o['bag']] + (['--topics', *topics] if topics else []) + (['--clock'] if o['use_sim_time'] else [])
+                 + shlex.split(o['replay_args']),
                  ends_run=True),
         NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
         NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], **st}),
@@ -341,16 +349,19 @@ def _build_train(o) -> list[NodeSpec]:
     for k in range(first, first + n):
         ns = f'uav{k}'
         clk = _clock_remap(ns, lockstep)
+        sim = _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'] + k, clock=o['clock'], instance=k,
+                   remap_clock=lockstep)
+        if lockstep:  # training data: the sim waits for the answer (a timed-out step would pair a reward with
+            sim.parameters['lockstep_timeout'] = TRAIN_LOCKSTEP_TIMEOUT  # the wrong action); still counted
         nodes += [
-            _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'] + k, clock=o['clock'], instance=k,
-                 remap_clock=lockstep),
+            sim,
             NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns,
                      {'fcu_url': fcu_url_for(k), **st, **_timesync(o['clock'])}, clk),
         ]
         if with_delta:
             nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st), clk))
         nodes.append(NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns,
-                              {'policy': o['variant'], 'world': o['world'], 'deterministic': False, **st},
+                              {'policy': f"topic:{o['variant']}", 'world': o['world'], 'deterministic': False, **st},
                               clk + [('agent/policy', '/agent/policy')]))
     if o['trainer']:
         nodes.append(NodeSpec('ppo_gru_agent', 'trainer_node', 'trainer', '', {
@@ -400,6 +411,7 @@ PROFILES: dict[str, ProfileDef] = {p.name: p for p in (
         _opt_namespace(), _OPT_POLICY,
         Option('use_sim_time', bool, False, 'the replay publishes /clock (--clock), delta and policy follow it'),
         Option('replay_args', str, '', 'extra arguments for uav_bringup replay (one string, shell-split)'),
+        Option('replay_topics', str, REPLAY_INPUTS, "topics replayed (the graph's inputs; '' = every topic of the bag)"),
         _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
     ), _build_replay),
 )}

@@ -9,11 +9,16 @@ receive times scaled by ``1/rate``, each topic with the QoS its publishers offer
 bag time is published on ``/clock`` (rosgraph_msgs/Clock, default 40 Hz as ``ros2 bag play``), so nodes
 started with ``use_sim_time:=true`` follow the bag. A bag left unfinished by a crashed recorder is
 repaired first (see :func:`uav_bringup.bag_io.reindex`). Exits 0 at the end of the bag (unless --loop).
+
+A path that is not a readable bag (missing, a file instead of the bag directory, no metadata.yaml, a corrupt
+metadata.yaml, empty / truncated / foreign storage files) ends the process with one line on stderr,
+``replay: error: ...``, and exit status 2 (1 if the bag turns out damaged while playing); never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -138,6 +143,64 @@ class ReplayNode(Node):
         return n
 
 
+class BagError(Exception):
+    """The path given to replay is not a readable bag (the message says why and what to do)."""
+
+
+REINDEX_HINT = 'rebuild it with: ./deltanav run uav_bringup record --reindex {bag}'
+
+
+def _one_line(exc: BaseException) -> str:
+    text = ' '.join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 300 else text[:297] + '...'
+
+
+def check_bag(path: str) -> None:
+    """Raise :class:`BagError` unless ``path`` looks like a rosbag2 bag directory with valid metadata."""
+    import yaml
+
+    p = os.path.abspath(path)
+    if not os.path.exists(p):
+        raise BagError(f'no such bag: {path}')
+    if os.path.isfile(p):
+        hint = (' (a storage file: give the bag directory that holds it and its metadata.yaml)'
+                if p.endswith(('.mcap', '.db3')) else '')
+        raise BagError(f'{path} is a file, not a rosbag2 bag directory{hint}')
+    if not os.path.isdir(p):
+        raise BagError(f'{path} is not a rosbag2 bag directory')
+    meta = os.path.join(p, 'metadata.yaml')
+    storage = [f for f in os.listdir(p) if f.endswith(('.mcap', '.db3'))]
+    if not os.path.exists(meta):
+        if not storage:
+            raise BagError(f'{path} is not a rosbag2 bag: no metadata.yaml and no .mcap/.db3 files')
+        raise BagError(f'{path} has no metadata.yaml; ' + REINDEX_HINT.format(bag=path))
+    try:
+        with open(meta, encoding='utf-8') as f:
+            info = yaml.safe_load(f)
+        info = info['rosbag2_bagfile_information']
+        if not isinstance(info, dict) or not isinstance(info.get('relative_file_paths', []), list):
+            raise ValueError('rosbag2_bagfile_information is not a mapping with relative_file_paths')
+        int(info['version'])
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+        what = f'missing key {exc}' if isinstance(exc, KeyError) else _one_line(exc)
+        raise BagError(f'{path}/metadata.yaml is not valid rosbag2 metadata ({what}); '
+                       + REINDEX_HINT.format(bag=path)) from None
+    if not storage:
+        raise BagError(f'{path}: metadata.yaml lists no storage file that exists here (no .mcap/.db3 files)')
+
+
+def open_bag(path: str) -> bag_io.BagReader:
+    """:func:`check_bag`, then open it (a crashed recording is repaired first); any failure is a BagError."""
+    check_bag(path)
+    try:
+        reader = bag_io.BagReader(path)
+        reader.start_time, reader.end_time  # noqa: B018 - touch the index: an unreadable file fails here
+    except Exception as exc:  # noqa: BLE001 - rosbags / sqlite3 / mcap raise many kinds; one line for all
+        raise BagError(f'cannot read bag {path}: {_one_line(exc)} (empty, truncated or not a rosbag2 storage '
+                       f'file? after a crash: ./deltanav run uav_bringup record --reindex {path})') from None
+    return reader
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='replay', description='Play a rosbag2 bag back onto ROS 2 topics.')
     ap.add_argument('bag', help='bag directory (metadata.yaml + storage files)')
@@ -167,7 +230,11 @@ def main(args=None) -> int:
         remaps = parse_remaps(opts.remap)
     except argparse.ArgumentTypeError as exc:
         ap.error(str(exc))
-    reader = bag_io.BagReader(opts.bag)
+    try:
+        reader = open_bag(opts.bag)
+    except BagError as exc:
+        sys.stderr.write(f'replay: error: {exc}\n')
+        return 2
     topics = [_abs(t) for t in opts.topics] if opts.topics else None
     if topics:
         unknown = [t for t in topics if t not in reader.topics]
@@ -195,7 +262,13 @@ def main(args=None) -> int:
             node.wait_for_subscribers(opts.wait_for_subscribers)
         total = 0
         while True:
-            total += node.play_once(opts.rate, opts.start_offset, topics)
+            try:
+                total += node.play_once(opts.rate, opts.start_offset, topics)
+            except Exception as exc:  # noqa: BLE001 - a storage file damaged past its index
+                sys.stderr.write(f'replay: error: bag {opts.bag} is damaged: {_one_line(exc)} '
+                                 f'(repair: ./deltanav run uav_bringup record --reindex {opts.bag})\n')
+                code = 1
+                break
             if not opts.loop or node.stopped or not rclpy.ok():
                 break
         time.sleep(0.3)  # let the middleware deliver the last messages before the publishers go

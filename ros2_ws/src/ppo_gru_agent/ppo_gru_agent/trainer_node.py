@@ -1,0 +1,135 @@
+"""``trainer_node``: recurrent PPO over topics (thin rclpy shell around :mod:`ppo_gru_agent.topic_trainer`).
+
+Subscribes ``<ns>/agent/step`` (AgentStep) and ``<ns>/sim/episode`` (EpisodeEvent) of every namespace in the
+parameter ``namespaces`` (e.g. ``['/uav0', '/uav1']``; ``['']`` = this node's own namespace), aligns them into
+transitions (see :mod:`ppo_gru_agent.topic_rollouts` for the step-id convention, the recurrent-state
+re-computation and the stale-version rule), runs the in-process trainer's PPO update every
+``num_envs * rollout_steps`` trainable steps (``num_envs`` = the number of namespaces), saves
+``<out>/last.safetensors`` and then publishes the new weights on ``agent/policy`` (PolicyWeights, transient local:
+a policy node that starts later gets the current version). Exits 0 once ``total_steps`` are trained (the
+``train`` profile then ends the run).
+
+Parameters: ``namespaces``, ``variant``, ``seed``, ``out`` (default ``runs/train_topics/<variant>_s<seed>``),
+``resume`` (continue from ``<out>/last.safetensors``, like ``train --resume``), ``max_policy_lag`` (0: drop
+transitions of older versions), ``queue_depth`` (per subscription; the DDS reader buffers while an update runs),
+and every numeric / boolean field of :class:`ppo_gru_agent.ppo.PPOConfig` under its own name (``total_steps``,
+``rollout_steps``, ``seq_len``, ``learning_rate``, ...).
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
+
+from .checkpoint import CheckpointError
+from .ppo import PPOConfig
+from .topic_rollouts import EventMsg, StepMsg
+from .topic_trainer import TopicTrainer
+
+SKIP = {"num_envs", "num_workers", "target_kl"}
+
+
+class TrainerNode(Node):
+    def __init__(self):
+        super().__init__("trainer_node")
+        P = self.declare_parameter
+        namespaces = list(P("namespaces", [""]).value)
+        variant = P("variant", "gru_delta").value
+        seed = int(P("seed", 0).value)
+        out = P("out", "").value or f"runs/train_topics/{variant}_s{seed}"
+        resume = bool(P("resume", False).value)
+        lag = int(P("max_policy_lag", 0).value)
+        depth = int(P("queue_depth", 20000).value)
+        ppo = {}
+        for f in dataclasses.fields(PPOConfig):
+            if f.name not in SKIP:
+                ppo[f.name] = P(f.name, f.default).value
+        self.trainer = TopicTrainer(variant, seed, out, namespaces, ppo, resume=resume, max_policy_lag=lag,
+                                    log=self.get_logger().info)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.weights_pub = self.create_publisher(PolicyWeights, "agent/policy", latched)
+        # reliable, deep: while an update runs the DDS readers keep the streams (nothing lost, nothing misaligned)
+        qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+        for ns in namespaces:
+            base = ns.rstrip("/")
+            self.create_subscription(AgentStep, f"{base}/agent/step" if base else "agent/step",
+                                     lambda m, ns=ns: self.on_step(ns, m), qos)
+            self.create_subscription(EpisodeEvent, f"{base}/sim/episode" if base else "sim/episode",
+                                     lambda m, ns=ns: self.on_event(ns, m), qos)
+        self._last_report = time.monotonic()
+        self.publish_weights()
+        cfg = self.trainer.cfg
+        self.get_logger().info(
+            f"trainer_node: {variant} over {len(namespaces)} namespace(s) {namespaces}, "
+            f"{cfg.steps_per_update()} steps/update, {cfg.total_steps} steps total, out={self.trainer.out}, "
+            f"version {self.trainer.version}")
+
+    def on_step(self, ns: str, m: AgentStep) -> None:
+        self.trainer.builder.add_step(ns, StepMsg(int(m.step), int(m.policy_version),
+                                                  np.asarray(m.observation, np.float32),
+                                                  np.asarray(m.action, np.float32), float(m.log_prob),
+                                                  float(m.value), bool(m.active)))
+
+    def on_event(self, ns: str, m: EpisodeEvent) -> None:
+        self.trainer.builder.add_event(ns, EventMsg(int(m.step), int(m.episode), float(m.reward), bool(m.terminated),
+                                                    bool(m.truncated), bool(m.goal_reached), int(m.collisions),
+                                                    float(m.distance_to_goal), float(m.reward_smoothness)))
+
+    def publish_weights(self) -> None:
+        version, data, meta = self.trainer.weights()
+        self.weights_pub.publish(PolicyWeights(version=version, variant=self.trainer.variant, format="safetensors",
+                                               metadata_json=meta, data=data))
+
+    def tick(self) -> bool:
+        """Train when a rollout is complete. Returns False once the step budget is done."""
+        if self.trainer.ready():
+            row = self.trainer.train_once()
+            if row is not None:
+                self.publish_weights()
+                self.get_logger().info(
+                    f"update {row['update']}: {row['steps']} steps ({row['trained_steps']} trained), "
+                    f"{row['sps']:.0f} steps/s, episodes {row['episodes']} return {row['ep_reward_mean']:.1f}, "
+                    f"published version {row['policy_version']}")
+        now = time.monotonic()
+        if now - self._last_report > 15.0:
+            self._last_report = now
+            self.get_logger().info(f"trainer: {self.trainer.builder.trainable_steps()}/"
+                                   f"{self.trainer.cfg.steps_per_update()} steps for the next update; "
+                                   f"counters {dict(self.trainer.builder.counters)}")
+        return not self.trainer.done()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = TrainerNode()
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.02)
+            if not node.tick():
+                node.get_logger().info(f"trainer: {node.trainer.agent.global_step} steps trained, done")
+                break
+    except CheckpointError as e:
+        print(f"trainer_node: cannot resume: {e}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.trainer.write_summary(interrupted=code == 0 and not node.trainer.done())
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

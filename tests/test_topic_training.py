@@ -1,0 +1,86 @@
+"""Training over topics, end to end: `train` profile (2 sims in lockstep, a policy each, one trainer) learns,
+versions advance, every trained step is aligned, a killed trainer resumes without losing a completed update and
+a killed sim does not stop the others."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+WORLD = {"num_dynamic_obstacles": 0, "layout": 0, "max_episode_steps": 200}
+
+
+def _rows(path: Path) -> list[dict]:
+    return list(csv.DictReader(open(path))) if path.exists() else []
+
+
+def _wait(pred, timeout: float, sup, what: str):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return
+        assert sup.running(), f"the run ended while waiting for {what} ({sup.reason})"
+        time.sleep(0.5)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.mark.slow
+def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
+    from uav_bringup.supervisor import Supervisor
+
+    out = tmp_path / "out"
+    steps_per_update, updates = 512, 10
+    overrides = [f"sim.{k}={v}" for k, v in WORLD.items()] + [
+        f"uav0/sim.stats_file={tmp_path / 'uav0_sim.json'}",
+        f"trainer.out={out}", "trainer.resume=true", f"trainer.total_steps={steps_per_update * updates}",
+        "trainer.rollout_steps=256", "trainer.seq_len=16", "trainer.minibatch_sequences=8"]
+    csv_path, log_dir = out / "progress.csv", tmp_path / "logs"
+    sup = Supervisor("train", options={"sims": 2, "seed": 40, "layout": 0}, overrides=overrides,
+                     restart="on-failure", max_restarts=2, log_dir=str(log_dir), echo=False)
+    sup.start()
+    try:
+        child = {c.label: c for c in sup.children}
+        _wait(lambda: len(_rows(csv_path)) >= 2, 120, sup, "2 updates")
+        # --- kill the trainer: the restarted one (resume=true) goes on from the last completed update
+        done_before = len(_rows(csv_path))
+        os.kill(child["trainer"].pid, signal.SIGKILL)
+        _wait(lambda: "resumed" in (log_dir / "trainer.log").read_text(), 60, sup, "the trainer's resume")
+        _wait(lambda: len(_rows(csv_path)) >= done_before + 2, 90, sup, "2 updates after the resume")
+        # --- kill one sim: the other one keeps feeding the trainer
+        os.kill(child["uav1/sim"].pid, signal.SIGKILL)
+        after_sim = len(_rows(csv_path))
+        _wait(lambda: len(_rows(csv_path)) >= after_sim + 1, 90, sup, "an update after uav1's sim was killed")
+        code = sup.wait(120)
+        assert code == 0, f"run did not finish cleanly: {sup.reason}"
+    finally:
+        sup.stop()
+
+    rows = _rows(csv_path)
+    # no completed update was lost or repeated across the kill
+    assert [int(r["update"]) for r in rows] == list(range(1, updates + 1))
+    assert int(rows[-1]["steps"]) >= steps_per_update * updates
+    assert "resumed" in (log_dir / "trainer.log").read_text()
+    recs = [json.loads(l) for l in (out / "rollouts.jsonl").read_text().splitlines()]
+    assert [r["update"] for r in recs] == list(range(1, updates + 1))
+    for r in recs:
+        # each update trained only on the version it was collected with: the nodes flew every new version
+        assert r["trained_on_versions"] == [r["update"]], r
+        assert r["published_version"] == r["update"] + 1
+        # step ids: consecutive inside every sequence, reward from EpisodeEvent(step + 1), nothing misaligned
+        assert r["consecutive_step_ids"] and r["event_is_step_plus_one"] and r["misaligned"] == 0, r
+        assert r["counters"].get("unverified", 0) == 0, r
+    sim0 = json.loads((tmp_path / "uav0_sim.json").read_text())
+    assert sim0["missed_steps"] <= 3, sim0  # start-up (nobody answering yet) and shut-down only
+
+    # learning: deterministic evaluation, same seeds, initial weights vs trained weights
+    from ppo_gru_agent.checkpoint import LearnedPolicy
+    from ppo_gru_agent.evaluation import evaluate_policy
+
+    res = {n: evaluate_policy(LearnedPolicy.from_checkpoint(out / f"{n}.safetensors"), episodes=3, seed=100,
+                              env_kwargs=WORLD, keep_trajectories=False)["avg_return"] for n in ("initial", "last")}
+    assert res["last"] > res["initial"] + 5.0, res
