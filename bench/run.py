@@ -1,7 +1,7 @@
 """``./deltanav bench``: every performance figure of deltanav, each a ratio measured in the same run.
 
     ./deltanav bench                 # all benchmarks
-    ./deltanav bench --only env      # one (repeatable): env, inference, train, sb3, graph
+    ./deltanav bench --only env      # one (repeatable): env, inference, train, sb3, graph, topics
     ./deltanav bench --quick         # shorter measurements (noisier), for a smoke run
 
 Results are merged into ``bench/results.json`` (machine, versions and command included) and rendered as
@@ -312,6 +312,97 @@ def bench_graph(quick: bool) -> dict:
             "latency_samples": stats["latency_samples"],
             "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
             "targets": {"latency_ms_p99": "< 10 ms"}}
+
+
+def _serialisation_costs(n: int = 2000) -> dict:
+    """Microseconds to serialise + deserialise one message of each kind the training chain moves per step."""
+    import array
+
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import LaserScan
+    from uav_interfaces.msg import AgentStep, EpisodeEvent, ScanDelta
+
+    msgs = {"LaserScan": LaserScan(ranges=array.array("f", [1.0] * 360)),
+            "ScanDelta": ScanDelta(ranges=array.array("f", [1.0] * 360), delta=array.array("f", [0.0] * 360)),
+            "AgentStep": AgentStep(observation=array.array("f", [0.5] * 729), action=array.array("f", [0.1] * 4)),
+            "EpisodeEvent": EpisodeEvent(), "Odometry": Odometry(), "TwistStamped": TwistStamped()}
+    out = {}
+    for name, m in msgs.items():
+        data = serialize_message(m)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            deserialize_message(serialize_message(m), type(m))
+        out[name] = {"us_per_roundtrip": (time.perf_counter() - t0) / n * 1e6, "bytes": len(data)}
+    return out
+
+
+def _topic_rate(n_sims: int, window: float, tmp: Path) -> dict:
+    """The ``train`` profile with ``n_sims`` sims (lockstep, easy world): env steps/s over topics, trained steps/s,
+    the CPU each kind of node spends per env step, and where the trainer's time goes."""
+    from uav_bringup.supervisor import Supervisor
+
+    out = tmp / f"n{n_sims}"
+    sup = Supervisor("train", options={"sims": n_sims, "seed": 7, "layout": 0}, log_dir=str(out / "logs"), echo=False,
+                     overrides=["sim.num_dynamic_obstacles=0", "sim.max_episode_steps=200", f"trainer.out={out}",
+                                "trainer.total_steps=100000000", "trainer.rollout_steps=256", "trainer.seq_len=16",
+                                "trainer.minibatch_sequences=8"])
+    sup.start()
+    try:
+        roll = out / "rollouts.jsonl"
+
+        def recs():
+            return [json.loads(l) for l in roll.read_text().splitlines()] if roll.exists() else []
+        end = time.monotonic() + 120
+        while len(recs()) < 1 and time.monotonic() < end and sup.running():
+            time.sleep(0.5)
+        groups = {c.label: c.pid for c in sup.children}
+        cpu0 = {k: _group_cpu_seconds(p) for k, p in groups.items()}
+        r0, t0 = recs(), time.perf_counter()
+        time.sleep(window)
+        dt = time.perf_counter() - t0
+        cpu = {k: _group_cpu_seconds(p) - cpu0[k] for k, p in groups.items()}
+        r1 = recs()
+    finally:
+        sup.stop()
+    if not r0 or len(r1) <= len(r0):
+        return {"error": "no update in the window", "updates": len(r1)}
+    a, b = r0[-1], r1[-1]
+    env_steps = b["counters"]["events_received"] - a["counters"]["events_received"]
+    wall = b["wall"] - a["wall"]
+    trained = b["steps"] - a["steps"]
+    per_kind: dict[str, float] = {}
+    for label, secs in cpu.items():
+        kind = label.split("/")[-1]
+        per_kind[kind] = per_kind.get(kind, 0.0) + secs
+    upd = sum(r["update_time_s"] for r in r1[len(r0):])
+    return {"env_steps_per_s": env_steps / wall, "trained_steps_per_s": trained / wall,
+            "stale_share": 1 - trained / max(env_steps, 1), "updates_in_window": len(r1) - len(r0),
+            "cpu_ms_per_env_step": {k: round(v / max(env_steps * dt / wall, 1) * 1e3, 2) for k, v in per_kind.items()},
+            "cpu_cores_used": round(sum(cpu.values()) / dt, 2), "trainer_update_share_of_wall": upd / wall}
+
+
+@benchmark("topics")
+def bench_topics(quick: bool) -> dict:
+    """Training over topics (``train`` profile, lockstep) for N = 1, 2, 4 sims next to the in-process trainer, same
+    run; CPU per env step of each node kind and the serialisation cost of each message: where the time goes."""
+    import tempfile
+
+    tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-topics-"))
+    window = 20.0 if quick else 45.0
+    inproc = _train_rate("gru_delta", 16_384 if quick else 49_152)
+    out: dict = {"in_process_steps_per_s": inproc["steps_per_s"]}
+    for n in (1, 2, 4):
+        out[f"n{n}"] = _topic_rate(n, window, tmp)
+    for n in (1, 2, 4):
+        r = out[f"n{n}"]
+        if "env_steps_per_s" in r:
+            out[f"ratio_topics_n{n}_vs_in_process"] = r["trained_steps_per_s"] / inproc["steps_per_s"]
+            out[f"ratio_topics_env_n{n}_vs_in_process"] = r["env_steps_per_s"] / inproc["steps_per_s"]
+    out["serialisation"] = _serialisation_costs(500 if quick else 2000)
+    out["targets"] = {"ratio_topics_n2_vs_in_process": ">= 0.25 (issue 5), or an analysis why not"}
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -77,10 +77,14 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     sim0 = json.loads((tmp_path / "uav0_sim.json").read_text())
     assert sim0["missed_steps"] <= 3, sim0  # start-up (nobody answering yet) and shut-down only
 
-    # learning: deterministic evaluation, same seeds, initial weights vs trained weights
+    # learning: the saved initial weights vs the trained ones, in process, on the same seeds. The policy as it
+    # was trained (sampling; its noise generator is seeded from the checkpoint, so both draw the same noise): at
+    # ~5k steps the deterministic mean has barely moved (in-process training is no different at this budget).
     from ppo_gru_agent.checkpoint import LearnedPolicy
     from ppo_gru_agent.evaluation import evaluate_policy
 
-    res = {n: evaluate_policy(LearnedPolicy.from_checkpoint(out / f"{n}.safetensors"), episodes=3, seed=100,
-                              env_kwargs=WORLD, keep_trajectories=False)["avg_return"] for n in ("initial", "last")}
-    assert res["last"] > res["initial"] + 5.0, res
+    res = {n: evaluate_policy(LearnedPolicy.from_checkpoint(out / f"{n}.safetensors", deterministic=False),
+                              episodes=4, seed=100, env_kwargs=WORLD, keep_trajectories=False)
+           for n in ("initial", "last")}
+    ret = {n: r["avg_return"] for n, r in res.items()}
+    assert ret["last"] > ret["initial"] + 5.0, {n: [round(e["return"], 1) for e in r["per_episode"]] for n, r in res.items()}

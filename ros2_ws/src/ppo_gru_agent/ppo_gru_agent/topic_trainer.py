@@ -162,7 +162,8 @@ class TopicTrainer:
                 w.writeheader()
             w.writerow(row)
         sid, eid = batch["step_ids"], batch["event_ids"]
-        rec = {"update": a.num_updates, "steps": a.global_step, "trained_on_versions": batch["versions"],
+        rec = {"update": a.num_updates, "steps": a.global_step, "wall": time.time(),
+               "update_time_s": round(upd["update_time"], 3), "trained_on_versions": batch["versions"],
                "published_version": self.version, "sequences": batch["num_sequences"],
                "consecutive_step_ids": bool((np.diff(sid, axis=0) == 1).all()),
                "event_is_step_plus_one": bool((eid == sid + 1).all()), "misaligned": self.builder.misaligned,
