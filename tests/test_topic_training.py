@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-WORLD = {"num_dynamic_obstacles": 0, "layout": 0, "max_episode_steps": 200}
+WORLD = {"obstacle_fraction": 0.0, "layout": 0, "max_episode_steps": 200}
+"""An empty corridor (walls only): within a ~6k-step budget, learning shows as flying towards the goal."""
 
 
 def _rows(path: Path) -> list[dict]:
@@ -38,7 +39,8 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     overrides = [f"sim.{k}={v}" for k, v in WORLD.items()] + [
         f"uav0/sim.stats_file={tmp_path / 'uav0_sim.json'}",
         f"trainer.out={out}", "trainer.resume=true", f"trainer.total_steps={steps_per_update * updates}",
-        "trainer.rollout_steps=256", "trainer.seq_len=16", "trainer.minibatch_sequences=8"]
+        "trainer.rollout_steps=256", "trainer.seq_len=16", "trainer.minibatch_sequences=8",
+        "trainer.learning_rate=0.001"]
     csv_path, log_dir = out / "progress.csv", tmp_path / "logs"
     sup = Supervisor("train", options={"sims": 2, "seed": 40, "layout": 0}, overrides=overrides,
                      restart="on-failure", max_restarts=2, log_dir=str(log_dir), echo=False)

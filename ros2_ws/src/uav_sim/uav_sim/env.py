@@ -41,7 +41,7 @@ class UavNavEnv(gym.Env):
                  lidar_noise_std: float | None = None, obstacle_speed_scale: float = 1.0,
                  num_dynamic_obstacles: int | None = None, max_episode_steps: int = 600, delta_lidar: bool = True,
                  action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
-                 reward: dict[str, float] | None = None, curriculum_steps: int = 0,
+                 reward: dict[str, float] | None = None, curriculum_steps: int = 0, obstacle_fraction: float = 1.0,
                  render_mode: str | None = None):
         if action_layout not in ACTION_LAYOUTS:
             raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
@@ -54,7 +54,8 @@ class UavNavEnv(gym.Env):
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps!r}")
         self.sim_cfg = SimConfig(
             world=WorldConfig(world=world, layout=layout, num_dynamic_obstacles=num_dynamic_obstacles,
-                              obstacle_speed_scale=float(obstacle_speed_scale)),
+                              obstacle_speed_scale=float(obstacle_speed_scale),
+                              obstacle_fraction=float(obstacle_fraction)),
             lidar=LidarConfig(noise_std=float(noise)), caster=caster, physics_hz=physics_hz)
         self.sim_cfg.validate()
         self.sim = Simulator(self.sim_cfg)

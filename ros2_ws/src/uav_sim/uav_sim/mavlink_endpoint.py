@@ -205,6 +205,12 @@ class MavlinkEndpoint:
         self._send_streams(now)
         return handled
 
+    def wait_readable(self, timeout: float) -> bool:
+        """Block until a datagram is waiting (or ``timeout`` s pass): lets a lockstep sim sleep, not spin."""
+        import select
+
+        return bool(select.select([self._sock], [], [], max(0.0, timeout))[0])
+
     def close(self) -> None:
         try:
             self._sock.close()

@@ -109,7 +109,9 @@ class SimNode(Node):
         self._publish_observation(self.runner.first_scan())
         if self.clock_mode == "lockstep":
             self.create_subscription(AgentStep, "agent/step", self.on_agent_step, QoSProfile(depth=100))
-            self.create_timer(0.001, self.lockstep_poll, clock=rclpy.clock.Clock())  # wall-clock poll
+            # the step is driven by the policy's answer (on_agent_step); this slower timer handles commands,
+            # setpoints that arrive after their agent/step, and the timeout
+            self.create_timer(0.01, self.lockstep_poll, clock=rclpy.clock.Clock())
         else:
             self.create_timer(self.runner.sim.dt, self.realtime_tick, clock=rclpy.clock.Clock())
             # between ticks, read MAVLink every 2 ms: commands are answered promptly and latency is measurable
@@ -143,6 +145,19 @@ class SimNode(Node):
 
     def on_agent_step(self, msg: AgentStep) -> None:
         self._answered_step = max(self._answered_step, int(msg.step))
+        if self._answered_step >= self._global_step():
+            # the policy answered; its setpoint is on its way over MAVLink (bridge -> UDP): wait for it on the
+            # socket instead of spinning a 1 ms timer
+            deadline = time.monotonic() + 0.05
+            while not self._setpoint_for_current_step() and time.monotonic() < deadline:
+                self.runner.endpoint.wait_readable(deadline - time.monotonic())
+                self.runner.poll_mavlink()
+                self._note_setpoint()
+            self.lockstep_poll()
+
+    def _setpoint_for_current_step(self) -> bool:
+        c, r = self.runner.commander, self.runner
+        return c.last_setpoint_time is not None and c.last_setpoint_time >= r.time - 1e-6
 
     def lockstep_poll(self) -> None:
         r = self.runner
@@ -150,8 +165,8 @@ class SimNode(Node):
         self._note_setpoint()
         step_id = self._global_step()
         answered = self._answered_step >= step_id
-        # the setpoint that answers step k is stamped (time_boot_ms) with step k's time; wait for it too
-        sp_ok = r.commander.last_setpoint_time is not None and r.commander.last_setpoint_time >= r.time - 1e-6
+        # the setpoint that answers step k arrives after the sim reached step k's time: wait for it too
+        sp_ok = self._setpoint_for_current_step()
         timed_out = time.monotonic() - self._waiting_since > self.lockstep_timeout
         if (answered and sp_ok) or timed_out:
             if timed_out and not (answered and sp_ok):
