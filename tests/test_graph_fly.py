@@ -41,7 +41,7 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
             spin_until(node, lambda: False, 8.0)
             assert seen["events"][-1].distance_to_goal < d0 - 3.0, "the vehicle did not fly towards the goal"
             rate = (len(seen["scan"]) - 1) / (seen["scan"][-1] - seen["scan"][0])
-            assert 17.0 < rate < 23.0  # 20 Hz of wall time, on a loaded 2-core machine
+            assert 19.0 <= rate <= 21.0, rate  # 20 Hz +- 5 % of wall time
             assert seen["delta"] and len(seen["delta"][-1].delta) == 360
             assert any(s.active for s in seen["steps"])
             topics = dict(node.get_topic_names_and_types())

@@ -241,7 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     def run_eval() -> dict[str, float]:
         pol = LearnedPolicy(agent.model, agent.obs_norm, {"variant": tcfg.variant})
         # held-out evaluation always flies the full world, whatever curriculum the training envs follow
-        eval_kwargs = {k: v for k, v in env_kwargs.items() if k != "curriculum_steps"}
+        eval_kwargs = {k: v for k, v in env_kwargs.items()
+                       if k not in ("curriculum_steps", "goal_radius_start", "goal_curriculum_steps")}
         ev = evaluate(pol, tcfg.env_id, eval_kwargs, tcfg.eval_episodes)
         agent.model.train()
         return ev

@@ -165,3 +165,17 @@ def test_sim_node_and_env_draw_the_same_world_for_a_seed():
     sim = Simulator(SimConfig(world=WorldConfig()))
     spec = sim.reset(np.random.default_rng(42))
     assert spec == env.spec_world
+
+
+def test_goal_radius_curriculum_shrinks_to_the_papers_half_metre():
+    env = UavNavEnv(seed=0, goal_radius_start=2.5, goal_curriculum_steps=100)
+    radii = []
+    for _ in range(3):
+        env.reset()
+        radii.append(round(env.sim.cfg.goal_radius, 6))
+        for _ in range(50):
+            env.step(np.zeros(4, dtype=np.float32))
+    assert radii == [2.5, 1.5, 0.5]
+    assert UavNavEnv(seed=0).sim.cfg.goal_radius == 0.5
+    with pytest.raises(ValueError, match="goal_radius_start"):
+        UavNavEnv(goal_radius_start=0.1)

@@ -42,6 +42,7 @@ class UavNavEnv(gym.Env):
                  num_dynamic_obstacles: int | None = None, max_episode_steps: int = 600, delta_lidar: bool = True,
                  action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
                  reward: dict[str, float] | None = None, curriculum_steps: int = 0, obstacle_fraction: float = 1.0,
+                 goal_radius_start: float = 0.5, goal_curriculum_steps: int = 0,
                  render_mode: str | None = None):
         if action_layout not in ACTION_LAYOUTS:
             raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
@@ -77,6 +78,13 @@ class UavNavEnv(gym.Env):
         """> 0: a training curriculum. The share of obstacles present grows linearly from 0 to all over this many
         steps of this env instance (flying an empty corridor first makes the goal reachable by exploration, so
         progress pays before collisions are avoidable). 0 (default): the full world, always."""
+        if not (math.isfinite(goal_radius_start) and 0.5 <= goal_radius_start <= 5.0):
+            raise ValueError(f"goal_radius_start must be in [0.5, 5] m, got {goal_radius_start!r}")
+        self.goal_radius_start = float(goal_radius_start)
+        self.goal_curriculum_steps = int(goal_curriculum_steps)
+        """> 0: a training curriculum on the goal radius, shrinking linearly from ``goal_radius_start`` to the
+        paper's 0.5 m over this many steps of this env instance (a policy that never reached the goal cannot
+        learn what the +1500 is for). 0 (default): 0.5 m always."""
         self._lifetime_steps = 0
         self._initial_seed = seed
         self._prev_ranges: np.ndarray | None = None
@@ -91,6 +99,9 @@ class UavNavEnv(gym.Env):
         super().reset(seed=seed)
         if self.curriculum_steps:
             self.sim.cfg.world.obstacle_fraction = min(1.0, self._lifetime_steps / self.curriculum_steps)
+        if self.goal_curriculum_steps:
+            f = min(1.0, self._lifetime_steps / self.goal_curriculum_steps)
+            self.sim.cfg.goal_radius = self.goal_radius_start + f * (0.5 - self.goal_radius_start)
         self.spec_world = self.sim.reset(self.np_random)
         self.vehicle.start_offboard()
         st = self.sim.state

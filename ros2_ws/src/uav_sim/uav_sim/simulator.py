@@ -35,6 +35,8 @@ class SimConfig:
     """pybullet sub-steps per second; 6 per control step at the defaults."""
     caster: str = "analytic"
     """'analytic' (fast, held to pybullet by a test) or 'pybullet' (rayTestBatch, the reference)."""
+    goal_radius: float = GOAL_RADIUS
+    """m: the goal counts as reached within this distance (the paper's 0.5 m; larger only in a training curriculum)."""
     collision_release_steps: int = 20
     """Contact-free steps (1 s) needed before a new contact counts as a new collision onset: a vehicle that
     scrapes along a wall or bounces off an obstacle has one collision, not one per bounce."""
@@ -149,7 +151,7 @@ class Simulator:
         st.position, st.velocity, st.yaw, st.time = pos, vel, yaw, t_next
         self.controller.fill_state(st)
         dist = self.distance_to_goal()
-        return StepOutcome(in_contact, onset, dist, dist < GOAL_RADIUS)
+        return StepOutcome(in_contact, onset, dist, dist < self.cfg.goal_radius)
 
     def distance_to_goal(self) -> float:
         return float(np.linalg.norm(np.asarray(self.spec.goal) - self.state.position))
