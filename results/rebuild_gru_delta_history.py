@@ -69,3 +69,40 @@ def main(run: str, out: str) -> None:
 
 if __name__ == "__main__":
     main(*sys.argv[1:3])
+
+
+def plot_eval(out: str) -> None:
+    """Held-out success and final distance of the shipped lineage over training, phases marked (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+    for name, style, label in (("eval.csv", "-o", "shipped lineage"),
+                               ("eval_phase1_continued.csv", "--x", "phase 1 continued (no goal curriculum)")):
+        path = out_dir / name
+        if not path.exists():
+            continue
+        rows = list(csv.DictReader(open(path)))
+        steps = [int(float(r["steps"])) / 1e6 for r in rows]
+        axes[0].plot(steps, [100 * float(r["success_rate"]) for r in rows], style, ms=3, label=label)
+        axes[1].plot(steps, [float(r["distance_to_goal_m"]) for r in rows], style, ms=3, label=label)
+    for ax, title in zip(axes, ("held-out success (%), 20 episodes, goal radius 0.5 m",
+                                "final distance to the goal (m)")):
+        for x, name in ((0.0, "1: obstacle curriculum"), (2.33, "2: goal-radius curriculum"), (3.41, "3: full task")):
+            ax.axvline(x, color="0.7", lw=0.8)
+            ax.text(x + 0.03, ax.get_ylim()[1] * 0.92 if ax.get_ylim()[1] > 0 else 1, name, fontsize=7, color="0.4")
+        ax.set_xlabel("env steps (millions)")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    fig.suptitle("PPO-GRU-Delta, seed 0: periodic deterministic evaluation on held-out seeds", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out_dir / "eval_curve.png", dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__" and len(sys.argv) > 2:
+    plot_eval(sys.argv[2])

@@ -9,6 +9,8 @@ from graph_helpers import Graph, mavlink_args, spin_until
 
 pytestmark = pytest.mark.slow
 
+SHIPPED_POLICY_SEED = 3_000_000
+
 
 def test_fly_graph_offboard_handshake_and_progress(tmp_path):
     import rclpy
@@ -58,8 +60,26 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
             rclpy.shutdown()
 
 
-def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path):
+def shipped(name: str) -> bool:
+    from ppo_gru_agent.checkpoint import CheckpointError
+    from ppo_gru_agent.evaluate import shipped_checkpoint
+
+    try:
+        shipped_checkpoint(name)
+        return True
+    except CheckpointError:
+        return False
+
+
+# (policy, episode seed): the baseline, and the shipped PPO-GRU-Delta policy on a seed it flies in process
+LOCKSTEP_CASES = [("baseline", 2026), ("gru_delta", SHIPPED_POLICY_SEED)]
+
+
+@pytest.mark.parametrize("policy,seed", LOCKSTEP_CASES)
+def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, policy, seed):
     """Lockstep: every node on /clock; the sim advances only when the policy has answered the current step."""
+    if policy != "baseline" and not shipped(policy):
+        pytest.skip(f"no shipped {policy} checkpoint")
     import rclpy
     from rclpy.node import Node
     from uav_interfaces.msg import AgentStep, EpisodeEvent
@@ -67,12 +87,12 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path):
     sim_time = ["-p", "use_sim_time:=true"]
     sim_port, bridge_port = mavlink_args(2)
     with Graph(tmp_path) as g:
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", "seed:=2026",
+        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", f"seed:={seed}",
                 "-p", "max_episodes:=1", *sim_port)
         g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time,
                 "-p", "time.timesync_mode:=PASSTHROUGH", *bridge_port)
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time)
-        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, "-p", "policy:=baseline")
+        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, "-p", f"policy:={policy}")
         rclpy.init()
         node = Node("probe")
         events, steps = [], []
