@@ -217,6 +217,8 @@ class SimNode(Node):
                 ranges = self.runner.first_scan()
         self.episode_pub.publish(ev)
         self._publish_observation(ranges)
+        # send this step's pose and attitude now, not at the next poll: the delta and policy nodes wait for them
+        self.runner.poll_mavlink()
 
     def _publish_observation(self, ranges: np.ndarray) -> None:
         r = self.runner
