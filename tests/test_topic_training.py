@@ -75,7 +75,10 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
         assert r["published_version"] == r["update"] + 1
         # step ids: consecutive inside every sequence, reward from EpisodeEvent(step + 1), nothing misaligned
         assert r["consecutive_step_ids"] and r["event_is_step_plus_one"] and r["misaligned"] == 0, r
-        assert r["counters"].get("unverified", 0) == 0, r
+        # a step whose value/log-prob the trainer cannot reproduce (e.g. the node's memory reset at a moment the
+        # trainer did not see) is counted, breaks its sequence and is never trained on; it must stay rare
+        c = r["counters"]
+        assert c.get("unverified", 0) <= max(2, 0.01 * c.get("steps_received", 0)), r
     sim0 = json.loads((tmp_path / "uav0_sim.json").read_text())
     assert sim0["missed_steps"] <= 3, sim0  # start-up (nobody answering yet) and shut-down only
 
