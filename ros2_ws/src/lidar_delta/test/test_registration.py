@@ -113,10 +113,13 @@ def test_no_previous_scan_gives_zeros():
 
 def test_nearest_return_wins_when_points_share_a_beam():
     prev = np.full(360, np.inf)
-    prev[180] = 1.0   # a point straight ahead (bearing 0)...
-    prev[181] = 3.0   # ...and one 1 degree left, further away
-    reg = register_previous_scan(prev, np.array([0.0, 0.0, GEOM.angle_increment / 2 + 1e-4]), GEOM)
-    assert np.sum(np.isfinite(reg)) <= 2 and np.nanmin(reg) == pytest.approx(1.0)
+    prev[180] = 1.0   # a near point straight ahead (bearing 0)...
+    prev[181] = 3.0   # ...and a far one 1 degree to the left
+    # the vehicle moves 1.75 cm to the right: the near point's bearing grows by about 1 degree, the far one's by
+    # about a third of that, so both land in beam 181, where the near one must win (it occludes the far one)
+    reg = register_previous_scan(prev, np.array([0.0, -math.tan(math.radians(1.0)), 0.0]), GEOM)
+    assert np.flatnonzero(np.isfinite(reg)).tolist() == [181]
+    assert reg[181] == pytest.approx(1.0, abs=1e-3)
 
 
 @settings(max_examples=50, deadline=None)

@@ -96,12 +96,9 @@ def fly_graph(policy_spec: str, world: str, seed: int, clock: str, out: Path, ti
     result.update(episodes=1, seed=seed, world=world, per_episode=[ep], mode=f"node graph ({clock})",
                   wall_time_s=time.monotonic() - t0)
     from uav_sim.world import WorldConfig, generate_world
-    from uav_sim.env import UavNavEnv
 
-    env = UavNavEnv(world=world, seed=seed)  # the same seed draws the same world in the env and in sim_node
-    env.reset()
-    spec = env.spec_world
-    env.close()
+    # sim_node drew its world from default_rng(seed), as the env does (tested): draw it again for the plot
+    spec = generate_world(WorldConfig(world=world), np.random.default_rng(seed))
     result["trajectories"] = [{"seed": seed, "xy": pos[:, :2].round(3).tolist(), "success": ep["success"],
                                "goal": list(spec.goal), "layout": int(spec.layout),
                                "movers": [[m.shape.center[0], m.y_low, m.y_high] for m in spec.movers]}]

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from uav_sim.world import (Box, Cylinder, NUM_CORRIDOR_LAYOUTS, WorldConfig, corridor_static, generate_world,
+from uav_sim.world import (NUM_CORRIDOR_LAYOUTS, WorldConfig, corridor_static, generate_world, is_wall,
                            shape_footprint_radius)
 
 
@@ -18,7 +18,7 @@ def test_movers_keep_clearance_and_speed(world):
         cfg = WorldConfig(world=world)
         spec = generate_world(cfg, np.random.default_rng(seed))
         assert len(spec.movers) >= 5
-        statics = [s for s in spec.static if not (isinstance(s, Box) and max(s.half_extents[:2]) > 2.0)]
+        statics = [s for s in spec.static if not is_wall(s)]
         for m in spec.movers:
             assert 0.3 <= m.speed <= 1.0
             for t in np.linspace(0, 60, 241):

@@ -145,6 +145,11 @@ class WorldConfig:
 # ---------------------------------------------------------------------------------------------------------
 # geometry helpers
 
+def is_wall(shape: Shape) -> bool:
+    """Walls are the long boxes that bound the world (everything else is an obstacle)."""
+    return isinstance(shape, Box) and max(shape.half_extents[:2]) > 2.0
+
+
 def shape_footprint_radius(shape: Shape) -> float:
     """Radius of a circle around the shape's xy centre that contains its footprint."""
     if isinstance(shape, Box):
@@ -240,7 +245,7 @@ def _free_interval(x: float, radius: float, static: tuple[Shape, ...], clearance
     """Longest y interval at this x where a mover of this radius keeps ``clearance`` from every static shape."""
     blocked: list[tuple[float, float]] = []
     for s in static:
-        if isinstance(s, Box) and max(s.half_extents[:2]) > 2.0:
+        if is_wall(s):
             continue  # walls: handled by y_min / y_max
         r = shape_footprint_radius(s) + radius + clearance
         dx = abs(s.center[0] - x)
@@ -297,9 +302,8 @@ def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldC
 
 def _thin(static: tuple[Shape, ...], fraction: float) -> tuple[Shape, ...]:
     """Keep the walls and the first ``fraction`` of the other static obstacles."""
-    walls = [s for s in static if isinstance(s, Box) and max(s.half_extents[:2]) > 2.0]
-    others = [s for s in static if s not in walls]
-    return tuple(walls + others[:int(round(len(others) * fraction))])
+    others = [s for s in static if not is_wall(s)]
+    return tuple([s for s in static if is_wall(s)] + others[:int(round(len(others) * fraction))])
 
 
 def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
