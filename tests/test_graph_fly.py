@@ -71,12 +71,17 @@ def shipped(name: str) -> bool:
         return False
 
 
-# (policy, episode seed): the baseline, and the shipped PPO-GRU-Delta policy on a seed it flies in process
-LOCKSTEP_CASES = [("baseline", 2026), ("gru_delta", SHIPPED_POLICY_SEED)]
+# (policy, episode seed, must reach the goal): the baseline, and the shipped PPO-GRU-Delta policy on a seed it
+# flies in process. A lockstep graph run is not bit-for-bit reproducible (the episode starts when the arming
+# command comes in over MAVLink, asynchronously to the steps, so the movers have moved a few steps more or
+# less when the policy takes over), and the shipped policy reaches the goal in 26 % of the corridor episodes:
+# on this seed it reached the goal in some graph runs and not in others. So for it the test holds the lockstep
+# contract (every step answered once, in order, none missed) but not the outcome.
+LOCKSTEP_CASES = [("baseline", 2026, True), ("gru_delta", SHIPPED_POLICY_SEED, False)]
 
 
-@pytest.mark.parametrize("policy,seed", LOCKSTEP_CASES)
-def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, policy, seed):
+@pytest.mark.parametrize("policy,seed,must_reach_goal", LOCKSTEP_CASES)
+def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, policy, seed, must_reach_goal):
     """Lockstep: every node on /clock; the sim advances only when the policy has answered the current step."""
     if policy != "baseline" and not shipped(policy):
         pytest.skip(f"no shipped {policy} checkpoint")
@@ -85,14 +90,15 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
     from uav_interfaces.msg import AgentStep, EpisodeEvent
 
     sim_time = ["-p", "use_sim_time:=true"]
+    wait = ["-p", "max_wait:=1.0"]  # as the lockstep profiles set it: a scan waits for the odometry of its step
     sim_port, bridge_port = mavlink_args(2)
     with Graph(tmp_path) as g:
         g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", f"seed:={seed}",
                 "-p", "max_episodes:=1", *sim_port)
         g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time,
                 "-p", "time.timesync_mode:=PASSTHROUGH", *bridge_port)
-        g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time)
-        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, "-p", f"policy:={policy}")
+        g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time, *wait)
+        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, *wait, "-p", f"policy:={policy}")
         rclpy.init()
         node = Node("probe")
         events, steps = [], []
@@ -102,12 +108,18 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
             done = spin_until(node, lambda: events and (events[-1].terminated or events[-1].truncated), 150)
             assert done, "episode did not end:\n" + g.log("sim")[-3000:] + g.log("policy")[-2000:]
             last = events[-1]
-            assert last.goal_reached and last.terminated, f"ended at {last.distance_to_goal:.2f} m from the goal"
+            if must_reach_goal:
+                assert last.goal_reached and last.terminated, f"ended at {last.distance_to_goal:.2f} m from the goal"
             # each flown step was answered exactly once, and in order
             flown = [s.step for s in steps if s.active]
             assert flown == sorted(flown) and len(flown) == len(set(flown)) and len(flown) > 100
+            assert flown == list(range(flown[0], flown[0] + len(flown))), "a step of the flight was not answered"
             ev_steps = [e.step for e in events]
             assert ev_steps == list(range(ev_steps[0], ev_steps[0] + len(ev_steps)))
+            # and the sim never had to step without the answer once the policy flew
+            missed = [ln for ln in g.log("sim").splitlines() if "lockstep: no answer to step" in ln
+                      and int(ln.split("no answer to step")[1].split()[0]) >= flown[0]]
+            assert not missed, "\n".join(missed[:5])
         finally:
             node.destroy_node()
             rclpy.shutdown()

@@ -112,6 +112,8 @@ def main(args=None):
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
+        # what became of every input, for whoever reads the log (the replay parity test does)
+        node.get_logger().info(f"counters at exit: {node.stream.counters}")
         node.destroy_node()
         rclpy.try_shutdown()
 

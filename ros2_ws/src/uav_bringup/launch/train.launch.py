@@ -25,10 +25,10 @@ Nodes with the defaults:
       parameters: fcu_url='udp://127.0.0.1:14540@127.0.0.1:14580', use_sim_time=true, time.timesync_mode='PASSTHROUGH'
       remappings: /clock -> /uav0/clock
   /uav0/delta: lidar_delta delta_node
-      parameters: use_sim_time=true
+      parameters: use_sim_time=true, max_wait=1.0
       remappings: /clock -> /uav0/clock
   /uav0/policy: ppo_gru_agent policy_node
-      parameters: policy='topic:gru_delta', world='corridor', deterministic=false, use_sim_time=true
+      parameters: policy='topic:gru_delta', world='corridor', deterministic=false, use_sim_time=true, max_wait=1.0
       remappings: /clock -> /uav0/clock, agent/policy -> /agent/policy
   /uav1/sim: uav_sim sim_node
       parameters: world='corridor', layout=-1, seed=1, clock_mode='lockstep', mavlink_instance=1, mavlink_local_port=14581, mavlink_remote_port=14541, lockstep_timeout=5.0
@@ -37,10 +37,10 @@ Nodes with the defaults:
       parameters: fcu_url='udp://127.0.0.1:14541@127.0.0.1:14581', use_sim_time=true, time.timesync_mode='PASSTHROUGH'
       remappings: /clock -> /uav1/clock
   /uav1/delta: lidar_delta delta_node
-      parameters: use_sim_time=true
+      parameters: use_sim_time=true, max_wait=1.0
       remappings: /clock -> /uav1/clock
   /uav1/policy: ppo_gru_agent policy_node
-      parameters: policy='topic:gru_delta', world='corridor', deterministic=false, use_sim_time=true
+      parameters: policy='topic:gru_delta', world='corridor', deterministic=false, use_sim_time=true, max_wait=1.0
       remappings: /clock -> /uav1/clock, agent/policy -> /agent/policy
   /trainer: ppo_gru_agent trainer_node
       parameters: variant='gru_delta', seed=0, namespaces=["/uav0", "/uav1"]

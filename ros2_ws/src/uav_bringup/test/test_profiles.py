@@ -118,4 +118,5 @@ def test_ros_args():
     spec = build('train', sims=1).node('uav0/policy')
     assert spec.ros_args() == [
         '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', "policy:='topic:gru_delta'",
-        '-p', 'world:=corridor', '-p', 'deterministic:=false', '-p', 'use_sim_time:=true', '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']
+        '-p', 'world:=corridor', '-p', 'deterministic:=false', '-p', 'use_sim_time:=true', '-p', 'max_wait:=1.0',
+        '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']

@@ -39,9 +39,11 @@ WARMUP = 3   # first matched messages skipped: the fresh node has no previous sc
 # loaded machine odometry is often later than one control period, and the nearest-pose fallback is the one
 # timing-dependent rule of both nodes (see docs/bags.md, "Replay parity").
 WAIT = ['-p', 'max_wait:=0.3']
-# Share of the recorded messages that must be matched. The nodes drop nothing here (their logs would say so);
-# what is missing was lost by the best-effort transport to the probe, which spins in this (loaded) process.
-COVERAGE = 0.75
+# Share of the recorded messages that must be matched by the probe. That the nodes themselves drop nothing is
+# checked on their own counters (delta_node logs them at exit); what the probe misses was lost by the
+# best-effort transport to it, since it spins in this (loaded) process: 0.65-0.99 seen on a 2-core machine.
+COVERAGE = 0.5
+MAX_POSE_AGE = 0.1  # delta_node's default: a scan with no odometry this close cannot be registered
 
 
 def _env() -> dict:
@@ -221,6 +223,27 @@ def replayed(flight, request):
     return probe.got, logs
 
 
+def exit_counters(log: str) -> dict:
+    """The counters delta_node logs when it exits."""
+    import ast
+
+    lines = [ln for ln in log.splitlines() if 'counters at exit:' in ln]
+    assert lines, 'delta_node logged no counters at exit:\n' + log[-2000:]
+    return ast.literal_eval(lines[-1].split('counters at exit:', 1)[1].strip())
+
+
+def unposed_scans(bag: Path) -> int:
+    """Scans of the bag with no odometry stamped within MAX_POSE_AGE of them."""
+    odom = np.array(sorted(stamp_ns(m.header.stamp) for m in read_bag(bag, '/mavros/local_position/odom')))
+    n = 0
+    for m in read_bag(bag, '/scan'):
+        s = stamp_ns(m.header.stamp)
+        i = np.searchsorted(odom, s)
+        near = [abs(int(odom[j]) - s) for j in (i - 1, i) if 0 <= j < len(odom)]
+        n += not near or min(near) > MAX_POSE_AGE * 1e9
+    return n
+
+
 def _close(a, b, tol=1e-5) -> bool:
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     return a.shape == b.shape and bool(np.all((a == b) | (np.abs(a - b) <= tol)))  # inf == inf
@@ -262,7 +285,13 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     assert len(bad) <= 0.05 * len(pairs) and all(len(r) <= 3 for r in runs), \
         msg + f'\nruns {runs}\nlive delta log:\n{live_log[-2000:]}\nreplayed:\n{(logs / "delta.log").read_text()[-2000:]}'
     assert len(pairs) >= COVERAGE * len(recorded), msg
-    assert 'dropped scan' not in (logs / 'delta.log').read_text(), (logs / 'delta.log').read_text()[-2000:]
+    # The replayed node dropped only the scans the bag holds no odometry for (the sim scans before the bridge
+    # is connected), and registered every other one it was sent.
+    log = (logs / 'delta.log').read_text()
+    counters = exit_counters(log)
+    unposed = unposed_scans(flight[0])
+    assert counters['dropped_no_pose'] <= unposed, f'{unposed} scans without odometry in the bag\n{log[-2000:]}'
+    assert counters['published'] + counters['dropped_no_pose'] == counters['scans'], log[-2000:]
     assert any(np.any(np.abs(np.nan_to_num(np.asarray(a.delta), posinf=0.0)) > 0.05) for a, _ in pairs), \
         'the flight produced no delta at all: a vacuous comparison'
 

@@ -48,6 +48,10 @@ PX4_OFFBOARD_REMOTE_PORT = 14540  # PX4 SITL udp_offboard_port_remote = 14540 + 
 MAX_INSTANCES = PX4_OFFBOARD_LOCAL_PORT - PX4_OFFBOARD_REMOTE_PORT  # 40: beyond, the two port ranges overlap
 SIM_PORT_PARAMS = ('mavlink_local_port', 'mavlink_remote_port')
 TRAIN_LOCKSTEP_TIMEOUT = 5.0  # s: train profile's sim_node lockstep_timeout (a missed step is a misaligned reward)
+# s of wall time the delta and policy nodes wait for the odometry of a scan's instant in lockstep (default 0.05):
+# the sim is paused until the policy answers, so the odometry will come; falling back to an older pose after a
+# short wait made lockstep runs differ from one another on a busy machine
+LOCKSTEP_MAX_WAIT = 1.0
 DEFAULT_FCU_URL = 'udp://127.0.0.1:14540@127.0.0.1:14557'  # MAVROS's px4.launch default for PX4 SITL, bound to loopback only
 VARIANTS = ('gru_delta', 'gru', 'lstm')
 WORLDS = ('corridor', 'tunnel')
@@ -291,6 +295,11 @@ def _timesync(clock: str) -> dict:
     return {'time.timesync_mode': 'PASSTHROUGH'} if clock == 'lockstep' else {}
 
 
+def _odometry_wait(clock: str) -> dict:
+    """In lockstep a scan waits for the odometry of its own instant (see LOCKSTEP_MAX_WAIT)."""
+    return {'max_wait': LOCKSTEP_MAX_WAIT} if clock == 'lockstep' else {}
+
+
 def _build_fly(o) -> list[NodeSpec]:
     ns = _validate_ns(o['namespace'])
     st = {'use_sim_time': o['clock'] == 'lockstep'}
@@ -298,8 +307,9 @@ def _build_fly(o) -> list[NodeSpec]:
         _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'], clock=o['clock'], instance=o['instance']),
         NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns,
                  {'fcu_url': fcu_url_for(o['instance']), **st, **_timesync(o['clock'])}),
-        NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
-        NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], 'world': o['world'], **st}),
+        NodeSpec('lidar_delta', 'delta_node', 'delta', ns, {**st, **_odometry_wait(o['clock'])}),
+        NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns,
+                 {'policy': o['policy'], 'world': o['world'], **st, **_odometry_wait(o['clock'])}),
     ] + _recorder(o, ns)
 
 
@@ -359,9 +369,10 @@ def _build_train(o) -> list[NodeSpec]:
                      {'fcu_url': fcu_url_for(k), **st, **_timesync(o['clock'])}, clk),
         ]
         if with_delta:
-            nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st), clk))
+            nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, {**st, **_odometry_wait(o['clock'])}, clk))
         nodes.append(NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns,
-                              {'policy': f"topic:{o['variant']}", 'world': o['world'], 'deterministic': False, **st},
+                              {'policy': f"topic:{o['variant']}", 'world': o['world'], 'deterministic': False, **st,
+                               **_odometry_wait(o['clock'])},
                               clk + [('agent/policy', '/agent/policy')]))
     if o['trainer']:
         nodes.append(NodeSpec('ppo_gru_agent', 'trainer_node', 'trainer', '', {

@@ -108,6 +108,22 @@ def test_default_ports_are_px4_sitl_instance_pairs():
     assert (PX4_OFFBOARD_LOCAL_PORT, PX4_OFFBOARD_REMOTE_PORT) == (14580, 14540)
 
 
+def test_time_boot_ms_is_the_sim_step_time_exactly():
+    """In lockstep the bridge stamps odometry with time_boot_ms (PASSTHROUGH): a step's pose must carry that step's
+    time, not 1 ms less (16.15 s is 16.1499... in binary, and truncation gave 16149 ms)."""
+    ep = MavlinkEndpoint(Px4Commander(), local_port=0, remote_port=free_udp_port())
+    try:
+        ep._t0 = 0.0
+        wrong = []
+        for k in range(4000):
+            ep._now = round(k * 0.05, 9)  # as SimRunner advances its time
+            if ep._time_boot_ms() != 50 * k:
+                wrong.append((k, ep._time_boot_ms()))
+        assert not wrong, wrong[:5]
+    finally:
+        ep.close()
+
+
 def test_offboard_velocity_flight_with_mavutil(sitl_and_client):
     sitl, cl = sitl_and_client
     hb = cl.wait_hb()

@@ -346,7 +346,7 @@ class MavlinkEndpoint:
                 self._handle_position_target(msg, now)
         elif mtype == "TIMESYNC":
             if msg.tc1 == 0:
-                self._tx.timesync_send(int(max(0.0, now - self._t0) * 1e9), msg.ts1)
+                self._tx.timesync_send(int(round(max(0.0, now - self._t0) * 1e9)), msg.ts1)
         elif mtype == "PARAM_REQUEST_LIST":
             if self._for_us(msg):
                 self._send_all_params()
@@ -547,8 +547,13 @@ class MavlinkEndpoint:
                 if exc.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.EWOULDBLOCK):
                     self._rlog(logging.WARNING, "send_err", "MAVLink send to %s failed: %s", addr, exc)
 
+    def _time_since_boot(self, units_per_s: float) -> int:
+        # rounded, not truncated: the sim's time is a multiple of dt (16.15 s is 16.149999... in binary), and a
+        # pose stamped 1 ms before its own step would not pair with that step's scan in lockstep
+        return int(round(max(0.0, self._now - (self._t0 or 0.0)) * units_per_s))
+
     def _time_boot_ms(self) -> int:
-        return int(max(0.0, self._now - (self._t0 or 0.0)) * 1000.0) & 0xFFFFFFFF
+        return self._time_since_boot(1e3) & 0xFFFFFFFF
 
     def _send_streams(self, now: float) -> None:
         if self._state is None:
@@ -617,7 +622,7 @@ class MavlinkEndpoint:
         hn = _ned(home)
         self._tx.home_position_send(int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
                                     *hn.tolist(), [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-                                    int(max(0.0, self._now - (self._t0 or 0.0)) * 1e6))
+                                    self._time_since_boot(1e6))
 
     def _send_sys_status(self) -> None:
         self._tx.sys_status_send(_SENSORS, _SENSORS, _SENSORS, 100, 16200, -1, 100, 0, 0, 0, 0, 0, 0)
