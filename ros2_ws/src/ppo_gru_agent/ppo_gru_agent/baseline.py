@@ -42,6 +42,9 @@ class FollowTheGapPolicy:
         self.layout = observation_layout(delta_lidar, num_beams)
         self.angles = -math.pi + 2.0 * math.pi / num_beams * np.arange(num_beams)
         self.limits = ActionLimits()
+        # bearing i vs beam j: the angle between them and its cosine do not change, so they are computed once
+        self._diff = np.abs((self.angles[:, None] - self.angles[None, :] + math.pi) % (2 * math.pi) - math.pi)
+        self._cos_diff = np.cos(np.minimum(self._diff, math.pi / 2))
 
     def reset(self) -> None:
         pass
@@ -58,12 +61,14 @@ class FollowTheGapPolicy:
         """For each candidate bearing (the beam angles), how far the inflated vehicle can fly straight."""
         c = self.cfg
         r = np.maximum(ranges, 1e-3)
-        near = r < c.range_max - 1e-3
-        half_width = np.where(near, np.arcsin(np.clip(c.safety_radius / r, 0.0, 1.0)), 0.0)
-        diff = np.abs((self.angles[:, None] - self.angles[None, :] + math.pi) % (2 * math.pi) - math.pi)
-        blocked = near[None, :] & (diff <= half_width[None, :])
+        near = np.flatnonzero(r < c.range_max - 1e-3)  # only returns within range can block a bearing
+        if near.size == 0:
+            return np.full(len(r), c.range_max)
+        rn = r[near]
+        half_width = np.arcsin(np.clip(c.safety_radius / rn, 0.0, 1.0))
+        blocked = self._diff[:, near] <= half_width[None, :]
         # along bearing i, obstacle j (at range r_j) stops the vehicle about r_j * cos(diff) - safety ahead
-        stop = np.where(blocked, r[None, :] * np.cos(np.minimum(diff, math.pi / 2)) - c.safety_radius, np.inf)
+        stop = np.where(blocked, rn[None, :] * self._cos_diff[:, near] - c.safety_radius, np.inf)
         return np.minimum(stop.min(axis=1), c.range_max)
 
     def act(self, obs: np.ndarray) -> np.ndarray:

@@ -13,6 +13,12 @@ Algorithm per update (paper Algorithm 1 + the standard PPO implementation detail
    the chunk. ``update_epochs`` epochs over shuffled minibatches of ``minibatch_sequences`` chunks:
    clipped surrogate + (optionally clipped) value loss - entropy bonus, per-minibatch advantage
    normalisation, global gradient-norm clipping, Adam, then log_std projected into its range.
+
+Optional guide (``guide="baseline"``, not in the paper): the env workers label every observation the policy
+acts on with a hand-written controller's action, and the update adds ``guide_coef_at(step) * |mean - guide|^2``
+to the loss. The rollouts stay on-policy (the executed action is always the policy's own sample, so the PPO
+ratios are exact); the guide only shapes where the actor's mean starts, like DAgger with the learner in
+control, and its weight decays linearly to zero over ``guide_steps``, after which this is plain PPO.
 """
 from __future__ import annotations
 
@@ -80,15 +86,30 @@ class PPOConfig:
     """Floor of the normaliser's std (a near-constant channel is amplified at most 1/floor times)."""
     torch_threads: int = 1
     """torch.set_num_threads for the learner (1 was as fast as 2 in the prototype)."""
+    guide: str = ""
+    """Imitation guide: "" (none: the paper's PPO) or "baseline" (the follow-the-gap controller labels the
+    visited observations; see guide_coef)."""
+    guide_coef: float = 1.0
+    """Initial weight of the imitation loss (squared error between the actor mean and the guide's action)."""
+    guide_steps: int = 1_000_000
+    """Env steps over which guide_coef decays linearly to 0 (afterwards: plain PPO)."""
 
     def steps_per_update(self) -> int:
         return self.num_envs * self.rollout_steps
+
+    def guide_coef_at(self, step: int) -> float:
+        """Weight of the imitation loss after ``step`` env steps."""
+        if not self.guide or self.guide_steps <= 0:
+            return 0.0
+        return self.guide_coef * max(0.0, 1.0 - step / self.guide_steps)
 
     def validate(self) -> None:
         if self.rollout_steps % self.seq_len:
             raise ValueError(f"rollout_steps ({self.rollout_steps}) must be a multiple of seq_len ({self.seq_len})")
         if self.num_envs < 1 or self.total_steps < 1:
             raise ValueError("num_envs and total_steps must be positive")
+        if self.guide not in ("", "baseline"):
+            raise ValueError(f"guide must be '' or 'baseline', got {self.guide!r}")
 
 
 def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_value: np.ndarray,
@@ -113,9 +134,11 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last
 class RecurrentPPO:
     """Learner state: model, optimiser, normaliser, envs, the rollout buffer and the step counters."""
 
-    def __init__(self, cfg: PPOConfig, model_cfg: ModelConfig, env_fns: Optional[list[Callable]], seed: int = 0):
+    def __init__(self, cfg: PPOConfig, model_cfg: ModelConfig, env_fns: Optional[list[Callable]], seed: int = 0,
+                 guide_fn: Optional[Callable] = None):
         """``env_fns=None``: a learner without envs (the topic trainer feeds :meth:`update` with rollouts it
-        builds itself); the model's sizes are then ``model_cfg``'s and no rollout buffer is allocated."""
+        builds itself); the model's sizes are then ``model_cfg``'s and no rollout buffer is allocated.
+        ``guide_fn``: a picklable factory of the guide policy (needed when ``cfg.guide`` is set)."""
         cfg.validate()
         assert env_fns is None or len(env_fns) == cfg.num_envs
         self.cfg, self.seed = cfg, seed
@@ -128,7 +151,9 @@ class RecurrentPPO:
             self.envs = None
             obs_dim, act_dim = model_cfg.obs_dim, model_cfg.action_dim
         else:
-            self.envs = SubprocVecEnv(env_fns, cfg.num_workers, self.env_seeds)
+            if cfg.guide and guide_fn is None:
+                raise ValueError(f"guide {cfg.guide!r} needs a guide_fn")
+            self.envs = SubprocVecEnv(env_fns, cfg.num_workers, self.env_seeds, guide_fn if cfg.guide else None)
             obs_dim = int(np.prod(self.envs.observation_space.shape))
             act_dim = int(np.prod(self.envs.action_space.shape))
         if model_cfg.obs_dim != obs_dim or model_cfg.action_dim != act_dim:
@@ -154,6 +179,7 @@ class RecurrentPPO:
         self.buf_values = np.zeros((T, N))
         self.buf_rewards = np.zeros((T, N))
         self.buf_dones = np.zeros((T, N))
+        self.buf_guide = torch.zeros(T, N, act_dim) if cfg.guide else None
 
     # ---------------------------------------------------------------------------------------- rollout
     def _start(self) -> None:
@@ -162,6 +188,7 @@ class RecurrentPPO:
         raw = self.envs.reset(seeds)
         self.obs_norm.update(raw)
         self.next_obs = torch.as_tensor(self.obs_norm(raw))
+        self.next_guide = self.envs.guide_actions
         self.next_start = torch.ones(self.cfg.num_envs)
         self.state = self.model.initial_state(self.cfg.num_envs)
         self._started = True
@@ -178,6 +205,8 @@ class RecurrentPPO:
             self.buf_obs[t] = self.next_obs
             self.buf_starts[t] = self.next_start
             self.buf_states[t] = self.state
+            if self.buf_guide is not None:
+                self.buf_guide[t] = torch.as_tensor(self.next_guide)
             mean, value, new_state = model.step(self.next_obs, self.state, self.next_start)
             dist = model.distribution(mean)
             action = dist.sample()
@@ -201,6 +230,7 @@ class RecurrentPPO:
 
             self.obs_norm.update(raw_obs)
             self.next_obs = torch.as_tensor(self.obs_norm(raw_obs))
+            self.next_guide = self.envs.guide_actions
             self.next_start = torch.as_tensor(done, dtype=torch.float32)
             self.state = new_state
         _, last_value, _ = model.step(self.next_obs, self.state, self.next_start)
@@ -219,7 +249,8 @@ class RecurrentPPO:
         recurrent state is zeroed before that step), ``actions [L, S, A]`` (the unclipped samples),
         ``logprobs``, ``values``, ``advantages``, ``returns`` (``[L, S]``), ``init_states [S, state]`` (the
         behaviour policy's recurrent state before each sequence's first step), and ``values_np`` /
-        ``returns_np`` (flat float64, for the explained variance). The topic trainer
+        ``returns_np`` (flat float64, for the explained variance), and ``guide [L, S, A]`` (the guide's actions)
+        when a guide labels the rollouts. The topic trainer
         (:mod:`ppo_gru_agent.topic_rollouts`) builds the same dict from ROS messages."""
         cfg = self.cfg
         # [T, N, ...] -> [L, num_seq, ...]: chunk c of env n is sequence (c * N + n)
@@ -229,13 +260,16 @@ class RecurrentPPO:
         def seqs(x: torch.Tensor) -> torch.Tensor:
             return x.reshape(C, L, N, *x.shape[2:]).transpose(0, 1).reshape(L, C * N, *x.shape[2:])
 
-        return {"obs": seqs(self.buf_obs), "starts": seqs(self.buf_starts), "actions": seqs(self.buf_actions),
+        out = {"obs": seqs(self.buf_obs), "starts": seqs(self.buf_starts), "actions": seqs(self.buf_actions),
                 "logprobs": seqs(self.buf_logprobs),
                 "values": seqs(torch.as_tensor(self.buf_values, dtype=torch.float32)),
                 "advantages": seqs(torch.as_tensor(self.advantages, dtype=torch.float32)),
                 "returns": seqs(torch.as_tensor(self.returns, dtype=torch.float32)),
                 "init_states": self.buf_states[0::L].reshape(C * N, -1),  # state before each chunk's first step
                 "values_np": self.buf_values.ravel(), "returns_np": self.returns.ravel()}
+        if self.buf_guide is not None:
+            out["guide"] = seqs(self.buf_guide)
+        return out
 
     def update(self, rollout: Optional[dict] = None) -> dict:
         """PPO epochs over sequence minibatches of ``rollout`` (default: the last collected one, see
@@ -255,8 +289,11 @@ class RecurrentPPO:
         init_states = rollout["init_states"]
         num_seq = obs.shape[1]
         mb = min(cfg.minibatch_sequences, num_seq)
+        guide = rollout.get("guide")
+        guide_coef = cfg.guide_coef_at(self.global_step - cfg.steps_per_update()) if guide is not None else 0.0
 
-        log = {k: [] for k in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm")}
+        log = {k: [] for k in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm",
+                               "imitation_loss")}
         stop = False
         for _epoch in range(cfg.update_epochs):
             perm = torch.as_tensor(self.rng.permutation(num_seq))
@@ -286,6 +323,9 @@ class RecurrentPPO:
                     v_loss = 0.5 * ((new_value - ret) ** 2).mean()
 
                 loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
+                imitation = ((mean - guide[:, idx]) ** 2).sum(-1).mean() if guide is not None else 0.0
+                if guide_coef > 0.0:
+                    loss = loss + guide_coef * imitation
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 grad_norm = nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
@@ -293,7 +333,8 @@ class RecurrentPPO:
                 model.project_log_std()
 
                 for k, v in (("policy_loss", pg_loss), ("value_loss", v_loss), ("entropy", entropy),
-                             ("approx_kl", approx_kl), ("clip_frac", clip_frac), ("grad_norm", grad_norm)):
+                             ("approx_kl", approx_kl), ("clip_frac", clip_frac), ("grad_norm", grad_norm),
+                             ("imitation_loss", imitation)):
                     log[k].append(float(v.detach()) if torch.is_tensor(v) else float(v))
                 if cfg.target_kl is not None and float(approx_kl) > cfg.target_kl:
                     stop = True
@@ -306,6 +347,7 @@ class RecurrentPPO:
         out = {k: float(np.mean(v)) if v else float("nan") for k, v in log.items()}
         out["explained_variance"] = float("nan") if var_y == 0 else float(1 - np.var(y_true - y_pred) / var_y)
         out["learning_rate"] = float(self.optimizer.param_groups[0]["lr"])
+        out["guide_coef"] = guide_coef
         out["std"] = float(model.log_std().detach().exp().mean())
         out["update_time"] = time.perf_counter() - t0
         out["early_stop"] = stop

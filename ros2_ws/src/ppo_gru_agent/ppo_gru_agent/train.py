@@ -45,7 +45,8 @@ EVAL_SEED_BASE = 1_000_000
 CSV_FIELDS = ["update", "steps", "time_s", "sps", "episodes", "ep_reward_mean", "ep_length_mean",
               "success_rate", "collisions_per_episode", "trajectory_length_m", "smoothness",
               "smoothness_penalty", "entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
-              "explained_variance", "std", "learning_rate", "grad_norm", "rollout_time_s", "update_time_s"]
+              "explained_variance", "std", "learning_rate", "grad_norm", "imitation_loss", "guide_coef",
+              "rollout_time_s", "update_time_s"]
 
 
 @dataclasses.dataclass
@@ -186,7 +187,12 @@ def main(argv: list[str] | None = None) -> int:
     model_given = given_fields(args, ModelConfig)
     if resume_meta is not None:
         model_given = {**{k: v for k, v in resume_meta.get("model_overrides", {}).items()}, **model_given}
-    agent = RecurrentPPO(ppo_cfg, ModelConfig(rnn_type=rnn_type, **model_given), env_fns, seed=tcfg.seed)
+    guide_fn = None
+    if ppo_cfg.guide == "baseline":  # labels the observations of this variant's layout (delta or not)
+        from .baseline import FollowTheGapPolicy
+        guide_fn = functools.partial(FollowTheGapPolicy, delta_lidar=bool(env_kwargs.get("delta_lidar", False)))
+    agent = RecurrentPPO(ppo_cfg, ModelConfig(rnn_type=rnn_type, **model_given), env_fns, seed=tcfg.seed,
+                         guide_fn=guide_fn)
     wall_before = 0.0
     best_score: tuple[float, float] = (-math.inf, -math.inf)
     next_eval = tcfg.eval_every
@@ -287,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
                                          "collisions_per_episode", "trajectory_length_m", "smoothness",
                                          "smoothness_penalty")},
                    **{k: upd[k] for k in ("entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
-                                          "explained_variance", "std", "learning_rate", "grad_norm")},
+                                          "explained_variance", "std", "learning_rate", "grad_norm",
+                                          "imitation_loss", "guide_coef")},
                    "rollout_time_s": round(roll["rollout_time"], 3), "update_time_s": round(upd["update_time"], 3)}
             new = not csv_path.exists() or csv_path.stat().st_size == 0
             with open(csv_path, "a", newline="") as f:

@@ -4,6 +4,10 @@ Each worker process owns several envs and steps them one after the other; the le
 workers at once, so with W workers W cores step envs in parallel. Envs auto-reset: when an episode ends the
 worker returns the episode's final observation (for the time-limit bootstrap) and a statistics dict, and
 the observation it sends for that env is the first one of the next episode.
+
+With a ``guide_fn`` (a picklable factory of a policy with ``act(obs) -> action``, e.g. the follow-the-gap
+controller), each worker also labels every observation it returns with the guide's action, so the labelling
+runs in parallel with the envs; the learner reads them as ``guide_actions`` after ``reset``/``step``.
 """
 from __future__ import annotations
 
@@ -72,17 +76,23 @@ class EpisodeTracker:
         return out
 
 
-def _worker(remote, env_fns: list[Callable]) -> None:
+def _labels(guide, obs: np.ndarray) -> np.ndarray | None:
+    return None if guide is None else np.stack([guide.act(o) for o in obs]).astype(np.float32)
+
+
+def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -> None:
     try:
         envs = [fn() for fn in env_fns]
         trackers = [EpisodeTracker() for _ in envs]
+        guide = guide_fn() if guide_fn is not None else None
         while True:
             cmd, data = remote.recv()
             if cmd == "reset":
                 obs = [env.reset(seed=int(s))[0] for env, s in zip(envs, data)]
                 for t in trackers:
                     t.__init__()
-                remote.send(np.stack(obs).astype(np.float32))
+                obs = np.stack(obs).astype(np.float32)
+                remote.send((obs, _labels(guide, obs)))
             elif cmd == "step":
                 obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
                 for i, (env, tr, a) in enumerate(zip(envs, trackers, data)):
@@ -95,8 +105,9 @@ def _worker(remote, env_fns: list[Callable]) -> None:
                     rew_l.append(r)
                     term_l.append(term)
                     trunc_l.append(trunc)
-                remote.send((np.stack(obs_l).astype(np.float32), np.asarray(rew_l, np.float64),
-                             np.asarray(term_l, bool), np.asarray(trunc_l, bool), final))
+                obs = np.stack(obs_l).astype(np.float32)
+                remote.send((obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool),
+                             final, _labels(guide, obs)))
             elif cmd == "spaces":
                 e = envs[0].unwrapped
                 remote.send((envs[0].observation_space, envs[0].action_space,
@@ -120,13 +131,16 @@ def _worker(remote, env_fns: list[Callable]) -> None:
 class SubprocVecEnv:
     """``num_envs`` envs split over ``num_workers`` processes (``num_workers=0``: in this process)."""
 
-    def __init__(self, env_fns: list[Callable], num_workers: int, seeds: list[int] | None = None):
+    def __init__(self, env_fns: list[Callable], num_workers: int, seeds: list[int] | None = None,
+                 guide_fn: Callable | None = None):
         self.num_envs = len(env_fns)
+        self.guide_actions: np.ndarray | None = None  # [N, A]: the guide's action for the latest observations
         self.seeds = list(seeds) if seeds is not None else list(range(self.num_envs))
         self.num_workers = max(0, min(int(num_workers), self.num_envs))
         if self.num_workers == 0:
             self._local = [fn() for fn in env_fns]
             self._trackers = [EpisodeTracker() for _ in self._local]
+            self._guide = guide_fn() if guide_fn is not None else None
             e = self._local[0]
             self.observation_space, self.action_space = e.observation_space, e.action_space
             self.observation_layout = getattr(e.unwrapped, "observation_layout", None)
@@ -138,7 +152,7 @@ class SubprocVecEnv:
         self._remotes, self._procs = [], []
         for a, b in self._slices:
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(child, env_fns[a:b]), daemon=True)
+            p = ctx.Process(target=_worker, args=(child, env_fns[a:b], guide_fn), daemon=True)
             p.start()
             child.close()
             self._remotes.append(parent)
@@ -152,7 +166,7 @@ class SubprocVecEnv:
             msg = remote.recv()
         except (EOFError, ConnectionError) as e:
             raise RuntimeError(f"env worker exited unexpectedly ({e!r}); see its traceback above") from None
-        if isinstance(msg, tuple) and len(msg) == 2 and msg[0] == "__error__":
+        if isinstance(msg, tuple) and len(msg) == 2 and isinstance(msg[0], str) and msg[0] == "__error__":
             raise RuntimeError("env worker failed:\n" + msg[1])
         return msg
 
@@ -161,10 +175,14 @@ class SubprocVecEnv:
         if self._local is not None:
             for t in self._trackers:
                 t.__init__()
-            return np.stack([e.reset(seed=int(s))[0] for e, s in zip(self._local, seeds)]).astype(np.float32)
+            obs = np.stack([e.reset(seed=int(s))[0] for e, s in zip(self._local, seeds)]).astype(np.float32)
+            self.guide_actions = _labels(self._guide, obs)
+            return obs
         for r, (a, b) in zip(self._remotes, self._slices):
             r.send(("reset", seeds[a:b]))
-        return np.concatenate([self._recv(r) for r in self._remotes])
+        parts = [self._recv(r) for r in self._remotes]
+        self.guide_actions = None if parts[0][1] is None else np.concatenate([p[1] for p in parts])
+        return np.concatenate([p[0] for p in parts])
 
     def step(self, actions: np.ndarray):
         """Returns ``obs [N, D], reward [N], terminated [N], truncated [N], final`` where ``final`` maps an
@@ -173,11 +191,12 @@ class SubprocVecEnv:
             return self._step_local(actions)
         for r, (a, b) in zip(self._remotes, self._slices):
             r.send(("step", actions[a:b]))
-        obs, rew, term, trunc, final = [], [], [], [], {}
+        obs, rew, term, trunc, final, labels = [], [], [], [], {}, []
         for r, (a, _) in zip(self._remotes, self._slices):
-            o, rw, te, tr, fi = self._recv(r)
-            obs.append(o), rew.append(rw), term.append(te), trunc.append(tr)
+            o, rw, te, tr, fi, lb = self._recv(r)
+            obs.append(o), rew.append(rw), term.append(te), trunc.append(tr), labels.append(lb)
             final.update({a + i: v for i, v in fi.items()})
+        self.guide_actions = None if labels[0] is None else np.concatenate(labels)
         return np.concatenate(obs), np.concatenate(rew), np.concatenate(term), np.concatenate(trunc), final
 
     def _step_local(self, actions):
@@ -189,8 +208,9 @@ class SubprocVecEnv:
                 final[i] = (np.asarray(obs, np.float32), tr.finish(info, term, trunc))
                 obs, _ = env.reset()
             obs_l.append(obs), rew_l.append(r), term_l.append(term), trunc_l.append(trunc)
-        return (np.stack(obs_l).astype(np.float32), np.asarray(rew_l, np.float64), np.asarray(term_l, bool),
-                np.asarray(trunc_l, bool), final)
+        obs = np.stack(obs_l).astype(np.float32)
+        self.guide_actions = _labels(self._guide, obs)
+        return obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool), final
 
     def close(self) -> None:
         if self._local is not None:
