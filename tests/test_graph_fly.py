@@ -9,7 +9,7 @@ from graph_helpers import Graph, mavlink_args, spin_until
 
 pytestmark = pytest.mark.slow
 
-SHIPPED_POLICY_SEED = 3_000_023  # reached the goal in process (results/gru_delta_corridor.json)
+SHIPPED_POLICY_SEED = 3_000_023  # reached the goal in process (results/gru_delta_corridor.json) and in lockstep
 
 
 def test_fly_graph_offboard_handshake_and_progress(tmp_path):
@@ -72,12 +72,10 @@ def shipped(name: str) -> bool:
 
 
 # (policy, episode seed, must reach the goal): the baseline, and the shipped PPO-GRU-Delta policy on a seed it
-# flies in process. A lockstep graph run is not bit-for-bit reproducible (the episode starts when the arming
-# command comes in over MAVLink, asynchronously to the steps, so the movers have moved a few steps more or
-# less when the policy takes over), and the shipped policy reaches the goal in 26 % of the corridor episodes:
-# on this seed it reached the goal in some graph runs and not in others. So for it the test holds the lockstep
-# contract (every step answered once, in order, none missed) but not the outcome.
-LOCKSTEP_CASES = [("baseline", 2026, True), ("gru_delta", SHIPPED_POLICY_SEED, False)]
+# reached the goal on through this graph. A lockstep run is reproducible (the episode starts at the policy's
+# first flying answer, whatever the handshake took; three runs of this seed ended at the same 0.488 m after
+# the same 502 steps), so the outcome can be asserted although the shipped policy fails most episodes.
+LOCKSTEP_CASES = [("baseline", 2026, True), ("gru_delta", SHIPPED_POLICY_SEED, True)]
 
 
 @pytest.mark.parametrize("policy,seed,must_reach_goal", LOCKSTEP_CASES)

@@ -26,6 +26,8 @@ class FollowTheGapConfig:
     clearance_weight: float = 0.8
     cruise_speed: float = 1.6
     yaw_gain: float = 1.0
+    climb_gain: float = 1.0
+    """Vertical speed command per metre of height error (1/s)."""
     goal_scale: tuple[float, float, float] = (30.0, 6.0, 3.0)
     """How the env scaled the goal vector (the corridor's); only its direction matters here."""
     range_max: float = 5.0
@@ -91,7 +93,7 @@ class FollowTheGapPolicy:
             heading = self.angles[best]
             speed = min(c.cruise_speed, 0.8 * free[best], 1.2 * goal_dist + 0.2)
         vx, vy = speed * math.cos(heading), speed * math.sin(heading)
-        vz = -goal[2] * 1.0
+        vz = goal[2] * c.climb_gain  # goal[2] is the goal's height above the vehicle; the action's vz is up
         yaw_rate = -c.yaw_gain * yaw
         a = np.array([vx / self.limits.max_speed_xy, vy / self.limits.max_speed_xy, vz / self.limits.max_speed_z,
                       yaw_rate / self.limits.max_yaw_rate])

@@ -64,3 +64,20 @@ def test_same_seed_gives_same_evaluation():
 def test_baseline_reaches_the_goal_in_some_corridor_episodes():
     r = evaluate_policy(FollowTheGapPolicy(), world="corridor", episodes=4, seed=1000, keep_trajectories=False)
     assert r["success_rate"] >= 0.25
+
+
+def test_follow_the_gap_climbs_towards_a_goal_above_and_descends_to_one_below():
+    """The action's vz is up (ENU); the goal part of the observation is the goal minus the position."""
+    import gymnasium as gym
+    import uav_sim  # noqa: F401
+
+    from ppo_gru_agent.baseline import FollowTheGapPolicy
+
+    env = gym.make("deltanav/Corridor-v0", delta_lidar=False)
+    obs, _ = env.reset(seed=1_000_000)
+    env.close()
+    pol = FollowTheGapPolicy(delta_lidar=False)
+    for dz, sign in ((0.6, 1.0), (-0.6, -1.0)):
+        o = obs.copy()
+        o[-1] = dz / 3.0  # goal_scale z
+        assert np.sign(pol.act(o)[2]) == sign, (dz, pol.act(o))

@@ -9,6 +9,9 @@ Clock modes:
 - ``lockstep``: step k+1 is taken only once the policy has answered step k (``agent/step`` with that step id)
   and its setpoint has come in over MAVLink, or after ``lockstep_timeout`` s (counted as a missed step). Every
   node then runs on ``use_sim_time`` and the chain runs as fast as it can, with nothing lost or misaligned.
+  An episode starts at the first step the policy answers as flying (``active``) with the vehicle armed, not at
+  the arming command (which comes in over MAVLink at whatever step the handshake reached): so a lockstep run
+  with a deterministic policy flies the same episode every time.
 """
 
 from __future__ import annotations
@@ -104,6 +107,7 @@ class SimNode(Node):
         self.missed_steps = 0
         self.episodes_done = 0
         self._answered_step = -1
+        self._policy_flying = False  # the answer to the current step came from a policy flying the vehicle
         self._waiting_since = time.monotonic()
         self._publish_goal()
         self._publish_observation(self.runner.first_scan())
@@ -144,6 +148,8 @@ class SimNode(Node):
             "subscribe with rclpy.qos.qos_profile_sensor_data", throttle_duration_sec=5.0)
 
     def on_agent_step(self, msg: AgentStep) -> None:
+        if int(msg.step) >= self._global_step():
+            self._policy_flying = bool(msg.active)
         self._answered_step = max(self._answered_step, int(msg.step))
         if self._answered_step >= self._global_step():
             # the policy answered; its setpoint is on its way over MAVLink (bridge -> UDP): wait for it on the
@@ -192,7 +198,10 @@ class SimNode(Node):
         if self.max_episodes and self.episodes_done >= self.max_episodes:
             self.runner.poll_mavlink()
             return
-        res = self.runner.tick()
+        # lockstep: wait for the policy to fly (see the module docstring); a client that sends no agent/step
+        # (e.g. MAVSDK on its own) starts the episode by arming, as in realtime
+        start_allowed = self.clock_mode != "lockstep" or self._answered_step < 0 or self._policy_flying
+        res = self.runner.tick(start_allowed)
         if res is None:  # not armed yet: the episode has not started, keep the sensors and the clock going
             self._publish_observation(self.runner.first_scan())
             return

@@ -68,7 +68,7 @@ class SimRunner:
                                         rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP))
         self.reward_fn = RewardFunction(cfg.reward)
         self.rng = np.random.default_rng(cfg.seed)
-        self.noise_rng = np.random.default_rng(cfg.seed + 1)
+        self.noise_rng = np.random.default_rng(cfg.seed + 1)  # re-seeded per episode (new_episode)
         self.episode = -1
         self.step_in_episode = 0
         self.time = 0.0
@@ -84,22 +84,26 @@ class SimRunner:
         self.reward_fn.reset(self.sim.state.velocity, self.sim.distance_to_goal())
         self.episode += 1
         self.step_in_episode = 0
+        # the range noise of an episode depends on the seed and the episode only, not on how many scans were
+        # published while the vehicle waited to be armed
+        self.noise_rng = np.random.default_rng([self.cfg.seed + 1, self.episode])
 
     def poll_mavlink(self) -> int:
         """Handle MAVLink that arrived (commands, setpoints) without advancing the sim."""
         return self.endpoint.poll(self.time, self.sim.state)
 
-    def tick(self) -> TickResult | None:
+    def tick(self, start_allowed: bool = True) -> TickResult | None:
         """Advance one control period with whatever setpoint the commander holds now.
 
-        Until the vehicle is armed the episode does not start: the clock runs (the autopilot's timers, the
-        offboard handshake) but the world and the episode's step count stand still, so the episode a client
-        flies is the one the same seed gives in the gymnasium env, from its first step. Returns None then.
+        Until the vehicle is armed (and ``start_allowed``: in lockstep, until the policy answers as flying) the
+        episode does not start: the clock runs (the autopilot's timers, the offboard handshake) but the world
+        and the episode's step count stand still, so the episode a client flies is the one the same seed gives,
+        from its first step, however long the handshake took. Returns None then.
         """
         self.poll_mavlink()
         setpoint = self.commander.update(self.time, self.sim.state)
         self.time = round(self.time + self.sim.dt, 9)
-        if not self.commander.armed and self.step_in_episode == 0:
+        if self.step_in_episode == 0 and not (self.commander.armed and start_allowed):
             return None
         outcome = self.sim.step(setpoint)
         self.step_in_episode += 1
@@ -115,7 +119,9 @@ class SimRunner:
                           outcome.distance_to_goal, self.sim.collisions)
 
     def first_scan(self) -> np.ndarray:
-        return self.sim.scan(self.noise_rng)
+        """The scan of the episode's initial state: the same every time it is asked for (the world stands
+        still until the episode starts), so the first observation a policy acts on does not depend on when."""
+        return self.sim.scan(np.random.default_rng([self.cfg.seed + 1, self.episode, 0]))
 
     def close(self) -> None:
         self.endpoint.close()
