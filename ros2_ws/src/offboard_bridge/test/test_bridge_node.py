@@ -37,10 +37,6 @@ def wait_for(pred, timeout):
     return pred()
 
 
-@pytest.mark.skip(reason="regression under investigation: in this in-process setup (bridge and client in one "
-                         "MultiThreadedExecutor) the client's setpoint stream stops reaching the FCU after arming; "
-                         "the same bridge flies end to end as a separate process in tests/test_graph_fly.py and "
-                         "tests/test_reliability_bridge.py")
 def test_bridge_node_offboard_handshake():
     port = free_udp_port()
     sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
