@@ -112,7 +112,7 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
             stop.set()
             vz = [o.twist.twist.linear.z for o in odom]
             wz = [o.twist.twist.angular.z for o in odom]
-            # (the sim's altitude band, 1-2 m, stops the climb early; the yaw rate shows the clip)
+            # (the sim's altitude band, 1.3-1.7 m, stops the climb early; the yaw rate shows the clip)
             assert vz and max(vz) > 0.3 and max(vz) <= 3.0 + 0.05, f"climb {max(vz):.2f} m/s, MPC_Z_VEL_MAX_UP is 3"
             wmax = max(abs(w) for w in wz)
             assert 0.5 < wmax <= math.radians(200) + 0.05, \

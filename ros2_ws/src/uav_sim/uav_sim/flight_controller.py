@@ -48,9 +48,12 @@ class QuadrotorParams:
     yaw_rate_time_constant: float = 0.1
     drag: float = 0.15
     """1/s linear drag."""
-    altitude_min: float = 1.0
-    altitude_max: float = 2.0
-    """Geofence band (m) for the vertical setpoint: keeps the 2D scan plane where every obstacle cuts it."""
+    altitude_min: float = 1.3
+    altitude_max: float = 1.7
+    """Geofence band (m) for the vertical setpoint: keeps the 2D scan plane where every obstacle cuts it
+    (people are 1.8 m tall, balls span 1.2-1.8 m) and the goal (at 1.5 m) within its 0.5 m radius. With the
+    band at 1-2 m, learned policies climbed to 2 m, over the people and the balls, where the scan no longer
+    sees them, and then hovered 0.5 m above the goal without ever counting as reaching it."""
 
 
 def wrap_angle(a: float) -> float:
