@@ -306,10 +306,14 @@ def answers(bag: Path, topic: str) -> list:
 
 def observation_mismatches(bag: Path, topic: str, replayed_steps: dict) -> tuple[list, int]:
     """Stamps where the observation the live node built (its recorded agent/step) differs from the one the
-    replayed node built: an input lost (best effort) on its way to one of them. (stamps, steps compared)"""
-    live = {stamp_ns(m.header.stamp): m.observation for m in read_bag(bag, topic)}
+    replayed node built (an input lost, best effort, on its way to one of them), or where one node counted
+    the vehicle as flying and the other did not: the ``mavros/state`` that took effect at that scan's stamp
+    reached one of them only after the scan (the node does not wait for it; it waits for odometry only).
+    (stamps, steps compared)"""
+    live = {stamp_ns(m.header.stamp): m for m in read_bag(bag, topic)}
     both = [s for s in sorted(live) if s in replayed_steps]
-    return [s for s in both if not _close(live[s], replayed_steps[s].observation, 1e-6)], len(both)
+    return [s for s in both if not _close(live[s].observation, replayed_steps[s].observation, 1e-6)
+            or live[s].active != replayed_steps[s].active], len(both)
 
 
 def _check_setpoints(recorded, replayed, name, logs, upto: int | None = None, exclude=()):
