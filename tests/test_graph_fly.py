@@ -73,8 +73,8 @@ def shipped(name: str) -> bool:
 
 # (policy, episode seed, must reach the goal): the baseline, and the shipped PPO-GRU-Delta policy on a seed it
 # reached the goal on through this graph. A lockstep run is reproducible (the episode starts at the policy's
-# first flying answer, whatever the handshake took; three runs of this seed ended at the same 0.488 m after
-# the same 502 steps), so the outcome can be asserted although the shipped policy fails most episodes.
+# first flying answer, whatever the handshake took; three runs of this seed ended at the same distance after
+# the same number of steps), so the outcome can be asserted although the shipped policy fails most episodes.
 LOCKSTEP_CASES = [("baseline", 2026, True), ("gru_delta", SHIPPED_POLICY_SEED, True)]
 
 
