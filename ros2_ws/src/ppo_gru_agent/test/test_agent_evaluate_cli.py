@@ -48,9 +48,14 @@ def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatc
 
 
 def test_policy_resolution(tmp_path, ckpt, monkeypatch):
+    import ament_index_python.packages as aip
+
     with pytest.raises(CheckpointError, match="no shipped checkpoint"):
         monkeypatch.setattr(ev, "SHIPPED_DIR", tmp_path / "nowhere")
+        # and no installed copy either (all three variants are shipped now)
+        monkeypatch.setattr(aip, "get_package_share_directory", lambda pkg: str(tmp_path / "no_share"))
         ev.load_policy("lstm")
+    monkeypatch.undo()
     shipped = tmp_path / "ship"
     shipped.mkdir()
     (shipped / "gru_delta.safetensors").write_bytes(ckpt.read_bytes())
@@ -61,3 +66,11 @@ def test_policy_resolution(tmp_path, ckpt, monkeypatch):
     bad = tmp_path / "bad.safetensors"
     bad.write_bytes(ckpt.read_bytes()[:200])
     assert ev.main(["--policy", str(bad), "--episodes", "1"]) == 2
+
+
+def test_the_three_variants_are_shipped():
+    from ppo_gru_agent import VARIANTS
+
+    for name in VARIANTS:
+        pol = LearnedPolicy.from_checkpoint(ev.shipped_checkpoint(name))
+        assert pol.variant == name and pol.obs_dim == (729 if name == "gru_delta" else 369)
