@@ -103,15 +103,25 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         n_log = len(policy_log())
         os.killpg(pid, signal.SIGKILL)
         t_kill = time.monotonic()
-        assert spin_until(node, lambda: "FCU link considered lost" in policy_log()[n_log:], 10), policy_log()[-2000:]
+        # connected goes false one of two ways, whichever comes first: the policy node's own timeout (no
+        # mavros/state for state_timeout, 3 s), or the restarted bridge (0.5 s backoff + start-up) publishing
+        # connected: false before it has heard the FCU
+        def link_down():
+            return ("FCU link considered lost" in policy_log()[n_log:]
+                    or any(not m.connected for t, m in states if t > t_kill))
+
+        assert spin_until(node, link_down, 10), policy_log()[-2000:]
         t_lost = time.monotonic() - t_kill
+        timed_out = "FCU link considered lost" in policy_log()[n_log:]
         assert spin_until(node, lambda: len(_pids(text(), "bridge")) >= 2, 15), text()[-2000:]
         assert spin_until(node, lambda: states[-1][1].connected and states[-1][0] > t_kill, 30), "bridge not back"
-        assert spin_until(node, lambda: "mavros/state back" in policy_log()[n_log:], 10)
+        if timed_out:
+            assert spin_until(node, lambda: "mavros/state back" in policy_log()[n_log:], 10)
         assert spin_until(node, flying, 30), "no OFFBOARD after the bridge came back:\n" + policy_log()[-2000:]
         t_fly = time.monotonic() - t_kill
         note("faults", "fault", "kill -9 bridge_node in flight", 1,
-             f"policy: connected false after {t_lost:.1f} s (state_timeout 3 s); vehicle held (POSCTL); "
+             f"policy: connected false after {t_lost:.1f} s ("
+             f"{'its state_timeout, 3 s' if timed_out else 'from the restarted bridge'}); vehicle held (POSCTL); "
              f"restarted bridge connected, OFFBOARD again {t_fly:.1f} s after the kill")
         assert up.poll() is None, "the supervisor gave up:\n" + text()[-2000:]
     finally:
