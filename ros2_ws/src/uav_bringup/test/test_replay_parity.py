@@ -357,6 +357,13 @@ def test_replay_into_learned_gru_policy_reproduces_setpoints(flight, replayed):
     differ_obs, n = observation_mismatches(flight[0], '/learned/step', got['learned_step'])
     assert n > 50 and len(differ_obs) <= 0.1 * n, f'{len(differ_obs)} of {n} observations differ'
     lost = sorted(lost + differ_obs)
+    live_steps = {stamp_ns(m.header.stamp): m for m in read_bag(flight[0], '/learned/step')}
+    first_flying = min((t for t, m in live_steps.items() if m.active), default=None)
+    if lost and first_flying is not None and lost[0] <= first_flying:
+        # the two nodes started flying (and reset their memory) at different scans: the mavros/state of that
+        # instant reached one of them after the scan. From there their memories differ, so there is nothing
+        # to compare in this flight; the stateless policy test above still compares every setpoint.
+        pytest.skip(f'learned: the live and the replayed node started flying at different scans ({lost[0]})')
     if lost:
         sys.stderr.write(f'learned: {len(lost)} input(s) lost by, or different in, the live or the replayed node '
                          f'(first at {lost[0]}): comparing the setpoints before it\n')
