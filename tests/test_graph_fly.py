@@ -91,8 +91,10 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
     wait = ["-p", "max_wait:=1.0"]  # as the lockstep profiles set it: a scan waits for the odometry of its step
     sim_port, bridge_port = mavlink_args(2)
     with Graph(tmp_path) as g:
+        # the sim waits up to 5 s for each answer, as the train profile's does: on a loaded CI machine one answer
+        # once took longer than the 0.5 s default, and the sim then stepped on with the last setpoint
         g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", f"seed:={seed}",
-                "-p", "max_episodes:=1", *sim_port)
+                "-p", "max_episodes:=1", "-p", "lockstep_timeout:=5.0", *sim_port)
         g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time,
                 "-p", "time.timesync_mode:=PASSTHROUGH", *bridge_port)
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time, *wait)

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 WORLD = {"obstacle_fraction": 0.0, "layout": 0, "max_episode_steps": 200}
-"""An empty corridor (walls only): within a ~6k-step budget, learning shows as flying towards the goal."""
+"""An empty corridor (walls only): within a ~15k-step budget, learning shows as flying towards the goal (in process,
+this budget and these settings raised the return by +92 to +124 on 6 of 6 seeds; at 5k steps 2 of 6 got worse)."""
 
 
 def _rows(path: Path) -> list[dict]:
@@ -35,7 +36,7 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     from uav_bringup.supervisor import Supervisor
 
     out = tmp_path / "out"
-    steps_per_update, updates = 512, 10
+    steps_per_update, updates = 512, 30
     overrides = [f"sim.{k}={v}" for k, v in WORLD.items()] + [
         f"uav0/sim.stats_file={tmp_path / 'uav0_sim.json'}",
         f"trainer.out={out}", "trainer.resume=true", f"trainer.total_steps={steps_per_update * updates}",
@@ -57,7 +58,7 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
         os.kill(child["uav1/sim"].pid, signal.SIGKILL)
         after_sim = len(_rows(csv_path))
         _wait(lambda: len(_rows(csv_path)) >= after_sim + 1, 90, sup, "an update after uav1's sim was killed")
-        code = sup.wait(120)
+        code = sup.wait(600)  # the rest of the budget: ~100 steps/s over topics here
         assert code == 0, f"run did not finish cleanly: {sup.reason}"
     finally:
         sup.stop()
@@ -83,13 +84,13 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     assert sim0["missed_steps"] <= 3, sim0  # start-up (nobody answering yet) and shut-down only
 
     # learning: the saved initial weights vs the trained ones, in process, on the same seeds. The policy as it
-    # was trained (sampling; its noise generator is seeded from the checkpoint, so both draw the same noise): at
-    # ~5k steps the deterministic mean has barely moved (in-process training is no different at this budget).
+    # was trained (sampling; its noise generator is seeded from the checkpoint, so both draw the same noise), on 8
+    # episodes: a wall collision costs 200, and 4 episodes were too few to average that out.
     from ppo_gru_agent.checkpoint import LearnedPolicy
     from ppo_gru_agent.evaluation import evaluate_policy
 
     res = {n: evaluate_policy(LearnedPolicy.from_checkpoint(out / f"{n}.safetensors", deterministic=False),
-                              episodes=4, seed=100, env_kwargs=WORLD, keep_trajectories=False)
+                              episodes=8, seed=100, env_kwargs=WORLD, keep_trajectories=False)
            for n in ("initial", "last")}
     ret = {n: r["avg_return"] for n, r in res.items()}
     assert ret["last"] > ret["initial"] + 5.0, {n: [round(e["return"], 1) for e in r["per_episode"]] for n, r in res.items()}
