@@ -199,6 +199,9 @@ class RecurrentPPO:
         if not self._started:
             self._start()
         cfg, model = self.cfg, self.model
+        if self.buf_guide is not None and cfg.guide_coef_at(self.global_step) == 0.0:
+            self.envs.stop_guide()  # plain PPO from here on: no labels, no "guide" in the rollouts
+            self.buf_guide, self.next_guide = None, None
         finished: list[dict] = []
         t0 = time.perf_counter()
         for t in range(cfg.rollout_steps):

@@ -108,6 +108,9 @@ def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -
                 obs = np.stack(obs_l).astype(np.float32)
                 remote.send((obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool),
                              final, _labels(guide, obs)))
+            elif cmd == "stop_guide":
+                guide = None
+                remote.send(None)
             elif cmd == "spaces":
                 e = envs[0].unwrapped
                 remote.send((envs[0].observation_space, envs[0].action_space,
@@ -211,6 +214,18 @@ class SubprocVecEnv:
         obs = np.stack(obs_l).astype(np.float32)
         self.guide_actions = _labels(self._guide, obs)
         return obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool), final
+
+    def stop_guide(self) -> None:
+        """Stop labelling observations (the guide's weight has decayed to 0): its act() per env step is then
+        wasted work, about as long as the env step itself for follow-the-gap."""
+        if self._local is not None:
+            self._guide = None
+        else:
+            for r in self._remotes:
+                r.send(("stop_guide", None))
+            for r in self._remotes:
+                self._recv(r)
+        self.guide_actions = None
 
     def close(self) -> None:
         if self._local is not None:
