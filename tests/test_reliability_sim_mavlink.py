@@ -3,6 +3,7 @@ us, unknown message ids, garbage, a flood, NaN setpoints and setpoints far beyon
 drops and counts (its counters land in ``stats_file`` at shutdown), the vehicle only ever flies clipped
 setpoints, the sim keeps publishing at 20 Hz, and its sockets are bound to loopback."""
 
+import ipaddress
 import json
 import math
 import os
@@ -121,12 +122,15 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
             for o in odom:
                 assert all(math.isfinite(v) for v in (o.pose.pose.position.x, o.pose.pose.position.z))
 
-            # --- access: the MAVLink socket is bound to loopback (the other UDP sockets of the process are Fast
-            # DDS's: its discovery range is LOCALHOST under ./deltanav, but it still binds 0.0.0.0; see the README)
+            # --- access: the MAVLink socket is bound to loopback, and so are Fast DDS's under ./deltanav's default
+            # profile (config/fastdds_loopback.xml): 127.0.0.1, or a multicast group joined on loopback only
             binds = udp_binds(group_pids(proc.pid))
             assert ("127.0.0.1", local) in binds, binds
             assert [b for b in binds if b[1] == local] == [("127.0.0.1", local)], binds
             dds = sorted({f"{a}:{p}" for a, p in binds if p != local})
+            if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "").endswith("fastdds_loopback.xml"):
+                exposed = [b for b in binds if b[0] != "127.0.0.1" and not ipaddress.ip_address(b[0]).is_multicast]
+                assert not exposed, f"sockets off loopback: {exposed} (all: {binds})"
             note("sim_node", "access", "UDP sockets bound", len(binds),
                  f"MAVLink on 127.0.0.1:{local} only; the rest are Fast DDS's ({', '.join(dds)})")
             assert proc.poll() is None, "sim_node died"

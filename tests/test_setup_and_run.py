@@ -36,7 +36,7 @@ def clean_env():
     env = dict(os.environ)
     for key in ('AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'PYTHONPATH',
                 'LD_LIBRARY_PATH', 'VIRTUAL_ENV', 'RMW_IMPLEMENTATION', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                'DELTANAV_ROOT', '_ROS_WHEELS_BOOTSTRAP_COMPLETE'):
+                'FASTRTPS_DEFAULT_PROFILES_FILE', 'DELTANAV_ROOT', '_ROS_WHEELS_BOOTSTRAP_COMPLETE'):
         env.pop(key, None)
     venv_bin = str(Path(os.environ.get('DELTANAV_VENV', ROOT / '.venv')) / 'bin')
     env['PATH'] = os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep) if p != venv_bin)
@@ -95,14 +95,22 @@ def test_run_unknown_package():
 
 
 def test_environment_variables():
-    code = ('import os; print(os.environ["RMW_IMPLEMENTATION"], os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"])')
+    """Fast DDS by default, on loopback only (the shipped profile); a range or a profile of the user's own wins."""
+    code = ('import os; e = os.environ; print(e["RMW_IMPLEMENTATION"], e["ROS_AUTOMATIC_DISCOVERY_RANGE"], '
+            'e.get("FASTRTPS_DEFAULT_PROFILES_FILE", "-"))')
+    profile = str(ROOT / 'ros2_ws' / 'src' / 'uav_bringup' / 'config' / 'fastdds_loopback.xml')
     res = deltanav('env', 'python', '-c', code, env=clean_env())
     assert res.returncode == 0, res.stderr
-    assert res.stdout.split() == ['rmw_fastrtps_cpp', 'LOCALHOST']
+    assert res.stdout.split() == ['rmw_fastrtps_cpp', 'SUBNET', profile]
+    assert 'interfaceWhiteList' in Path(profile).read_text()
     env = clean_env()
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     res = deltanav('env', 'python', '-c', code, env=env)
-    assert res.stdout.split() == ['rmw_fastrtps_cpp', 'SUBNET']
+    assert res.stdout.split() == ['rmw_fastrtps_cpp', 'SUBNET', '-']
+    env = clean_env()
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = '/etc/my_profile.xml'
+    res = deltanav('env', 'python', '-c', code, env=env)
+    assert res.stdout.split() == ['rmw_fastrtps_cpp', 'LOCALHOST', '/etc/my_profile.xml']
 
 
 IMPORT_CODE = '''

@@ -11,6 +11,7 @@ import re
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import Pose2D
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -111,6 +112,10 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
         # what became of every input, for whoever reads the log (the replay parity test does)
         node.get_logger().info(f"counters at exit: {node.stream.counters}")

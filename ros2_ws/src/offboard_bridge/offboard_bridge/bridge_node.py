@@ -30,6 +30,7 @@ import math
 from dataclasses import replace
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, SetMode
@@ -280,6 +281,10 @@ def main(args=None):
         executor.spin()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

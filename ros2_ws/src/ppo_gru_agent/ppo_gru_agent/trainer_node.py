@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
@@ -123,6 +124,10 @@ def main(args=None):
         code = 2
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
         if node is not None:
             node.trainer.write_summary(interrupted=code == 0 and not node.trainer.done())

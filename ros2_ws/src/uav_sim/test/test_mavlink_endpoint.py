@@ -108,6 +108,33 @@ def test_default_ports_are_px4_sitl_instance_pairs():
     assert (PX4_OFFBOARD_LOCAL_PORT, PX4_OFFBOARD_REMOTE_PORT) == (14580, 14540)
 
 
+def test_setpoint_arrival_is_the_datagrams_receive_time_not_the_poll_time():
+    """The graph's latency figure is measured against setpoint arrivals: they must be when the datagram came in,
+    not when the sim next polled its socket (every 2 ms in realtime; here 100 ms later)."""
+    from uav_sim.setpoints import VehicleState
+
+    ep = MavlinkEndpoint(Px4Commander(), local_port=0, remote_port=free_udp_port())
+    tx = mavutil.mavlink_connection(f"udpout:127.0.0.1:{ep.local_address[1]}", source_system=255, source_component=190)
+    try:
+        sent = []
+        for _ in range(3):
+            sent.append(time.time())
+            tx.mav.set_position_target_local_ned_send(0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, TM_VEL_YAWRATE,
+                                                      0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0)
+            time.sleep(0.02)
+        time.sleep(0.1)
+        polled = time.time()
+        ep.poll(1.0, VehicleState())
+        arrivals = list(ep.setpoint_arrivals)
+        assert len(arrivals) == 3, ep.stats
+        assert arrivals == sorted(arrivals)
+        for t_sent, t_arrived in zip(sent, arrivals):
+            assert t_sent - 0.001 <= t_arrived < polled - 0.05, (sent, arrivals, polled)
+    finally:
+        tx.close()
+        ep.close()
+
+
 def test_time_boot_ms_is_the_sim_step_time_exactly():
     """In lockstep the bridge stamps odometry with time_boot_ms (PASSTHROUGH): a step's pose must carry that step's
     time, not 1 ms less (16.15 s is 16.1499... in binary, and truncation gave 16149 ms)."""

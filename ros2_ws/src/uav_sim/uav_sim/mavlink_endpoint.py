@@ -33,6 +33,9 @@ import logging
 import math
 import socket
 import struct
+import sys
+import time
+from collections import deque
 from dataclasses import fields
 
 import numpy as np
@@ -126,6 +129,29 @@ class _PeerWriter:
         self._ep._send_raw(bytes(buf))
 
 
+_SO_TIMESTAMPNS = 35  # Linux (asm-generic); not exported by Python's socket module
+
+
+def _enable_receive_timestamps(sock: socket.socket) -> bool:
+    """Ask the kernel to stamp every received datagram (SO_TIMESTAMPNS); False where it cannot."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+        return True
+    except OSError:
+        return False
+
+
+def _kernel_stamp(ancillary) -> float | None:
+    """The SCM_TIMESTAMPNS of one recvmsg (CLOCK_REALTIME seconds), None if absent."""
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= 16:
+            sec, nsec = struct.unpack("qq", data[:16])
+            return sec + nsec * 1e-9
+    return None
+
+
 class MavlinkEndpoint:
     """PX4-SITL-like MAVLink endpoint for one vehicle; see the module docstring.
 
@@ -159,6 +185,11 @@ class MavlinkEndpoint:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
         self._sock.bind((bind_host, int(local_port)))
+        self._kernel_stamps = _enable_receive_timestamps(self._sock)
+        self._rx_wall = 0.0  # arrival (wall clock) of the datagram being handled
+        #: wall-clock arrival times of the latest setpoint datagrams: the kernel's receive stamp where the OS gives
+        #: one (Linux), so latency measured against them does not include how often the sim polls its socket
+        self.setpoint_arrivals: deque[float] = deque(maxlen=64)
         self.local_address = self._sock.getsockname()
         self.remote_address = (remote_host, int(remote_port)) if remote_port else None
         self._peers: dict[tuple[str, int], float] = {}  # learned peers -> last heard (now clock)
@@ -241,7 +272,12 @@ class MavlinkEndpoint:
         n = 0
         while True:
             try:
-                data, addr = self._sock.recvfrom(65535)
+                if self._kernel_stamps:
+                    data, ancillary, _flags, addr = self._sock.recvmsg(65535, 64)
+                    self._rx_wall = _kernel_stamp(ancillary) or time.time()
+                else:
+                    data, addr = self._sock.recvfrom(65535)
+                    self._rx_wall = time.time()
             except BlockingIOError:
                 break
             except OSError as exc:  # ICMP errors surfaced on some platforms; never fatal
@@ -444,6 +480,7 @@ class MavlinkEndpoint:
 
     def _handle_position_target(self, msg, now: float) -> None:
         self.stats["setpoints"] += 1
+        self.setpoint_arrivals.append(self._rx_wall)
         frame = int(msg.coordinate_frame)
         st = self._state
         pos_ned = np.array([msg.x, msg.y, msg.z], dtype=float)

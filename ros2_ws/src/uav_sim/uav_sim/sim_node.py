@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import PublisherEventCallbacks
@@ -133,13 +134,16 @@ class SimNode(Node):
         self._note_setpoint()
 
     def _note_setpoint(self) -> None:
-        """Scan-to-setpoint latency: from publishing a scan to the first setpoint that arrives after it."""
+        """Scan-to-setpoint latency: from publishing a scan to the arrival (kernel receive stamp) of the first
+        setpoint datagram after it."""
         n = self.runner.commander.counters["setpoints"]
         if n != self._setpoints_seen:
             self._setpoints_seen = n
             if self._scan_wall is not None:
-                self.latencies_ms.append((time.perf_counter() - self._scan_wall) * 1e3)
-                self._scan_wall = None
+                after = [t for t in self.runner.endpoint.setpoint_arrivals if t >= self._scan_wall]
+                if after:
+                    self.latencies_ms.append((after[0] - self._scan_wall) * 1e3)
+                    self._scan_wall = None
 
     def on_incompatible_qos(self, event) -> None:
         self.get_logger().warning(
@@ -244,7 +248,7 @@ class SimNode(Node):
         scan.range_min, scan.range_max = float(lc.range_min), float(lc.range_max)
         scan.ranges = ranges.astype(np.float32).tolist()
         self.scan_pub.publish(scan)
-        self._scan_wall = time.perf_counter()
+        self._scan_wall = time.time()  # the clock of the kernel's receive stamps
         st = r.sim.state
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
@@ -302,6 +306,10 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
         if node is not None:
             node.destroy_node()
