@@ -103,6 +103,7 @@ class SimNode(Node):
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.stats_file = P("stats_file", "").value
         self.latencies_ms: list[float] = []
+        self._tick_stamp: Time | None = None
         self._scan_wall: float | None = None
         self._setpoints_seen = 0
         self.missed_steps = 0
@@ -188,17 +189,20 @@ class SimNode(Node):
             self._waiting_since = time.monotonic()
 
     def _stamp(self) -> Time:
-        """Lockstep: the sim time itself. Realtime: the wall clock, so the graph needs no use_sim_time (and
-        /clock carries the same wall time for nodes that do use it)."""
+        """Lockstep: the sim time itself. Realtime: the wall clock at the start of the current tick (the instant
+        the step's state is for), so the graph needs no use_sim_time (and /clock carries the same wall time for
+        nodes that do use it). The bridge stamps this step's pose with its receive time (timesync NONE), which is
+        never earlier: the delta and policy nodes find the odometry of a scan's instant as soon as it is in."""
         if self.clock_mode == "lockstep":
             return to_time_msg(self.runner.time)
-        return self._wall.now().to_msg()
+        return self._tick_stamp if self._tick_stamp is not None else self._wall.now().to_msg()
 
     def _global_step(self) -> int:
         return int(round(self.runner.time / self.runner.sim.dt))
 
     # ------------------------------------------------------------------------------------------ step
     def _step(self) -> None:
+        self._tick_stamp = self._wall.now().to_msg()
         if self.max_episodes and self.episodes_done >= self.max_episodes:
             self.runner.poll_mavlink()
             return
@@ -228,10 +232,11 @@ class SimNode(Node):
                 self.runner.new_episode()
                 self._publish_goal()
                 ranges = self.runner.first_scan()
+        # this step's pose and attitude go out first: the delta and policy nodes wait for them, and over MAVLink
+        # and the bridge they take longer than the scan over DDS
+        self.runner.poll_mavlink()
         self.episode_pub.publish(ev)
         self._publish_observation(ranges)
-        # send this step's pose and attitude now, not at the next poll: the delta and policy nodes wait for them
-        self.runner.poll_mavlink()
 
     def _publish_observation(self, ranges: np.ndarray) -> None:
         r = self.runner
