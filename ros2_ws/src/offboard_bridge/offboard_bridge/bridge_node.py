@@ -184,7 +184,6 @@ class BridgeNode(Node):
         p.x, p.y, p.z = (float(v) for v in lp.position)
         o = pose.pose.orientation
         o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        self.pub_pose.publish(pose)
 
         v_body = frames.rotate_world_to_body(q, lp.velocity)
         odom = self._header(Odometry(), self.frame_id)
@@ -194,7 +193,8 @@ class BridgeNode(Node):
         tl, ta = odom.twist.twist.linear, odom.twist.twist.angular
         tl.x, tl.y, tl.z = (float(v) for v in v_body)
         ta.x, ta.y, ta.z = (float(v) for v in w_body)
-        self.pub_odom.publish(odom)
+        self.pub_odom.publish(odom)  # first: the delta and policy nodes wait for it
+        self.pub_pose.publish(pose)
 
         vl = self._header(TwistStamped(), self.frame_id)
         vl.header.stamp = pose.header.stamp
