@@ -37,10 +37,6 @@ def wait_for(pred, timeout):
     return pred()
 
 
-@pytest.mark.skip(reason="timing-sensitive in one process: with the bridge and the client in one executor the "
-                         "odometry lagged the SITL by 1 s in one CI run (5 of 5 passed otherwise); the bridge's "
-                         "handshake is covered as separate processes in tests/test_graph_fly.py and "
-                         "tests/test_reliability_bridge.py")
 def test_bridge_node_offboard_handshake():
     port = free_udp_port()
     sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
@@ -90,15 +86,20 @@ def test_bridge_node_offboard_handshake():
         assert wait_for(lambda: got["odom"] is not None, 3.0)
         x0 = got["odom"].pose.pose.position.x
         vel[0] = 1.0
-        time.sleep(2.0)
+        # conditions, not sleeps: with the bridge and this client in one process the odometry can lag the SITL
+        # (1 s once in CI), so it is compared with the truth once the vehicle stands still
+        assert wait_for(lambda: got["odom"].pose.pose.position.x - x0 > 1.0, 8.0), "did not move east"
+        assert wait_for(lambda: abs(got["odom"].twist.twist.linear.x - 1.0) < 0.15, 4.0), "not at the setpoint"
+        vel[0] = 0.0
+        assert wait_for(lambda: abs(got["odom"].twist.twist.linear.x) < 0.02, 6.0), "did not stop"
+        time.sleep(0.3)
         o = got["odom"]
         assert o.header.frame_id == "map" and o.child_frame_id == "base_link"
-        # moved east, and the odometry agrees with the simulator's truth (ENU, map frame)
-        assert o.pose.pose.position.x - x0 > 1.0
         truth = sitl.snapshot()
-        assert o.pose.pose.position.x == pytest.approx(truth.position[0], abs=0.4)  # in-process DDS lag
+        assert o.pose.pose.position.x - x0 > 1.0
+        assert o.pose.pose.position.x == pytest.approx(truth.position[0], abs=0.05)  # ENU, map frame
+        assert o.pose.pose.position.y == pytest.approx(truth.position[1], abs=0.05)
         assert o.pose.pose.position.z == pytest.approx(1.5, abs=0.05)
-        assert o.twist.twist.linear.x == pytest.approx(1.0, abs=0.15)
         stop.set()
         assert wait_for(lambda: got["state"].mode == "POSCTL", 4.0)
     finally:
