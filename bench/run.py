@@ -303,7 +303,7 @@ def bench_graph(quick: bool) -> dict:
         time.sleep(warmup)
         cpu0 = {n: _group_cpu_seconds(p.pid) for n, p in g.procs.items()}
         t0 = time.perf_counter()
-        time.sleep(window)
+        hops = _graph_hops(window)
         dt = time.perf_counter() - t0
         cpu = {n: (_group_cpu_seconds(p.pid) - cpu0[n]) / dt for n, p in g.procs.items()}
         g.kill("sim", signal.SIGINT)
@@ -311,7 +311,57 @@ def bench_graph(quick: bool) -> dict:
     return {"policy": policy, "latency_ms_p50": stats["latency_ms_p50"], "latency_ms_p99": stats["latency_ms_p99"],
             "latency_samples": stats["latency_samples"],
             "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
+            "after_scan_ms": hops,
             "targets": {"latency_ms_p99": "< 10 ms"}}
+
+
+def _graph_hops(window: float) -> dict:
+    """Where the scan-to-setpoint time goes: a probe node (one more subscriber, so a little extra load) notes when
+    each step's scan, odometry, scan_delta and cmd_vel reach it; per step, ms after the scan, p50 and p99.
+    The last hop (bridge -> MAVLink -> sim) is the sim's figure minus ``cmd_vel``'s."""
+    import bisect
+
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import LaserScan
+    from uav_interfaces.msg import ScanDelta
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("bench_graph_probe", context=ctx)
+    seen: dict[str, dict[float, float]] = {k: {} for k in ("scan", "odom", "scan_delta", "cmd_vel")}
+
+    def note(kind):
+        def cb(msg):
+            seen[kind].setdefault(round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 4), time.time())
+        return cb
+
+    for kind, typ, topic in (("scan", LaserScan, "scan"), ("odom", Odometry, "mavros/local_position/odom"),
+                             ("scan_delta", ScanDelta, "scan_delta"),
+                             ("cmd_vel", TwistStamped, "mavros/setpoint_velocity/cmd_vel")):
+        node.create_subscription(typ, topic, note(kind), qos_profile_sensor_data)
+    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    end = time.monotonic() + window
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+    scans = seen["scan"]
+    odom_stamps = sorted(seen["odom"])
+    after: dict[str, list[float]] = {"odom": [], "scan_delta": [], "cmd_vel": []}
+    for stamp, t_scan in scans.items():
+        i = bisect.bisect_left(odom_stamps, stamp)  # the step's odometry: the first stamped at or after its scan
+        if i < len(odom_stamps) and odom_stamps[i] - stamp < 0.025:
+            after["odom"].append(seen["odom"][odom_stamps[i]] - t_scan)
+        for kind in ("scan_delta", "cmd_vel"):
+            if stamp in seen[kind]:
+                after[kind].append(seen[kind][stamp] - t_scan)
+    return {k: {"p50": round(float(np.percentile(v, 50)) * 1e3, 2), "p99": round(float(np.percentile(v, 99)) * 1e3, 2),
+                "samples": len(v)} for k, v in after.items() if v}
 
 
 def _serialisation_costs(n: int = 2000) -> dict:

@@ -147,3 +147,65 @@ def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
             node.destroy_node()
             rclpy.shutdown()
             fcu.sock.close()
+
+
+@pytest.mark.slow
+def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
+    """MAVROS forwards setpoints while an arming call waits for the FCU's COMMAND_ACK. Here the FCU never answers:
+    the call waits out command_ack_timeout, and the setpoint stream must reach the FCU all along (a stalled stream
+    would trip PX4's offboard-loss failsafe after COM_OF_LOSS_T = 1 s)."""
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from mavros_msgs.msg import State
+    from mavros_msgs.srv import CommandBool
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+
+    fcu_port, bridge_port = free_udp_ports(2)
+    fcu = FakeFcu(fcu_port, bridge_port)
+    with Graph(tmp_path) as g:
+        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args",
+                "-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", "-p", "command_ack_timeout:=3.0")
+        rclpy.init()
+        node = Node("probe_ack")
+        states: list[State] = []
+        node.create_subscription(State, "mavros/state", states.append,
+                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        cmd = node.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+        arming = node.create_client(CommandBool, "mavros/cmd/arming")
+        try:
+            def spin(until, timeout):
+                end, next_sp, next_hb = time.monotonic() + timeout, 0.0, 0.0
+                while time.monotonic() < end and not until():
+                    now = time.monotonic()
+                    if now >= next_hb:
+                        fcu.send(fcu.heartbeat_bytes(1))
+                        next_hb = now + 0.2
+                    if now >= next_sp:
+                        m = TwistStamped()
+                        m.twist.linear.x = 0.5
+                        cmd.publish(m)
+                        next_sp = now + 0.05
+                    rclpy.spin_once(node, timeout_sec=0.01)
+                    fcu.pump()
+                return until()
+
+            assert spin(lambda: any(s.connected for s in states), 30), "not connected:\n" + g.log("bridge")[-2000:]
+            assert arming.wait_for_service(timeout_sec=10)
+            spin(lambda: False, 0.5)
+            before = len(fcu.setpoints())
+            t0 = time.monotonic()
+            call = arming.call_async(CommandBool.Request(value=True))
+            assert spin(lambda: call.done(), 10), "the arming call never returned"
+            waited = time.monotonic() - t0
+            during = len(fcu.setpoints()) - before
+            asked = [m for m in fcu.got if m.get_type() == "COMMAND_LONG" and m.command == 400]
+            assert asked, "no MAV_CMD_COMPONENT_ARM_DISARM reached the FCU"
+            assert not call.result().success and waited >= 2.5, (call.result(), waited)
+            # 20 Hz for `waited` s; allow for the probe's own jitter, but not for a stall of the stream
+            assert during >= 0.7 * 20 * waited, f"{during} setpoints reached the FCU in {waited:.1f} s\n" + g.log("bridge")[-3000:]
+            note("bridge_node", "fault", "FCU never acknowledges an arming command", 1,
+                 f"call failed after {waited:.1f} s; {during} setpoints forwarded meanwhile (20 Hz stream)")
+        finally:
+            node.destroy_node()
+            rclpy.shutdown()

@@ -275,6 +275,9 @@ class BridgeNode(Node):
 def main(args=None):
     rclpy.init(args=args)
     node = BridgeNode()
+    # several threads: a service waits for the FCU's COMMAND_ACK in its own, and setpoints go on meanwhile
+    # (tests/test_reliability_bridge.py). One thread with coroutine services would save ~2 ms per setpoint, but
+    # Jazzy's rclpy executor starves everything else while a task awaits a future (a 20 Hz timer: 0 ticks in 2 s)
     executor = MultiThreadedExecutor(num_threads=3)
     executor.add_node(node)
     try:
