@@ -64,10 +64,9 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
 
 def clip_ranges(ranges: np.ndarray, range_max: float) -> np.ndarray:
     """Ranges as the network sees them: no return (+inf) -> range_max, too close (-inf) or NaN -> 0."""
-    r = np.asarray(ranges, dtype=np.float64)
-    r = np.where(np.isposinf(r), range_max, r)
-    r = np.where(np.isfinite(r), r, 0.0)
-    return np.clip(r, 0.0, range_max)
+    r = np.array(ranges, dtype=np.float64)
+    r[np.isnan(r)] = 0.0
+    return np.clip(r, 0.0, range_max, out=r)  # +inf -> range_max, -inf -> 0
 
 
 def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,

@@ -577,7 +577,7 @@ class Px4Commander:
         if sp.velocity is not None:
             v = np.where(sp.velocity_axes, sp.velocity, 0.0)
             clipped = self._clip_velocity(v)
-            if not np.allclose(clipped, v):
+            if clipped.tolist() != v.tolist():  # inside the limits _clip_velocity returns v exactly
                 was_clipped = True
                 self._rlog(logging.INFO, "sp_clip", "offboard velocity %s clipped to PX4 limits %s",
                            np.round(v, 2).tolist(), np.round(clipped, 2).tolist())
