@@ -55,25 +55,36 @@ class FakeFcu:
         return [m for m in self.got if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
 
 
+def bridge_and_probe(g, fcu_port: int, bridge_port: int, probe: str, *params: str):
+    """A bridge_node pointed at the fake FCU, and a probe node that records mavros/state and can publish cmd_vel."""
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from mavros_msgs.msg import State
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+
+    proc = g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args",
+                   "-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", *params)
+    rclpy.init()
+    node = Node(probe)
+    states: list[State] = []
+    node.create_subscription(State, "mavros/state", states.append,
+                             QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    cmd = node.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+    return proc, node, states, cmd
+
+
 @pytest.mark.slow
 def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
     import rclpy
     from geometry_msgs.msg import TwistStamped
-    from mavros_msgs.msg import PositionTarget, State
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+    from mavros_msgs.msg import PositionTarget
+    from rclpy.qos import qos_profile_sensor_data
 
     fcu_port, bridge_port = free_udp_ports(2)
     fcu = FakeFcu(fcu_port, bridge_port)
     with Graph(tmp_path) as g:
-        proc = g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args",
-                       "-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", "-p", "conn_timeout:=2.0")
-        rclpy.init()
-        node = Node("probe_bridge")
-        states: list[State] = []
-        node.create_subscription(State, "mavros/state", states.append,
-                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        cmd = node.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+        proc, node, states, cmd = bridge_and_probe(g, fcu_port, bridge_port, "probe_bridge", "-p", "conn_timeout:=2.0")
         raw = node.create_publisher(PositionTarget, "mavros/setpoint_raw/local", qos_profile_sensor_data)
 
         def spin(sec, hb=None):
@@ -156,22 +167,12 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
     would trip PX4's offboard-loss failsafe after COM_OF_LOSS_T = 1 s)."""
     import rclpy
     from geometry_msgs.msg import TwistStamped
-    from mavros_msgs.msg import State
     from mavros_msgs.srv import CommandBool
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
     fcu_port, bridge_port = free_udp_ports(2)
     fcu = FakeFcu(fcu_port, bridge_port)
     with Graph(tmp_path) as g:
-        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args",
-                "-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", "-p", "command_ack_timeout:=3.0")
-        rclpy.init()
-        node = Node("probe_ack")
-        states: list[State] = []
-        node.create_subscription(State, "mavros/state", states.append,
-                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        cmd = node.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+        _, node, states, cmd = bridge_and_probe(g, fcu_port, bridge_port, "probe_ack", "-p", "command_ack_timeout:=3.0")
         arming = node.create_client(CommandBool, "mavros/cmd/arming")
         try:
             def spin(until, timeout):
