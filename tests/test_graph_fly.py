@@ -9,7 +9,7 @@ from graph_helpers import Graph, mavlink_args, spin_until
 
 pytestmark = pytest.mark.slow
 
-SHIPPED_POLICY_SEED = 3_000_023  # reached the goal in process (results/gru_delta_corridor.json) and in lockstep
+SHIPPED_POLICY_SEED = 3_000_000  # reached the goal in process (results/gru_delta_corridor.json) and in lockstep
 
 
 def test_fly_graph_offboard_handshake_and_progress(tmp_path):
