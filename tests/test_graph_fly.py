@@ -73,8 +73,9 @@ def shipped(name: str) -> bool:
 
 # (policy, episode seed, must reach the goal): the baseline, and the shipped PPO-GRU-Delta policy on a seed it
 # reached the goal on through this graph. A lockstep run is reproducible (the episode starts at the policy's
-# first flying answer, whatever the handshake took; three runs of this seed ended at the same distance after
-# the same number of steps), so the outcome can be asserted although the shipped policy fails most episodes.
+# first flying answer, whatever the handshake took; three runs of seed 3,000,023 with the previous policy ended at
+# the same distance after the same number of steps, and the current policy reached the goal on seed 3,000,000 in
+# each of its three runs here), so the outcome can be asserted for one seed.
 LOCKSTEP_CASES = [("baseline", 2026, True), ("gru_delta", SHIPPED_POLICY_SEED, True)]
 
 

@@ -2,6 +2,7 @@
 
 import os
 import socket
+import sys
 import time
 
 import pytest
@@ -108,6 +109,7 @@ def test_default_ports_are_px4_sitl_instance_pairs():
     assert (PX4_OFFBOARD_LOCAL_PORT, PX4_OFFBOARD_REMOTE_PORT) == (14580, 14540)
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="kernel receive stamps (SO_TIMESTAMPNS) are Linux-only; elsewhere the arrival is the read time")
 def test_setpoint_arrival_is_the_datagrams_receive_time_not_the_poll_time():
     """The graph's latency figure is measured against setpoint arrivals: they must be when the datagram came in,
     not when the sim next polled its socket (every 2 ms in realtime; here 100 ms later)."""
