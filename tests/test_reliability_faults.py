@@ -74,7 +74,10 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         pid = _pids(text(), "policy")[-1]
         t_kill = time.monotonic()
         os.killpg(pid, signal.SIGKILL)
-        assert spin_until(node, lambda: states[-1][1].mode == "POSCTL", 5.0), "no fallback to POSCTL"
+        assert spin_until(node, lambda: states[-1][1].mode == "POSCTL", 5.0), (
+            "no fallback to POSCTL; states after the kill: "
+            + str([(round(t - t_kill, 2), m.mode, m.armed) for t, m in states if t >= t_kill - 0.5][:12])
+            + "\n" + text()[-2500:])
         t_pos = states[-1][0] - t_kill
         assert spin_until(node, lambda: odom and odom[-1][0] > t_kill + 1.0 and speed(odom[-1][1]) < 0.1, 6.0), \
             "the vehicle did not come to a hold"
