@@ -290,28 +290,37 @@ def bench_graph(quick: bool) -> dict:
         shipped_checkpoint(policy)
     except Exception:
         policy = "baseline"
-    tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-graph-"))
-    stats_file = tmp / "sim_stats.json"
-    sim_port, bridge_port = mavlink_args(9)
     warmup, window = (6.0, 8.0) if quick else (8.0, 30.0)
-    with Graph(tmp) as g:
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"stats_file:={stats_file}", "-p", "seed:=11",
-                *sim_port)
-        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *bridge_port)
-        g.start("delta", "lidar_delta", "delta_node")
-        g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", f"policy:={policy}")
-        time.sleep(warmup)
-        cpu0 = {n: _group_cpu_seconds(p.pid) for n, p in g.procs.items()}
-        t0 = time.perf_counter()
-        hops = _graph_hops(window)
-        dt = time.perf_counter() - t0
-        cpu = {n: (_group_cpu_seconds(p.pid) - cpu0[n]) / dt for n, p in g.procs.items()}
-        g.kill("sim", signal.SIGINT)
-    stats = json.loads(stats_file.read_text())
+
+    def run_graph(probe: bool):
+        tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-graph-"))
+        stats_file = tmp / "sim_stats.json"
+        sim_port, bridge_port = mavlink_args(9)
+        with Graph(tmp) as g:
+            g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"stats_file:={stats_file}", "-p", "seed:=11",
+                    *sim_port)
+            g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *bridge_port)
+            g.start("delta", "lidar_delta", "delta_node")
+            g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", f"policy:={policy}")
+            time.sleep(warmup)
+            cpu0 = {n: _group_cpu_seconds(p.pid) for n, p in g.procs.items()}
+            t0 = time.perf_counter()
+            hops = _graph_hops(window) if probe else time.sleep(window)
+            dt = time.perf_counter() - t0
+            cpu = {n: (_group_cpu_seconds(p.pid) - cpu0[n]) / dt for n, p in g.procs.items()}
+            g.kill("sim", signal.SIGINT)
+        return json.loads(stats_file.read_text()), cpu, hops
+
+    # the end-to-end figure from a graph alone; where the time goes from a second run with a probe node, which
+    # is one more process on the 2 cores (its own latency figures are reported beside, not instead)
+    stats, cpu, _ = run_graph(probe=False)
+    probe_stats, _, hops = run_graph(probe=True)
     return {"policy": policy, "latency_ms_p50": stats["latency_ms_p50"], "latency_ms_p99": stats["latency_ms_p99"],
             "latency_samples": stats["latency_samples"],
             "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
             "after_scan_ms": hops,
+            "with_probe_latency_ms": {"p50": round(probe_stats["latency_ms_p50"], 2),
+                                      "p99": round(probe_stats["latency_ms_p99"], 2)},
             "targets": {"latency_ms_p99": "< 10 ms"}}
 
 

@@ -48,7 +48,8 @@ class DeltaNode(Node):
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
         self.wall = rclpy.clock.Clock()
-        self.create_timer(0.01, self.flush, clock=self.wall)
+        # the odometry wait is checked at half its length: a faster timer only adds wake-ups on the latency path
+        self.create_timer(max(max_wait / 2, 0.005), self.flush, clock=self.wall)
 
     def on_odom(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation

@@ -11,7 +11,8 @@ publishes
 subscribes (SensorDataQoS)
   ``mavros/setpoint_velocity/cmd_vel`` TwistStamped, ``mavros/setpoint_velocity/cmd_vel_unstamped`` Twist,
   ``mavros/setpoint_raw/local`` mavros_msgs/PositionTarget
-services
+services (on a second node, ``mavros_commands``, in the same process and namespace: they wait for the FCU's
+COMMAND_ACK in threads of their own, so the setpoint path keeps a single-threaded executor)
   ``mavros/cmd/arming`` CommandBool, ``mavros/set_mode`` SetMode, ``mavros/cmd/command`` CommandLong,
   ``mavros/cmd/takeoff`` / ``mavros/cmd/land`` CommandTOL
 
@@ -27,6 +28,7 @@ treat a silent ``mavros/state`` (MAVROS publishes on every FCU heartbeat) as a l
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import replace
 
 import rclpy
@@ -35,8 +37,8 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, SetMode
 from nav_msgs.msg import Odometry
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
@@ -118,19 +120,24 @@ class BridgeNode(Node):
                                                   qos_profile_sensor_data)
         self.pub_imu = self.create_publisher(Imu, "mavros/imu/data", qos_profile_sensor_data)
 
-        sp_group = MutuallyExclusiveCallbackGroup()
         srv_group = ReentrantCallbackGroup()
         self.create_subscription(TwistStamped, "mavros/setpoint_velocity/cmd_vel",
-                                 lambda m: self.on_cmd_vel(m.twist), qos_profile_sensor_data, callback_group=sp_group)
+                                 lambda m: self.on_cmd_vel(m.twist), qos_profile_sensor_data)
         self.create_subscription(Twist, "mavros/setpoint_velocity/cmd_vel_unstamped", self.on_cmd_vel,
-                                 qos_profile_sensor_data, callback_group=sp_group)
+                                 qos_profile_sensor_data)
         self.create_subscription(PositionTarget, "mavros/setpoint_raw/local", self.on_raw_local,
-                                 qos_profile_sensor_data, callback_group=sp_group)
-        self.create_service(CommandBool, "mavros/cmd/arming", self.on_arming, callback_group=srv_group)
-        self.create_service(SetMode, "mavros/set_mode", self.on_set_mode, callback_group=srv_group)
-        self.create_service(CommandLong, "mavros/cmd/command", self.on_command, callback_group=srv_group)
-        self.create_service(CommandTOL, "mavros/cmd/takeoff", self.on_takeoff, callback_group=srv_group)
-        self.create_service(CommandTOL, "mavros/cmd/land", self.on_land, callback_group=srv_group)
+                                 qos_profile_sensor_data)
+        # The services block until the FCU's COMMAND_ACK, so they live on a node of their own that main() spins
+        # in another thread: the setpoint path stays on a fast single-threaded executor and is never held up.
+        # Same namespace and remaps (a plain `-r __node:=x` renames both nodes; `mavros:__node:=x` only this one).
+        self.command_node = Node(f"{self.get_name()}_commands", namespace=self.get_namespace(),
+                                 context=self.context, start_parameter_services=False)
+        for srv_type, name, callback in ((CommandBool, "mavros/cmd/arming", self.on_arming),
+                                         (SetMode, "mavros/set_mode", self.on_set_mode),
+                                         (CommandLong, "mavros/cmd/command", self.on_command),
+                                         (CommandTOL, "mavros/cmd/takeoff", self.on_takeoff),
+                                         (CommandTOL, "mavros/cmd/land", self.on_land)):
+            self.command_node.create_service(srv_type, name, callback, callback_group=srv_group)
 
         self.link = FcuLink(fcu_url, system_id=system_id, component_id=component_id, target_system_id=tgt_sys,
                             target_component_id=tgt_comp, conn_timeout=conn_timeout, heartbeat_rate=hb_rate,
@@ -151,6 +158,7 @@ class BridgeNode(Node):
                 pass
             self.link.close()
         finally:
+            self.command_node.destroy_node()
             super().destroy_node()
 
     # ------------------------------------------------------------------ FCU -> ROS
@@ -275,13 +283,19 @@ class BridgeNode(Node):
 def main(args=None):
     rclpy.init(args=args)
     node = BridgeNode()
-    # several threads: a service waits for the FCU's COMMAND_ACK in its own, and setpoints go on meanwhile
-    # (tests/test_reliability_bridge.py). One thread with coroutine services would save ~2 ms per setpoint, but
-    # Jazzy's rclpy executor starves everything else while a task awaits a future (a 20 Hz timer: 0 ticks in 2 s)
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
+    # The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs ~2 ms
+    # more per setpoint here). The services block on COMMAND_ACK, so they get a multi-threaded executor of their
+    # own in another thread, and a slow or silent FCU never stalls the setpoint stream
+    # (tests/test_reliability_bridge.py). rclpy's experimental EventsExecutor was tried: its spin() busy-looped
+    # at 100 % CPU without dispatching and ignored SIGTERM (rclpy 7.1.6).
+    setpoints = SingleThreadedExecutor()
+    setpoints.add_node(node)
+    commands = MultiThreadedExecutor(num_threads=2)
+    commands.add_node(node.command_node)
+    commands_thread = threading.Thread(target=commands.spin, name="mavros-commands", daemon=True)
+    commands_thread.start()
     try:
-        executor.spin()
+        setpoints.spin()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     except RCLError:
@@ -289,6 +303,7 @@ def main(args=None):
             raise
         # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
+        commands.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
 

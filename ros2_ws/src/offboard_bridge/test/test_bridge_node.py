@@ -48,6 +48,7 @@ def test_bridge_node_offboard_handshake():
     client = rclpy.create_node("client", namespace=ns, context=ctx)
     ex = MultiThreadedExecutor(num_threads=4, context=ctx)
     ex.add_node(bridge)
+    ex.add_node(bridge.command_node)  # the services' node (bridge_node's main spins it in a thread of its own)
     ex.add_node(client)
     th = threading.Thread(target=ex.spin, daemon=True)
     th.start()

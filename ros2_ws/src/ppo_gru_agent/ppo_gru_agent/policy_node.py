@@ -109,7 +109,8 @@ class PolicyNode(Node):
         self.pending: list[tuple] = []  # (wall arrival, stamp, ranges, delta), in arrival order
         self.max_pending = 20
         self.max_wait = float(P("max_wait", 0.05).value)
-        self.create_timer(0.01, self.flush, clock=self.wall)
+        # the odometry wait is checked at half its length: a faster timer only adds wake-ups on the latency path
+        self.create_timer(max(self.max_wait / 2, 0.005), self.flush, clock=self.wall)
         self.create_timer(0.5, self.check_link, clock=self.wall)
         self._last_cmd_time = -1.0
         self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "

@@ -120,8 +120,10 @@ class SimNode(Node):
             self.create_timer(0.01, self.lockstep_poll, clock=rclpy.clock.Clock())
         else:
             self.create_timer(self.runner.sim.dt, self.realtime_tick, clock=rclpy.clock.Clock())
-            # between ticks, read MAVLink every 2 ms: commands are answered promptly and latency is measurable
-            self.create_timer(0.002, self.realtime_poll, clock=rclpy.clock.Clock())
+            # between ticks, read MAVLink every 10 ms: commands are answered promptly, a setpoint is in before the
+            # next tick uses it, and the latency needs no faster poll (kernel receive stamps). At 2 ms the poll
+            # cost the sim a tenth of a core, which the rest of the graph then waited for on 2 cores
+            self.create_timer(0.01, self.realtime_poll, clock=rclpy.clock.Clock())
         self.get_logger().info(
             f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
             f"-> {self.runner.endpoint.remote_address}")
