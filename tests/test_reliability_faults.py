@@ -74,11 +74,15 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         pid = _pids(text(), "policy")[-1]
         t_kill = time.monotonic()
         os.killpg(pid, signal.SIGKILL)
-        assert spin_until(node, lambda: states[-1][1].mode == "POSCTL", 5.0), (
+        def posctl_since_kill():
+            return next((t for t, m in states if t > t_kill and m.mode == "POSCTL"), None)
+
+        assert spin_until(node, lambda: posctl_since_kill() is not None, 5.0), (
             "no fallback to POSCTL; states after the kill: "
             + str([(round(t - t_kill, 2), m.mode, m.armed) for t, m in states if t >= t_kill - 0.5][:12])
+            + f"; cmd_vel publishers now: {node.count_publishers('mavros/setpoint_velocity/cmd_vel')}"
             + "\n" + text()[-2500:])
-        t_pos = states[-1][0] - t_kill
+        t_pos = posctl_since_kill() - t_kill
         assert spin_until(node, lambda: odom and odom[-1][0] > t_kill + 1.0 and speed(odom[-1][1]) < 0.1, 6.0), \
             "the vehicle did not come to a hold"
         t_still = odom[-1][0] - t_kill
