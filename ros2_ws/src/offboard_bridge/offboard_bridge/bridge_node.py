@@ -11,7 +11,7 @@ publishes
 subscribes (SensorDataQoS)
   ``mavros/setpoint_velocity/cmd_vel`` TwistStamped, ``mavros/setpoint_velocity/cmd_vel_unstamped`` Twist,
   ``mavros/setpoint_raw/local`` mavros_msgs/PositionTarget
-services (on a second node, ``mavros_commands``, in the same process and namespace: they wait for the FCU's
+services (on a second node, ``<name>_commands``, in the same process and namespace: they wait for the FCU's
 COMMAND_ACK in threads of their own, so the setpoint path keeps a single-threaded executor)
   ``mavros/cmd/arming`` CommandBool, ``mavros/set_mode`` SetMode, ``mavros/cmd/command`` CommandLong,
   ``mavros/cmd/takeoff`` / ``mavros/cmd/land`` CommandTOL
@@ -129,9 +129,12 @@ class BridgeNode(Node):
                                  qos_profile_sensor_data)
         # The services block until the FCU's COMMAND_ACK, so they live on a node of their own that main() spins
         # in another thread: the setpoint path stays on a fast single-threaded executor and is never held up.
-        # Same namespace and remaps (a plain `-r __node:=x` renames both nodes; `mavros:__node:=x` only this one).
-        self.command_node = Node(f"{self.get_name()}_commands", namespace=self.get_namespace(),
-                                 context=self.context, start_parameter_services=False)
+        # Same namespace and remaps; its own name even under a process-wide `-r __node:=x` (as `./deltanav up` and
+        # launch pass), because a node's local arguments are applied before the global ones.
+        commands_name = f"{self.get_name()}_commands"
+        self.command_node = Node(commands_name, namespace=self.get_namespace(), context=self.context,
+                                 cli_args=["--ros-args", "-r", f"__node:={commands_name}"],
+                                 start_parameter_services=False)
         for srv_type, name, callback in ((CommandBool, "mavros/cmd/arming", self.on_arming),
                                          (SetMode, "mavros/set_mode", self.on_set_mode),
                                          (CommandLong, "mavros/cmd/command", self.on_command),
