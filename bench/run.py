@@ -95,11 +95,27 @@ def bench_env(quick: bool) -> dict:
             prof.disable()
             out["profile"] = profile_table(prof)
         env.close()
+    # a vec-env worker's way: 8 envs stepped together, one LiDAR cast for all (UavNavEnv.step_many)
+    from ppo_gru_agent.vec_env import make_env, batched_step_fn
+    envs = [make_env("deltanav/Corridor-v0") for _ in range(8)]
+    for k, e in enumerate(envs):
+        e.reset(seed=k)
+    many, rng = batched_step_fn(envs), np.random.default_rng(0)
+
+    def step_batch():
+        for e, (_, _, term, trunc, _) in zip(envs, many(rng.uniform(-1, 1, (8, 4)).astype(np.float32))):
+            if term or trunc:
+                e.reset()
+    out["env_steps_per_s_batched_8_envs"] = 8 * rate(step_batch, secs)
+    for e in envs:
+        e.close()
     ceiling = out["bare_raytestbatch_scans_per_s"]
     out["ratio_env_analytic_vs_bare_raycast"] = out["env_steps_per_s_analytic_lidar"] / ceiling
     out["ratio_env_pybullet_vs_bare_raycast"] = out["env_steps_per_s_pybullet_lidar"] / ceiling
     out["ratio_analytic_vs_bare_raycast"] = out["analytic_scans_per_s"] / ceiling
-    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 0.6 (issue 2), >= 4 (issue 8)"}
+    out["ratio_env_batched_vs_bare_raycast"] = out["env_steps_per_s_batched_8_envs"] / ceiling
+    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 0.6 (issue 2), >= 4 (issue 8)",
+                      "ratio_env_batched_vs_bare_raycast": ">= 4 (issue 8)"}
     return out
 
 

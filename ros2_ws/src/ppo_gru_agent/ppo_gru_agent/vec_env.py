@@ -80,6 +80,41 @@ def _labels(guide, obs: np.ndarray) -> np.ndarray | None:
     return None if guide is None else np.stack([guide.act(o) for o in obs]).astype(np.float32)
 
 
+_PLAIN_WRAPPERS = ("OrderEnforcing", "PassiveEnvChecker")
+
+
+def batched_step_fn(envs: list) -> Callable | None:
+    """The envs' ``step_many`` (one LiDAR cast for all, see ``UavNavEnv.step_many``) when they are all of one class
+    that has it and wrapped only by gymnasium's default checks (a TimeLimit or any other wrapper must see every
+    step, so then each env steps on its own)."""
+    def raw(env):
+        while hasattr(env, "env"):
+            if type(env).__name__ not in _PLAIN_WRAPPERS:
+                return None
+            env = env.env
+        return env
+    inner = [raw(e) for e in envs]
+    if not inner or any(e is None for e in inner) or len({type(e) for e in inner}) != 1:
+        return None
+    many = getattr(type(inner[0]), "step_many", None)
+    return None if many is None else (lambda actions: many(inner, actions))
+
+
+def step_envs(envs: list, trackers: list[EpisodeTracker], actions):
+    """Step every env once (batched where :func:`batched_step_fn` allows), auto-resetting finished ones."""
+    many = batched_step_fn(envs)
+    results = many(actions) if many is not None else [env.step(a) for env, a in zip(envs, actions)]
+    obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
+    for i, (env, tr, (obs, r, term, trunc, info)) in enumerate(zip(envs, trackers, results)):
+        tr.add(r, info)
+        if term or trunc:
+            final[i] = (np.asarray(obs, np.float32), tr.finish(info, term, trunc))
+            obs, _ = env.reset()
+        obs_l.append(obs), rew_l.append(r), term_l.append(term), trunc_l.append(trunc)
+    obs = np.stack(obs_l).astype(np.float32)
+    return obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool), final
+
+
 def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -> None:
     try:
         envs = [fn() for fn in env_fns]
@@ -94,20 +129,8 @@ def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -
                 obs = np.stack(obs).astype(np.float32)
                 remote.send((obs, _labels(guide, obs)))
             elif cmd == "step":
-                obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
-                for i, (env, tr, a) in enumerate(zip(envs, trackers, data)):
-                    obs, r, term, trunc, info = env.step(a)
-                    tr.add(r, info)
-                    if term or trunc:
-                        final[i] = (np.asarray(obs, np.float32), tr.finish(info, term, trunc))
-                        obs, _ = env.reset()
-                    obs_l.append(obs)
-                    rew_l.append(r)
-                    term_l.append(term)
-                    trunc_l.append(trunc)
-                obs = np.stack(obs_l).astype(np.float32)
-                remote.send((obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool),
-                             final, _labels(guide, obs)))
+                obs, rew, term, trunc, final = step_envs(envs, trackers, data)
+                remote.send((obs, rew, term, trunc, final, _labels(guide, obs)))
             elif cmd == "stop_guide":
                 guide = None
                 remote.send(None)
@@ -203,17 +226,9 @@ class SubprocVecEnv:
         return np.concatenate(obs), np.concatenate(rew), np.concatenate(term), np.concatenate(trunc), final
 
     def _step_local(self, actions):
-        obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
-        for i, (env, tr, a) in enumerate(zip(self._local, self._trackers, actions)):
-            obs, r, term, trunc, info = env.step(a)
-            tr.add(r, info)
-            if term or trunc:
-                final[i] = (np.asarray(obs, np.float32), tr.finish(info, term, trunc))
-                obs, _ = env.reset()
-            obs_l.append(obs), rew_l.append(r), term_l.append(term), trunc_l.append(trunc)
-        obs = np.stack(obs_l).astype(np.float32)
+        obs, rew, term, trunc, final = step_envs(self._local, self._trackers, actions)
         self.guide_actions = _labels(self._guide, obs)
-        return obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool), final
+        return obs, rew, term, trunc, final
 
     def stop_guide(self) -> None:
         """Stop labelling observations (the guide's weight has decayed to 0): its act() per env step is then

@@ -112,6 +112,17 @@ class UavNavEnv(gym.Env):
         return obs, self._info(None, {k: 0.0 for k in ("goal", "collision", "stability", "smoothness", "progress")})
 
     def step(self, action):
+        return self._finish_step(self._advance(action), distances=None)
+
+    @staticmethod
+    def step_many(envs: list["UavNavEnv"], actions) -> list[tuple]:
+        """``env.step(action)`` for several envs of one process, with the LiDAR cast once for all of them
+        (:meth:`Simulator.true_distances_many`). Each env's result is the one its own ``step`` gives (tested)."""
+        advanced = [env._advance(a) for env, a in zip(envs, actions)]
+        distances = Simulator.true_distances_many([env.sim for env in envs])
+        return [env._finish_step(adv, d) for env, adv, d in zip(envs, advanced, distances)]
+
+    def _advance(self, action):
         if self.spec_world is None:
             raise RuntimeError("call reset() before step()")
         velocity, yaw_rate = action_to_velocity_command(action, self.sim.state.yaw, self.action_layout, self.limits)
@@ -124,16 +135,20 @@ class UavNavEnv(gym.Env):
         self._lifetime_steps += 1
         terminated = bool(outcome.goal_reached)
         truncated = bool(not terminated and self._steps >= self.max_episode_steps)
-        obs = self._observe()
+        return outcome, reward, terms, terminated, truncated
+
+    def _finish_step(self, advanced, distances: np.ndarray | None):
+        outcome, reward, terms, terminated, truncated = advanced
+        obs = self._observe(distances)
         return obs, float(reward), terminated, truncated, self._info(outcome, terms)
 
     def close(self):
         self.sim.close()
 
     # -------------------------------------------------------------------------------------- internals
-    def _observe(self) -> np.ndarray:
+    def _observe(self, distances: np.ndarray | None = None) -> np.ndarray:
         st = self.sim.state
-        ranges = self.sim.scan(self.np_random)
+        ranges = self.sim.scan(self.np_random, distances)
         pose = np.array([st.position[0], st.position[1], st.yaw])
         delta = None
         if self.delta_lidar:

@@ -72,34 +72,68 @@ def plane_section(shapes: list[Shape], z: float) -> tuple[np.ndarray, np.ndarray
 
 def cast_analytic(origin_xy: np.ndarray, yaw: float, section, cfg: LidarConfig) -> np.ndarray:
     """Distance to the first primitive along every beam (inf where nothing is hit), vectorised over beams x shapes."""
-    angles = cfg.beam_angles() + yaw
-    d = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (N, 2)
-    o = np.asarray(origin_xy, dtype=np.float64)
-    best = np.full(cfg.num_beams, np.inf)
-    circ_c, circ_r, box_c, box_h, box_yaw = section
-    with np.errstate(invalid="ignore", divide="ignore"):
-        if len(circ_r):
-            f = o - circ_c  # (M, 2)
-            b = d @ f.T  # (N, M)
-            c = np.einsum("ij,ij->i", f, f) - circ_r ** 2  # (M,)
-            disc = b * b - c
-            t = -b - np.sqrt(disc)
+    return cast_analytic_batch(np.asarray(origin_xy, np.float64)[None, :2], [yaw], [section], cfg)[0]
+
+
+_FAR = 1e9  # where padding shapes go: any hit on them lies far beyond range_max
+
+
+def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: LidarConfig) -> np.ndarray:
+    """``cast_analytic`` for K scans at once, (K, N): one scan per env of a worker, so numpy's per-call cost (most
+    of a scan's time with ~20 primitives) is paid once for all K. Sections with fewer shapes are padded with empty
+    ones far away. A scan's result does not depend on the others in the batch (a test holds it to K = 1)."""
+    o = np.asarray(origins_xy, dtype=np.float64).reshape(-1, 2)  # (K, 2)
+    k = len(o)
+    angles = cfg.beam_angles()[None, :] + np.asarray(yaws, np.float64)[:, None]  # (K, N)
+    dx_w, dy_w = np.cos(angles), np.sin(angles)
+    best = np.full((k, cfg.num_beams), np.inf)
+    sections = [_near(sec, oi, cfg.range_max) for sec, oi in zip(sections, o)]
+    m = max(len(sec[1]) for sec in sections)
+    b = max(len(sec[4]) for sec in sections)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        if m:
+            circ_c, circ_r = np.full((k, m, 2), _FAR), np.zeros((k, m))
+            for i, sec in enumerate(sections):
+                circ_c[i, :len(sec[1])], circ_r[i, :len(sec[1])] = sec[0], sec[1]
+            f = o[:, None, :] - circ_c  # (K, M, 2)
+            bb = dx_w[:, :, None] * f[:, None, :, 0] + dy_w[:, :, None] * f[:, None, :, 1]  # (K, N, M)
+            c = (f[..., 0] * f[..., 0] + f[..., 1] * f[..., 1]) - circ_r ** 2  # (K, M)
+            disc = bb * bb - c[:, None, :]
+            t = -bb - np.sqrt(disc)
             t = np.where((disc >= 0.0) & (t >= 0.0), t, np.inf)
-            best = np.minimum(best, t.min(axis=1))
-        if len(box_yaw):
-            cs, sn = np.cos(box_yaw), np.sin(box_yaw)
-            rel = o - box_c  # (B, 2)
-            ox = cs * rel[:, 0] + sn * rel[:, 1]  # origin in each box's frame
-            oy = -sn * rel[:, 0] + cs * rel[:, 1]
-            dx = d[:, :1] * cs + d[:, 1:] * sn  # (N, B) directions in each box's frame
-            dy = -d[:, :1] * sn + d[:, 1:] * cs
-            tx1, tx2 = (-box_h[:, 0] - ox) / dx, (box_h[:, 0] - ox) / dx
-            ty1, ty2 = (-box_h[:, 1] - oy) / dy, (box_h[:, 1] - oy) / dy
+            best = np.minimum(best, t.min(axis=2))
+        if b:
+            box_c, box_h, box_yaw = np.full((k, b, 2), _FAR), np.zeros((k, b, 2)), np.zeros((k, b))
+            for i, sec in enumerate(sections):
+                n = len(sec[4])
+                box_c[i, :n], box_h[i, :n], box_yaw[i, :n] = sec[2], sec[3], sec[4]
+            cs, sn = np.cos(box_yaw)[:, None, :], np.sin(box_yaw)[:, None, :]  # (K, 1, B)
+            rel = o[:, None, :] - box_c  # (K, B, 2)
+            ox = cs[:, 0] * rel[..., 0] + sn[:, 0] * rel[..., 1]  # origin in each box's frame, (K, B)
+            oy = -sn[:, 0] * rel[..., 0] + cs[:, 0] * rel[..., 1]
+            dx = dx_w[:, :, None] * cs + dy_w[:, :, None] * sn  # (K, N, B) directions in each box's frame
+            dy = -dx_w[:, :, None] * sn + dy_w[:, :, None] * cs
+            hx, hy = box_h[:, None, :, 0], box_h[:, None, :, 1]
+            tx1, tx2 = (-hx - ox[:, None, :]) / dx, (hx - ox[:, None, :]) / dx
+            ty1, ty2 = (-hy - oy[:, None, :]) / dy, (hy - oy[:, None, :]) / dy
             tmin = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
             tmax = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
             t = np.where((tmax >= tmin) & (tmin >= 0.0), tmin, np.inf)
-            best = np.minimum(best, t.min(axis=1))
+            best = np.minimum(best, t.min(axis=2))
     return best
+
+
+def _near(section, origin_xy: np.ndarray, reach: float):
+    """The shapes of a section that come within ``reach`` of the origin. The others can only be hit beyond it,
+    where the range model reports +inf, so leaving them out changes no return up to range_max (and the cast's
+    cost grows with beams x shapes: in a 30 m corridor most shapes are out of a 5 m sensor's reach)."""
+    circ_c, circ_r, box_c, box_h, box_yaw = section
+    keep_c = np.hypot(circ_c[:, 0] - origin_xy[0], circ_c[:, 1] - origin_xy[1]) - circ_r <= reach
+    cs, sn = np.cos(box_yaw), np.sin(box_yaw)
+    rx, ry = origin_xy[0] - box_c[:, 0], origin_xy[1] - box_c[:, 1]
+    ox, oy = np.abs(cs * rx + sn * ry) - box_h[:, 0], np.abs(-sn * rx + cs * ry) - box_h[:, 1]
+    keep_b = np.hypot(np.maximum(ox, 0.0), np.maximum(oy, 0.0)) <= reach  # distance to the rectangle
+    return circ_c[keep_c], circ_r[keep_c], box_c[keep_b], box_h[keep_b], box_yaw[keep_b]
 
 
 def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Generator | None) -> np.ndarray:
@@ -136,12 +170,14 @@ class AnalyticLidar:
             self._static_cache = (key, plane_section(self._static, z))
         return self._static_cache[1]
 
-    def distances(self, moving: list[Shape], origin: np.ndarray, yaw: float) -> np.ndarray:
-        z = float(origin[2])
+    def section(self, moving: list[Shape], z: float):
+        """The world cut at the scan plane: the cached static cut plus the movers'."""
         st = self._static_section(z)
         mv = plane_section(moving, z)
-        section = tuple(np.concatenate([a, b]) for a, b in zip(st, mv))
-        return cast_analytic(np.asarray(origin[:2]), yaw, section, self.cfg)
+        return tuple(np.concatenate([a, b]) for a, b in zip(st, mv))
+
+    def distances(self, moving: list[Shape], origin: np.ndarray, yaw: float) -> np.ndarray:
+        return cast_analytic(np.asarray(origin[:2]), yaw, self.section(moving, float(origin[2])), self.cfg)
 
 
 def _cuts(s: Shape, z: float) -> bool:
