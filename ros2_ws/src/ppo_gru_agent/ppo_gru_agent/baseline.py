@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uav_sim.world import GOAL_SCALE
 from uav_sim.observation import ActionLimits, observation_layout
 
 
@@ -28,8 +29,8 @@ class FollowTheGapConfig:
     yaw_gain: float = 1.0
     climb_gain: float = 1.0
     """Vertical speed command per metre of height error (1/s)."""
-    goal_scale: tuple[float, float, float] = (30.0, 6.0, 3.0)
-    """How the env scaled the goal vector (the corridor's); only its direction matters here."""
+    goal_scale: tuple[float, float, float] = GOAL_SCALE
+    """How the env scales the goal vector (the same in every world); only its direction matters here."""
     range_max: float = 5.0
 
 

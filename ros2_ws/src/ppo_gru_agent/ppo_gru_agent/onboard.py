@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lidar_delta.registration import clip_ranges
+from uav_sim.world import GOAL_SCALE
 from uav_sim.observation import ActionLimits, build_observation
 
 
@@ -78,7 +79,7 @@ class ObservationAssembler:
     """Turns (scan, optional delta, odometry, goal) into the policy's observation vector."""
 
     delta_lidar: bool
-    goal_scale: tuple[float, float, float] = (30.0, 6.0, 3.0)
+    goal_scale: tuple[float, float, float] = GOAL_SCALE
     range_max: float = 5.0
     num_beams: int = 360
     limits: ActionLimits = field(default_factory=ActionLimits)

@@ -43,7 +43,6 @@ from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy
 from .evaluate import load_policy
 from .onboard import ObservationAssembler, OffboardHandshake, StampedHistory, StampGate, VehicleOdometry, Watchdog
 
-GOAL_SCALES = {"corridor": (30.0, 6.0, 3.0), "tunnel": (30.0, 3.6, 3.0)}
 
 
 def stamp_seconds(stamp) -> float:
@@ -55,7 +54,9 @@ class PolicyNode(Node):
         super().__init__("policy_node")
         P = self.declare_parameter
         spec = P("policy", "gru_delta").value
-        world = P("world", "corridor").value
+        # the world the sim flies, as the profiles pass it; the observation no longer depends on it (one goal
+        # scale for every world, uav_sim.world.GOAL_SCALE, as in the env)
+        self.world = P("world", "corridor").value
         self.control_dt = float(P("control_period", 0.05).value)
         self.max_odom_age = float(P("max_odom_age", 0.2).value)
         deterministic = bool(P("deterministic", True).value)
@@ -71,7 +72,7 @@ class PolicyNode(Node):
             torch.set_num_threads(max(1, int(P("torch_threads", 1).value)))
         self.delta_lidar = bool(getattr(self.policy, "env_kwargs", {}).get("delta_lidar", False))
         self.limits = ActionLimits()
-        self.assembler = ObservationAssembler(self.delta_lidar, GOAL_SCALES.get(world, GOAL_SCALES["corridor"]))
+        self.assembler = ObservationAssembler(self.delta_lidar)
         self.odom: VehicleOdometry | None = None
         self.goal: np.ndarray | None = None
         self.state = State()

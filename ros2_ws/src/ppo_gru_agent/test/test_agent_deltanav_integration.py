@@ -36,3 +36,26 @@ def test_train_and_evaluate_on_corridor(tmp_path, variant, obs_dim):
               "frac_high_curvature", "episodes", "seed", "world", "policy", "per_episode"):
         assert k in res, k
     assert res["episodes"] == 1 and res["world"] == "corridor"
+
+
+def test_every_reader_of_the_goal_scales_it_as_the_env_does_in_every_world():
+    """The relative goal in the observation is divided by one scale in every world. The env, the policy node's
+    assembler and the baseline's decoder must agree, in the tunnel too: it once used its own width in the env,
+    another in the policy node, and the corridor's in the baseline."""
+    import numpy as np
+
+    from ppo_gru_agent.baseline import FollowTheGapPolicy
+    from ppo_gru_agent.onboard import ObservationAssembler
+    from uav_sim.env import UavNavEnv
+
+    for world in ("corridor", "tunnel"):
+        env = UavNavEnv(world=world, seed=1)
+        env.reset()
+        scale = tuple(env.spec_world.goal_scale)
+        assert scale == tuple(ObservationAssembler(delta_lidar=True).goal_scale), world
+        assert scale == tuple(FollowTheGapPolicy().cfg.goal_scale), world
+        # and the observation's goal part is the goal offset divided by it
+        obs = env._observe()
+        rel = np.asarray(env.spec_world.goal) - env.sim.state.position
+        np.testing.assert_allclose(obs[-3:], np.clip(rel / np.asarray(scale), -1, 1), atol=1e-6)
+        env.close()

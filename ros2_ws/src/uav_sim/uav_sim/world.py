@@ -169,6 +169,10 @@ def _wall(x0: float, y0: float, x1: float, y1: float, thickness: float = 0.2, he
 
 CORRIDOR_LENGTH = 30.0
 CORRIDOR_HALF_WIDTH = 3.0
+GOAL_SCALE = (CORRIDOR_LENGTH, 2 * CORRIDOR_HALF_WIDTH, 3.0)
+"""m per unit of the observation's relative goal, per axis, in every world: a policy reads the goal the same way
+wherever it flies, in process and on board (policy_node). The tunnel once used its own width here, so the same
+lateral offset looked 1.5x larger there than in training and on board."""
 
 
 def corridor_static(layout: int) -> tuple[Shape, ...]:
@@ -323,7 +327,7 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
         lim = (-CORRIDOR_HALF_WIDTH, CORRIDOR_HALF_WIDTH)
         movers = draw_movers(rng, static, cfg, lambda x: lim)
         sy, gy = (float(v) for v in rng.uniform(-cfg.start_lateral_range, cfg.start_lateral_range, size=2))
-        goal_scale = (CORRIDOR_LENGTH, 2 * CORRIDOR_HALF_WIDTH, 3.0)
+        goal_scale = GOAL_SCALE
     else:
         layout = 0
         static = tunnel_static()
@@ -331,6 +335,6 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
                                                            tunnel_centre_y(x) + TUNNEL_HALF_WIDTH))
         lat = min(cfg.start_lateral_range, 1.2)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
-        goal_scale = (CORRIDOR_LENGTH, 2 * TUNNEL_HALF_WIDTH, 3.0)
+        goal_scale = GOAL_SCALE
     return WorldSpec(cfg.world, layout, static, movers, (1.5, sy, FLIGHT_ALTITUDE), (28.5, gy, FLIGHT_ALTITUDE),
                      (0.0, CORRIDOR_LENGTH), goal_scale)
