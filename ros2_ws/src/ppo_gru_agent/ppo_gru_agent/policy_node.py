@@ -54,9 +54,9 @@ class PolicyNode(Node):
         super().__init__("policy_node")
         P = self.declare_parameter
         spec = P("policy", "gru_delta").value
-        # the world the sim flies, as the profiles pass it; the observation no longer depends on it (one goal
-        # scale for every world, uav_sim.world.GOAL_SCALE, as in the env)
-        self.world = P("world", "corridor").value
+        # the world the sim flies, as the profiles pass it: only reported, the observation is the same in every
+        # world (one goal scale, uav_sim.world.GOAL_SCALE, as in the env)
+        world = P("world", "corridor").value
         self.control_dt = float(P("control_period", 0.05).value)
         self.max_odom_age = float(P("max_odom_age", 0.2).value)
         deterministic = bool(P("deterministic", True).value)
@@ -115,7 +115,7 @@ class PolicyNode(Node):
         self.create_timer(0.5, self.check_link, clock=self.wall)
         self._last_cmd_time = -1.0
         self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "
-                               f"({'scan_delta' if self.delta_lidar else 'scan'} input)")
+                               f"({'scan_delta' if self.delta_lidar else 'scan'} input, world {world})")
 
     # -------------------------------------------------------------------------------------- inputs
     def on_state(self, msg: State) -> None:

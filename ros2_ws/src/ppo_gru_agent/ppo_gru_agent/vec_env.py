@@ -100,9 +100,9 @@ def batched_step_fn(envs: list) -> Callable | None:
     return None if many is None else (lambda actions: many(inner, actions))
 
 
-def step_envs(envs: list, trackers: list[EpisodeTracker], actions):
-    """Step every env once (batched where :func:`batched_step_fn` allows), auto-resetting finished ones."""
-    many = batched_step_fn(envs)
+def step_envs(envs: list, trackers: list[EpisodeTracker], actions, many: Callable | None = None):
+    """Step every env once, with ``many`` (:func:`batched_step_fn` of these envs, found once when they are made)
+    where there is one, auto-resetting finished ones."""
     results = many(actions) if many is not None else [env.step(a) for env, a in zip(envs, actions)]
     obs_l, rew_l, term_l, trunc_l, final = [], [], [], [], {}
     for i, (env, tr, (obs, r, term, trunc, info)) in enumerate(zip(envs, trackers, results)):
@@ -119,6 +119,7 @@ def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -
     try:
         envs = [fn() for fn in env_fns]
         trackers = [EpisodeTracker() for _ in envs]
+        many = batched_step_fn(envs)
         guide = guide_fn() if guide_fn is not None else None
         while True:
             cmd, data = remote.recv()
@@ -129,7 +130,7 @@ def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -
                 obs = np.stack(obs).astype(np.float32)
                 remote.send((obs, _labels(guide, obs)))
             elif cmd == "step":
-                obs, rew, term, trunc, final = step_envs(envs, trackers, data)
+                obs, rew, term, trunc, final = step_envs(envs, trackers, data, many)
                 remote.send((obs, rew, term, trunc, final, _labels(guide, obs)))
             elif cmd == "stop_guide":
                 guide = None
@@ -166,6 +167,7 @@ class SubprocVecEnv:
         if self.num_workers == 0:
             self._local = [fn() for fn in env_fns]
             self._trackers = [EpisodeTracker() for _ in self._local]
+            self._many = batched_step_fn(self._local)
             self._guide = guide_fn() if guide_fn is not None else None
             e = self._local[0]
             self.observation_space, self.action_space = e.observation_space, e.action_space
@@ -226,7 +228,7 @@ class SubprocVecEnv:
         return np.concatenate(obs), np.concatenate(rew), np.concatenate(term), np.concatenate(trunc), final
 
     def _step_local(self, actions):
-        obs, rew, term, trunc, final = step_envs(self._local, self._trackers, actions)
+        obs, rew, term, trunc, final = step_envs(self._local, self._trackers, actions, self._many)
         self.guide_actions = _labels(self._guide, obs)
         return obs, rew, term, trunc, final
 

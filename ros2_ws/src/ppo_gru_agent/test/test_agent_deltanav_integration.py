@@ -42,6 +42,7 @@ def test_every_reader_of_the_goal_scales_it_as_the_env_does_in_every_world():
     """The relative goal in the observation is divided by one scale in every world. The env, the policy node's
     assembler and the baseline's decoder must agree, in the tunnel too: it once used its own width in the env,
     another in the policy node, and the corridor's in the baseline."""
+    from uav_sim.world import GOAL_SCALE
     import numpy as np
 
     from ppo_gru_agent.baseline import FollowTheGapPolicy
@@ -51,7 +52,7 @@ def test_every_reader_of_the_goal_scales_it_as_the_env_does_in_every_world():
     for world in ("corridor", "tunnel"):
         env = UavNavEnv(world=world, seed=1)
         env.reset()
-        scale = tuple(env.spec_world.goal_scale)
+        scale = tuple(GOAL_SCALE)
         assert scale == tuple(ObservationAssembler(delta_lidar=True).goal_scale), world
         assert scale == tuple(FollowTheGapPolicy().cfg.goal_scale), world
         # and the observation's goal part is the goal offset divided by it

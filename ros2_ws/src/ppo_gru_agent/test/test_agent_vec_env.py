@@ -45,7 +45,8 @@ def test_batched_stepping_gives_each_env_its_own_step():
     kwargs = [{"layout": k % 3, "max_episode_steps": 60, "num_dynamic_obstacles": 3 + k} for k in range(3)]
     batched = [gym.wrappers.OrderEnforcing(UavNavEnv(**kw)) for kw in kwargs]
     single = [gym.wrappers.OrderEnforcing(UavNavEnv(**kw)) for kw in kwargs]
-    assert batched_step_fn(batched) is not None
+    many = batched_step_fn(batched)
+    assert many is not None
     trackers_b, trackers_s = [EpisodeTracker() for _ in kwargs], [EpisodeTracker() for _ in kwargs]
     for k, (b, s) in enumerate(zip(batched, single)):
         np.testing.assert_array_equal(b.reset(seed=40 + k)[0], s.reset(seed=40 + k)[0])
@@ -53,7 +54,7 @@ def test_batched_stepping_gives_each_env_its_own_step():
     ends = 0
     for _ in range(150):
         actions = rng.uniform(-1, 1, (len(kwargs), 4)).astype(np.float32)
-        ob, rb, tb, ub, fb = step_envs(batched, trackers_b, actions)
+        ob, rb, tb, ub, fb = step_envs(batched, trackers_b, actions, many)
         outs = [s.step(a) for s, a in zip(single, actions)]
         for k, (s, tr, (o, r, t, u, info)) in enumerate(zip(single, trackers_s, outs)):
             tr.add(r, info)

@@ -22,7 +22,7 @@ from .observation import (ACTION_LAYOUTS, ActionLimits, action_to_velocity_comma
 from .vehicle import OffboardVehicle
 from .reward import RewardConfig, RewardFunction
 from .simulator import SimConfig, Simulator
-from .world import WorldConfig
+from .world import GOAL_SCALE, WorldConfig
 
 DEFAULT_NOISE = {"corridor": 0.01, "tunnel": 0.03}
 """LiDAR range noise sigma per world (m): the paper's sensor, and the tunnel's extra noise (paper 3.7)."""
@@ -159,7 +159,7 @@ class UavNavEnv(gym.Env):
         return build_observation(lidar_clipped=clip_ranges(ranges, self.geometry.range_max), delta=delta,
                                  range_max=self.geometry.range_max, velocity_world=st.velocity, roll=st.roll,
                                  pitch=st.pitch, yaw=st.yaw, position=st.position, goal=self.spec_world.goal,
-                                 goal_scale=self.spec_world.goal_scale, limits=self.limits)
+                                 goal_scale=GOAL_SCALE, limits=self.limits)
 
     def _info(self, outcome, terms: dict[str, float]) -> dict[str, Any]:
         st = self.sim.state

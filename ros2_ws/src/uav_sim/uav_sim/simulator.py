@@ -13,7 +13,7 @@ import numpy as np
 import pybullet as p
 
 from .flight_controller import QuadrotorParams, VelocityController, wrap_angle
-from .lidar import AnalyticLidar, LidarConfig, PybulletLidar, apply_range_model, cast_analytic_batch
+from .lidar import AnalyticLidar, LidarConfig, PybulletLidar, apply_range_model, cast_analytic, cast_analytic_batch
 from .setpoints import FlightSetpoint, VehicleState
 from .world import Box, Cylinder, Sphere, WorldConfig, WorldSpec, generate_world
 
@@ -162,18 +162,20 @@ class Simulator:
         caster = caster or self.cfg.caster
         if caster == "pybullet":
             return self.pybullet_lidar.distances(self.state.position, self.state.yaw)
+        return cast_analytic(self.state.position[:2], self.state.yaw, self._scan_section(), self.cfg.lidar)
+
+    def _scan_section(self):
+        """The world (movers at the current time) cut at the vehicle's height: what the analytic caster sees."""
         moving = [m.shape_at(self.state.time) for m in self.spec.movers]
-        return self.analytic.distances(moving, self.state.position, self.state.yaw)
+        return self.analytic.section(moving, float(self.state.position[2]))
 
     @staticmethod
     def true_distances_many(sims: list["Simulator"]) -> list[np.ndarray]:
         """``true_distances()`` of several simulators; analytic ones are cast in one batch."""
         if not all(s.cfg.caster == "analytic" for s in sims) or len({s.cfg.lidar for s in sims}) != 1:
             return [s.true_distances() for s in sims]
-        sections = [s.analytic.section([m.shape_at(s.state.time) for m in s.spec.movers], float(s.state.position[2]))
-                    for s in sims]
         return list(cast_analytic_batch(np.stack([s.state.position[:2] for s in sims]), [s.state.yaw for s in sims],
-                                        sections, sims[0].cfg.lidar))
+                                        [s._scan_section() for s in sims], sims[0].cfg.lidar))
 
     def scan(self, rng: np.random.Generator | None, distances: np.ndarray | None = None) -> np.ndarray:
         """A LaserScan's ``ranges`` (float32, REP 117 infinities) with the configured noise, from ``distances``

@@ -98,8 +98,6 @@ class WorldSpec:
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
     bounds_x: tuple[float, float]
-    goal_scale: tuple[float, float, float]
-    """Per-axis range used to scale the relative goal in the observation (learning-notes: dy/30 is invisible)."""
 
     def shapes_at(self, t: float) -> list[Shape]:
         return list(self.static) + [m.shape_at(t) for m in self.movers]
@@ -170,9 +168,9 @@ def _wall(x0: float, y0: float, x1: float, y1: float, thickness: float = 0.2, he
 CORRIDOR_LENGTH = 30.0
 CORRIDOR_HALF_WIDTH = 3.0
 GOAL_SCALE = (CORRIDOR_LENGTH, 2 * CORRIDOR_HALF_WIDTH, 3.0)
-"""m per unit of the observation's relative goal, per axis, in every world: a policy reads the goal the same way
-wherever it flies, in process and on board (policy_node). The tunnel once used its own width here, so the same
-lateral offset looked 1.5x larger there than in training and on board."""
+"""m per unit of the observation's relative goal, per axis (each by its own range: learning-notes, dy/30 is
+invisible). The same in every world, so a policy reads the goal alike wherever it flies, in process and on board;
+the tunnel's own width here once made its lateral offsets look 1.5x larger than in training."""
 
 
 def corridor_static(layout: int) -> tuple[Shape, ...]:
@@ -327,7 +325,6 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
         lim = (-CORRIDOR_HALF_WIDTH, CORRIDOR_HALF_WIDTH)
         movers = draw_movers(rng, static, cfg, lambda x: lim)
         sy, gy = (float(v) for v in rng.uniform(-cfg.start_lateral_range, cfg.start_lateral_range, size=2))
-        goal_scale = GOAL_SCALE
     else:
         layout = 0
         static = tunnel_static()
@@ -335,6 +332,5 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
                                                            tunnel_centre_y(x) + TUNNEL_HALF_WIDTH))
         lat = min(cfg.start_lateral_range, 1.2)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
-        goal_scale = GOAL_SCALE
     return WorldSpec(cfg.world, layout, static, movers, (1.5, sy, FLIGHT_ALTITUDE), (28.5, gy, FLIGHT_ALTITUDE),
-                     (0.0, CORRIDOR_LENGTH), goal_scale)
+                     (0.0, CORRIDOR_LENGTH))
