@@ -63,6 +63,10 @@ class TrainConfig:
     """Output directory (default runs/train/<variant>_s<seed>)."""
     resume: bool = False
     """Continue from <out>/last.safetensors (weights, optimiser, normaliser, counters)."""
+    init_from: str = ""
+    """Fine-tune: start from this checkpoint's weights and observation normaliser (e.g. a shipped policy) with a
+    fresh optimiser and counters from 0, so the options given now (env args, learning rate) apply in full.
+    Ignored when ``--resume`` finds a checkpoint of this run."""
     eval_every: int = 100_000
     """Deterministic evaluation every this many env steps (0: only at the end)."""
     eval_episodes: int = 10
@@ -185,8 +189,16 @@ def main(argv: list[str] | None = None) -> int:
     # ---- learner
     env_fns = [functools.partial(make_env, tcfg.env_id, env_kwargs) for _ in range(ppo_cfg.num_envs)]
     model_given = given_fields(args, ModelConfig)
-    if resume_meta is not None:
-        model_given = {**{k: v for k, v in resume_meta.get("model_overrides", {}).items()}, **model_given}
+    init_tensors, init_meta = None, None
+    if resume_meta is None and tcfg.init_from:
+        try:
+            init_tensors, init_meta = load_checkpoint(tcfg.init_from)
+        except CheckpointError as e:
+            print(f"train: cannot start from {tcfg.init_from}: {e}", file=sys.stderr)
+            return 2
+    base_meta = resume_meta if resume_meta is not None else init_meta
+    if base_meta is not None:  # the stored model options are the base, as for the PPO ones
+        model_given = {**{k: v for k, v in base_meta.get("model_overrides", {}).items()}, **model_given}
     guide_fn = None
     if ppo_cfg.guide == "baseline":  # labels the observations of this variant's layout (delta or not)
         from .baseline import FollowTheGapPolicy
@@ -210,6 +222,14 @@ def main(argv: list[str] | None = None) -> int:
         best_score = tuple(resume_meta.get("best_score", best_score))  # type: ignore[assignment]
         next_eval = int(resume_meta.get("next_eval", next_eval))
         print(f"train: resumed {last_path} at step {agent.global_step} (update {agent.num_updates})")
+    elif init_meta is not None:
+        model, norm = build_model(init_tensors, init_meta, tcfg.init_from)
+        if model.cfg != agent.model_cfg:
+            print(f"train: {tcfg.init_from} holds model {model.cfg}, this run builds {agent.model_cfg}", file=sys.stderr)
+            return 2
+        agent.model.load_state_dict(model.state_dict())
+        agent.obs_norm = norm
+        print(f"train: starting from the weights of {tcfg.init_from} ({init_meta.get('steps', '?')} steps)")
     params = count_parameters(agent.model)
 
     # ---- logs (drop rows that a kill left beyond the checkpoint)

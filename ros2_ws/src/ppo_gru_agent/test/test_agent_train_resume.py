@@ -1,6 +1,8 @@
 import csv
 import json
 
+import torch
+
 from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
 from ppo_gru_agent.train import main as train_main
 
@@ -45,3 +47,25 @@ def test_train_then_resume_continues_counters(tmp_path):
     # resuming a finished run is a no-op that keeps the counters
     assert train_main(["--out", str(out), "--resume", "--no-progress", "--no-tensorboard", "--workers", "0"]) == 0
     assert load_checkpoint(out / "last.safetensors")[1]["steps"] == 2048
+
+
+def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
+    src = tmp_path / "src"
+    assert train_main(COMMON + ["--total-steps", "512", "--workers", "0", "--out", str(src)]) == 0
+    src_tensors, _ = load_checkpoint(src / "last.safetensors")
+
+    # learning rate 0: the new run's weights can only be the source's if they were loaded
+    out = tmp_path / "ft"
+    assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--learning-rate", "0", "--out", str(out),
+                                "--init-from", str(src / "last.safetensors")]) == 0
+    tensors, meta = load_checkpoint(out / "last.safetensors")
+    assert meta["steps"] == 256 and meta["num_updates"] == 1  # counters start from 0
+    weights = [k for k in tensors if k.startswith("model.")]
+    assert weights and all(torch.equal(tensors[k], src_tensors[k]) for k in weights)
+
+    # a checkpoint of another model is refused with a message, not loaded halfway
+    bad = tmp_path / "bad"
+    assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad), "--rnn-hidden", "32",
+                                "--init-from", str(src / "last.safetensors")]) == 2
+    assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad),
+                                "--init-from", str(tmp_path / "missing.safetensors")]) == 2

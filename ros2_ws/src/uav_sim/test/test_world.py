@@ -48,3 +48,41 @@ def test_obstacle_speed_scale():
     a = generate_world(WorldConfig(obstacle_speed_scale=0.5), np.random.default_rng(3))
     b = generate_world(WorldConfig(obstacle_speed_scale=1.0), np.random.default_rng(3))
     assert [m.speed for m in a.movers] == pytest.approx([0.5 * m.speed for m in b.movers])
+
+
+def _half_width(spec) -> float:
+    side_walls = [s for s in spec.static if is_wall(s) and s.half_extents[0] > 2.0]
+    return min(abs(s.center[1]) - s.half_extents[1] for s in side_walls)
+
+
+def test_corridor_narrowing_keeps_everything_inside_a_narrower_corridor():
+    widths = []
+    for seed in range(40):
+        spec = generate_world(WorldConfig(corridor_narrowing=1.0), np.random.default_rng(seed))
+        hw = _half_width(spec)
+        widths.append(hw)
+        assert 2.0 - 1e-9 <= hw <= 3.0 + 1e-9
+        for s in spec.static:
+            if not is_wall(s):
+                assert abs(s.center[1]) + shape_footprint_radius(s) < hw
+        for m in spec.movers:
+            assert -hw - 1e-9 <= m.y_low - m.shape.radius and m.y_high + m.shape.radius <= hw + 1e-9
+        for y in (spec.start[1], spec.goal[1]):
+            assert abs(y) <= hw - 0.8 + 1e-9
+    assert min(widths) < 2.3 and max(widths) > 2.7  # the draw spans the range, not one width
+
+
+def test_no_narrowing_draws_the_paper_corridor_from_the_same_stream():
+    for seed in range(5):
+        a = generate_world(WorldConfig(), np.random.default_rng(seed))
+        b = generate_world(WorldConfig(corridor_narrowing=0.0), np.random.default_rng(seed))
+        assert a == b and _half_width(a) == pytest.approx(3.0)
+        assert a.static == corridor_static(a.layout)
+
+
+@pytest.mark.parametrize("cfg", [WorldConfig(corridor_narrowing=-0.1), WorldConfig(corridor_narrowing=1.6),
+                                 WorldConfig(corridor_narrowing=math.nan),
+                                 WorldConfig(world="tunnel", corridor_narrowing=0.5)])
+def test_bad_corridor_narrowing_is_refused(cfg):
+    with pytest.raises(ValueError, match="corridor_narrowing"):
+        generate_world(cfg, np.random.default_rng(0))

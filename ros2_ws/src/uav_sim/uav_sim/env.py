@@ -42,7 +42,7 @@ class UavNavEnv(gym.Env):
                  num_dynamic_obstacles: int | None = None, max_episode_steps: int = 600, delta_lidar: bool = True,
                  action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
                  reward: dict[str, float] | None = None, curriculum_steps: int = 0, obstacle_fraction: float = 1.0,
-                 goal_radius_start: float = 0.5, goal_curriculum_steps: int = 0,
+                 goal_radius_start: float = 0.5, goal_curriculum_steps: int = 0, corridor_narrowing: float = 0.0,
                  render_mode: str | None = None):
         if action_layout not in ACTION_LAYOUTS:
             raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
@@ -56,7 +56,8 @@ class UavNavEnv(gym.Env):
         self.sim_cfg = SimConfig(
             world=WorldConfig(world=world, layout=layout, num_dynamic_obstacles=num_dynamic_obstacles,
                               obstacle_speed_scale=float(obstacle_speed_scale),
-                              obstacle_fraction=float(obstacle_fraction)),
+                              obstacle_fraction=float(obstacle_fraction),
+                              corridor_narrowing=corridor_narrowing),
             lidar=LidarConfig(noise_std=float(noise)), caster=caster, physics_hz=physics_hz)
         self.sim_cfg.validate()
         self.sim = Simulator(self.sim_cfg)

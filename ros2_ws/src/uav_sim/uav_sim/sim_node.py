@@ -77,7 +77,9 @@ class SimNode(Node):
                                   else int(self.get_parameter("num_dynamic_obstacles").value),
                                   obstacle_speed_scale=float(P("obstacle_speed_scale", 1.0).value),
                                   # < 1: only this share of the obstacles (a fixed curriculum stage; 0: empty corridor)
-                                  obstacle_fraction=float(P("obstacle_fraction", 1.0).value)),
+                                  obstacle_fraction=float(P("obstacle_fraction", 1.0).value),
+                                  # > 0: training-time randomisation of the corridor's width (WorldConfig)
+                                  corridor_narrowing=float(P("corridor_narrowing", 0.0).value)),
                 lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise < 0 else float(noise)),
                 caster=P("caster", "analytic").value),
             px4=Px4Params(),

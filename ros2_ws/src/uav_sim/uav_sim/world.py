@@ -122,7 +122,12 @@ class WorldConfig:
     mover_clearance: float = 0.4
     """Minimum gap between a mover's path and any static obstacle (m)."""
     start_lateral_range: float = 1.5
-    """Start and goal get a uniform lateral offset in +-this (m)."""
+    """Start and goal get a uniform lateral offset in +-this (m), at most 0.8 m short of a wall."""
+    corridor_narrowing: float = 0.0
+    """Training-time domain randomisation, corridor only: each episode's half-width is 3 m less a uniform draw
+    in [0, this] m, and the static obstacles' lateral positions, the movers' band and the start/goal band shrink
+    with it. At 1.0 a policy meets passages as narrow as the tunnel's (4 m) and goals 0.8 m from a wall without
+    ever seeing the tunnel. 0 (default): the paper's 6 m corridor, drawn from the same random stream as before."""
 
     def validate(self) -> None:
         if self.world not in WORLDS:
@@ -138,6 +143,13 @@ class WorldConfig:
             raise ValueError(f"obstacle_fraction must be in [0, 1], got {self.obstacle_fraction!r}")
         if not (math.isfinite(self.obstacle_speed_scale) and 0.0 <= self.obstacle_speed_scale <= 5.0):
             raise ValueError(f"obstacle_speed_scale must be in [0, 5], got {self.obstacle_speed_scale!r}")
+        if not (isinstance(self.corridor_narrowing, (int, float)) and math.isfinite(self.corridor_narrowing)
+                and 0.0 <= self.corridor_narrowing <= MAX_CORRIDOR_NARROWING):
+            raise ValueError(f"corridor_narrowing must be in [0, {MAX_CORRIDOR_NARROWING}] m, "
+                             f"got {self.corridor_narrowing!r}")
+        if self.corridor_narrowing and self.world != "corridor":
+            raise ValueError(f"corridor_narrowing randomises the corridor only; the {self.world!r} world has its own "
+                             "fixed width")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -173,19 +185,27 @@ invisible). The same in every world, so a policy reads the goal alike wherever i
 the tunnel's own width here once made its lateral offsets look 1.5x larger than in training."""
 
 
-def corridor_static(layout: int) -> tuple[Shape, ...]:
-    """Walls plus the static obstacles of one of the six layouts (fixed by the layout id alone)."""
+MAX_CORRIDOR_NARROWING = 1.5
+"""m of half-width: at most this much narrower, a 3 m wide corridor still leaves a 1 m gap beside any obstacle."""
+WALL_MARGIN = 0.9
+"""m between a wall and the farthest lateral position of a static obstacle's centre."""
+
+
+def corridor_static(layout: int, half_width: float = CORRIDOR_HALF_WIDTH) -> tuple[Shape, ...]:
+    """Walls plus the static obstacles of one of the six layouts (fixed by the layout id alone). A narrower
+    ``half_width`` (domain randomisation) moves the obstacles toward the centreline in proportion."""
     t = 0.2
     shapes: list[Shape] = [
-        Box((CORRIDOR_LENGTH / 2, CORRIDOR_HALF_WIDTH + t / 2, 3.25), (CORRIDOR_LENGTH / 2 + t, t / 2, 3.25)),
-        Box((CORRIDOR_LENGTH / 2, -CORRIDOR_HALF_WIDTH - t / 2, 3.25), (CORRIDOR_LENGTH / 2 + t, t / 2, 3.25)),
-        Box((-t / 2, 0.0, 3.25), (t / 2, CORRIDOR_HALF_WIDTH, 3.25)),
-        Box((CORRIDOR_LENGTH + t / 2, 0.0, 3.25), (t / 2, CORRIDOR_HALF_WIDTH, 3.25)),
+        Box((CORRIDOR_LENGTH / 2, half_width + t / 2, 3.25), (CORRIDOR_LENGTH / 2 + t, t / 2, 3.25)),
+        Box((CORRIDOR_LENGTH / 2, -half_width - t / 2, 3.25), (CORRIDOR_LENGTH / 2 + t, t / 2, 3.25)),
+        Box((-t / 2, 0.0, 3.25), (t / 2, half_width, 3.25)),
+        Box((CORRIDOR_LENGTH + t / 2, 0.0, 3.25), (t / 2, half_width, 3.25)),
     ]
     rng = np.random.default_rng(7_000 + layout)
     slots = np.array([4.5, 8.5, 12.5, 16.5, 20.5, 24.5])
+    lateral = (half_width - WALL_MARGIN) / (CORRIDOR_HALF_WIDTH - WALL_MARGIN)
     for x in slots + rng.uniform(-1.0, 1.0, size=len(slots)):
-        y = float(rng.uniform(-2.1, 2.1))
+        y = float(rng.uniform(-2.1, 2.1)) * lateral
         if rng.random() < 0.5:
             r = float(rng.uniform(0.25, 0.5))
             shapes.append(Cylinder((float(x), y, 1.5), r, 3.0))
@@ -321,10 +341,14 @@ def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
 def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
     if cfg.world == "corridor":
         layout = int(cfg.layout) if cfg.layout is not None else int(rng.integers(NUM_CORRIDOR_LAYOUTS))
-        static = corridor_static(layout)
-        lim = (-CORRIDOR_HALF_WIDTH, CORRIDOR_HALF_WIDTH)
+        half_width = CORRIDOR_HALF_WIDTH
+        if cfg.corridor_narrowing > 0.0:  # drawn only when asked: the default worlds keep their seeds
+            half_width -= float(rng.uniform(0.0, cfg.corridor_narrowing))
+        static = corridor_static(layout, half_width)
+        lim = (-half_width, half_width)
         movers = draw_movers(rng, static, cfg, lambda x: lim)
-        sy, gy = (float(v) for v in rng.uniform(-cfg.start_lateral_range, cfg.start_lateral_range, size=2))
+        lat = min(cfg.start_lateral_range, half_width - 0.8)
+        sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
     else:
         layout = 0
         static = tunnel_static()
