@@ -6,6 +6,8 @@
 
 Results are merged into ``bench/results.json`` (machine, versions and command included) and rendered as
 ``bench/RESULTS.md``. The machines are shared and noisy: compare the ratios, not the absolute numbers.
+The graph's latency is an absolute figure with a target, so it runs first, before the training benchmarks
+load the 2 cores, and every benchmark records the load average it started under.
 """
 
 from __future__ import annotations
@@ -508,6 +510,10 @@ def render_markdown(results: dict) -> str:
     return "\n".join(lines)
 
 
+RUN_ORDER = ("graph", "topics", "env", "inference", "train", "sb3")
+"""The graph first: its latency target is absolute, and the benchmarks before it would leave the cores busy."""
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="deltanav bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", action="append", choices=sorted(BENCHMARKS), help="run only these")
@@ -518,12 +524,14 @@ def main(argv=None) -> int:
     results = json.loads(out_path.read_text()) if out_path.exists() else {}
     results["machine"] = machine()
     results.setdefault("benchmarks", {})
-    for name in args.only or list(BENCHMARKS):
+    for name in sorted(args.only or BENCHMARKS, key=RUN_ORDER.index):
         print(f"bench: {name} ...", flush=True)
+        load = os.getloadavg()[0]
         t0 = time.perf_counter()
         r = BENCHMARKS[name](args.quick)
         results["benchmarks"][name] = {"result": r, "when": time.strftime("%Y-%m-%d %H:%M"),
                                        "seconds": round(time.perf_counter() - t0, 1),
+                                       "load_average_1min_at_start": round(load, 2),
                                        "command": "./deltanav bench " + " ".join(argv if argv is not None else sys.argv[1:])}
         for k, v in r.items():
             if isinstance(v, float):
