@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from uav_sim.world import (NUM_CORRIDOR_LAYOUTS, WorldConfig, corridor_static, generate_world, is_wall,
+from uav_sim.world import (MIN_PASSAGE, NUM_CORRIDOR_LAYOUTS, WorldConfig, corridor_static, generate_world, is_wall,
                            shape_footprint_radius)
 
 
@@ -62,9 +62,13 @@ def test_corridor_narrowing_keeps_everything_inside_a_narrower_corridor():
         hw = _half_width(spec)
         widths.append(hw)
         assert 2.0 - 1e-9 <= hw <= 3.0 + 1e-9
+        assert sum(is_wall(s) for s in spec.static) == 4
         for s in spec.static:
             if not is_wall(s):
                 assert abs(s.center[1]) + shape_footprint_radius(s) < hw
+                # the wider gap beside it is never narrower than the paper corridor's narrowest
+                assert hw + abs(s.center[1]) - shape_footprint_radius(s) >= MIN_PASSAGE - 1e-9
+        assert len(spec.movers) <= round(7 * hw / 3.0)  # not more crowded than the paper's corridor
         for m in spec.movers:
             assert -hw - 1e-9 <= m.y_low - m.shape.radius and m.y_high + m.shape.radius <= hw + 1e-9
         for y in (spec.start[1], spec.goal[1]):
@@ -86,3 +90,8 @@ def test_no_narrowing_draws_the_paper_corridor_from_the_same_stream():
 def test_bad_corridor_narrowing_is_refused(cfg):
     with pytest.raises(ValueError, match="corridor_narrowing"):
         generate_world(cfg, np.random.default_rng(0))
+
+
+def test_a_thinned_narrow_corridor_keeps_its_walls():
+    spec = generate_world(WorldConfig(corridor_narrowing=1.5, obstacle_fraction=0.0), np.random.default_rng(4))
+    assert len(spec.static) == 4 and all(is_wall(s) for s in spec.static) and not spec.movers

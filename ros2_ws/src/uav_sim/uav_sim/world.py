@@ -157,7 +157,7 @@ class WorldConfig:
 
 def is_wall(shape: Shape) -> bool:
     """Walls are the long boxes that bound the world (everything else is an obstacle)."""
-    return isinstance(shape, Box) and max(shape.half_extents[:2]) > 2.0
+    return isinstance(shape, Box) and max(shape.half_extents[:2]) > 1.0  # obstacle boxes: at most 0.5
 
 
 def shape_footprint_radius(shape: Shape) -> float:
@@ -189,6 +189,8 @@ MAX_CORRIDOR_NARROWING = 1.5
 """m of half-width: at most this much narrower, a 3 m wide corridor still leaves a 1 m gap beside any obstacle."""
 WALL_MARGIN = 0.9
 """m between a wall and the farthest lateral position of a static obstacle's centre."""
+MIN_PASSAGE = CORRIDOR_HALF_WIDTH - math.hypot(0.5, 0.5)
+"""m: the narrowest gap beside an obstacle in the paper's corridor (a 0.5 x 0.5 m box, centred, at 3 m)."""
 
 
 def corridor_static(layout: int, half_width: float = CORRIDOR_HALF_WIDTH) -> tuple[Shape, ...]:
@@ -208,10 +210,14 @@ def corridor_static(layout: int, half_width: float = CORRIDOR_HALF_WIDTH) -> tup
         y = float(rng.uniform(-2.1, 2.1)) * lateral
         if rng.random() < 0.5:
             r = float(rng.uniform(0.25, 0.5))
-            shapes.append(Cylinder((float(x), y, 1.5), r, 3.0))
+            shape: Shape = Cylinder((float(x), y, 1.5), r, 3.0)
         else:
             hx, hy = (float(v) for v in rng.uniform(0.2, 0.5, size=2))
-            shapes.append(Box((float(x), y, 1.5), (hx, hy, 1.5), float(rng.uniform(-math.pi, math.pi))))
+            shape = Box((float(x), y, 1.5), (hx, hy, 1.5), float(rng.uniform(-math.pi, math.pi)))
+        # a narrower corridor never gets a narrower passage than the paper's: an obstacle that would leave
+        # less than that on its wider side is left out (at 3 m every obstacle stays)
+        if half_width + abs(y) - shape_footprint_radius(shape) >= MIN_PASSAGE - 1e-9:
+            shapes.append(shape)
     return tuple(shapes)
 
 
@@ -286,17 +292,18 @@ def _free_interval(x: float, radius: float, static: tuple[Shape, ...], clearance
 
 
 def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldConfig,
-                lateral_limit) -> tuple[Mover, ...]:
+                lateral_limit, width_share: float = 1.0) -> tuple[Mover, ...]:
     """Movers crossing the corridor at 0.3-1.0 m/s, each path kept ``mover_clearance`` from static shapes.
 
-    ``lateral_limit(x)`` returns the (y_min, y_max) a mover's centre may reach at x.
+    ``lateral_limit(x)`` returns the (y_min, y_max) a mover's centre may reach at x; ``width_share`` (a narrowed
+    corridor's width over the paper's) scales their number, so a narrower corridor is not more crowded.
     """
     movers: list[Mover] = []
     kinds = ["human"] * 5 + ["ball"] * 2 + ["cylinder"] * 13
     count = cfg.num_dynamic_obstacles
     if count is None:
         count = DEFAULT_MOVERS[cfg.world]
-    count = int(round(count * cfg.obstacle_fraction))
+    count = int(round(count * cfg.obstacle_fraction * width_share))
     for i in range(count):
         kind = kinds[i]
         radius = {"human": 0.25, "ball": 0.3, "cylinder": 0.3}[kind]
@@ -346,7 +353,7 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
             half_width -= float(rng.uniform(0.0, cfg.corridor_narrowing))
         static = corridor_static(layout, half_width)
         lim = (-half_width, half_width)
-        movers = draw_movers(rng, static, cfg, lambda x: lim)
+        movers = draw_movers(rng, static, cfg, lambda x: lim, half_width / CORRIDOR_HALF_WIDTH)
         lat = min(cfg.start_lateral_range, half_width - 0.8)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
     else:
