@@ -197,6 +197,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"train: cannot start from {tcfg.init_from}: {e}", file=sys.stderr)
             return 2
     base_meta = resume_meta if resume_meta is not None else init_meta
+    # the lineage of a fine-tune: its counters start from 0, so what it started from is kept in the metadata
+    init_from = (resume_meta or {}).get("init_from") or (
+        {"path": tcfg.init_from, "steps": init_meta.get("steps"), "wall_time_s": init_meta.get("wall_time_s"),
+         "init_from": init_meta.get("init_from")} if init_meta is not None else None)
     if base_meta is not None:  # the stored model options are the base, as for the PPO ones
         model_given = {**{k: v for k, v in base_meta.get("model_overrides", {}).items()}, **model_given}
     guide_fn = None
@@ -261,6 +265,7 @@ def main(argv: list[str] | None = None) -> int:
             "wall_time_s": wall_before + (time.time() - t_start), "config": dataclasses.asdict(ppo_cfg),
             "train_config": dataclasses.asdict(tcfg), "policy_version": agent.num_updates,
             "best_score": list(best_score), "next_eval": next_eval, "machine": machine_info(),
+            "init_from": init_from,
             "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
 

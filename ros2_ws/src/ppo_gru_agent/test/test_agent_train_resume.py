@@ -60,6 +60,7 @@ def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
                                 "--init-from", str(src / "last.safetensors")]) == 0
     tensors, meta = load_checkpoint(out / "last.safetensors")
     assert meta["steps"] == 256 and meta["num_updates"] == 1  # counters start from 0
+    assert meta["init_from"]["path"] == str(src / "last.safetensors") and meta["init_from"]["steps"] == 512
     weights = [k for k in tensors if k.startswith("model.")]
     assert weights and all(torch.equal(tensors[k], src_tensors[k]) for k in weights)
 
