@@ -28,7 +28,6 @@ treat a silent ``mavros/state`` (MAVROS publishes on every FCU heartbeat) as a l
 from __future__ import annotations
 
 import math
-import sys
 import threading
 from dataclasses import replace
 
@@ -284,14 +283,7 @@ class BridgeNode(Node):
         return resp
 
 
-GIL_SWITCH_INTERVAL_S = 0.0005
-"""The FCU reader thread publishes the odometry that the delta and policy nodes wait for. A datagram that arrives
-while the executor thread runs Python waits for the GIL up to the switch interval (5 ms by default), which showed
-as a 5 ms tail on odometry in the graph benchmark."""
-
-
 def main(args=None):
-    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     rclpy.init(args=args)
     node = BridgeNode()
     # The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs ~2 ms
