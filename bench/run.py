@@ -524,7 +524,7 @@ def main(argv=None) -> int:
     results = json.loads(out_path.read_text()) if out_path.exists() else {}
     results["machine"] = machine()
     results.setdefault("benchmarks", {})
-    for name in sorted(args.only or BENCHMARKS, key=RUN_ORDER.index):
+    for name in sorted(args.only or BENCHMARKS, key=lambda n: RUN_ORDER.index(n) if n in RUN_ORDER else len(RUN_ORDER)):
         print(f"bench: {name} ...", flush=True)
         load = os.getloadavg()[0]
         t0 = time.perf_counter()

@@ -215,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     if resume_meta is not None:
         model, norm = build_model(resume_tensors, resume_meta, str(last_path))
         if model.cfg != agent.model_cfg:
+            agent.close()  # its env workers are running already
             raise SystemExit(f"train: checkpoint model {model.cfg} does not match this run {agent.model_cfg}")
         agent.model.load_state_dict(model.state_dict())
         agent.obs_norm = norm
@@ -227,9 +228,13 @@ def main(argv: list[str] | None = None) -> int:
         next_eval = int(resume_meta.get("next_eval", next_eval))
         print(f"train: resumed {last_path} at step {agent.global_step} (update {agent.num_updates})")
     elif init_meta is not None:
-        model, norm = build_model(init_tensors, init_meta, tcfg.init_from)
-        if model.cfg != agent.model_cfg:
-            print(f"train: {tcfg.init_from} holds model {model.cfg}, this run builds {agent.model_cfg}", file=sys.stderr)
+        try:
+            model, norm = build_model(init_tensors, init_meta, tcfg.init_from)
+            if model.cfg != agent.model_cfg:
+                raise CheckpointError(f"it holds model {model.cfg}, this run builds {agent.model_cfg}")
+        except CheckpointError as e:
+            agent.close()  # its env workers are running already
+            print(f"train: cannot start from {tcfg.init_from}: {e}", file=sys.stderr)
             return 2
         agent.model.load_state_dict(model.state_dict())
         agent.obs_norm = norm

@@ -77,11 +77,13 @@ def test_corridor_narrowing_keeps_everything_inside_a_narrower_corridor():
 
 
 def test_no_narrowing_draws_the_paper_corridor_from_the_same_stream():
-    for seed in range(5):
-        a = generate_world(WorldConfig(), np.random.default_rng(seed))
-        b = generate_world(WorldConfig(corridor_narrowing=0.0), np.random.default_rng(seed))
-        assert a == b and _half_width(a) == pytest.approx(3.0)
-        assert a.static == corridor_static(a.layout)
+    spec = generate_world(WorldConfig(corridor_narrowing=0.0), np.random.default_rng(1))
+    assert _half_width(spec) == pytest.approx(3.0) and spec.static == corridor_static(spec.layout)
+    # pinned from the code before the option existed: seeds keep giving the same episodes
+    assert spec.start[1] == pytest.approx(1.409776239648398, abs=1e-12)
+    assert spec.goal[1] == pytest.approx(0.04820575664363602, abs=1e-12)
+    assert spec.movers[0].shape.center[0] == pytest.approx(25.835896863659478, abs=1e-12)
+    assert spec.static[-1].center[:2] == pytest.approx((24.338140676635955, 2.080629569127298), abs=1e-12)
 
 
 @pytest.mark.parametrize("cfg", [WorldConfig(corridor_narrowing=-0.1), WorldConfig(corridor_narrowing=1.6),
@@ -93,5 +95,11 @@ def test_bad_corridor_narrowing_is_refused(cfg):
 
 
 def test_a_thinned_narrow_corridor_keeps_its_walls():
-    spec = generate_world(WorldConfig(corridor_narrowing=1.5, obstacle_fraction=0.0), np.random.default_rng(4))
-    assert len(spec.static) == 4 and all(is_wall(s) for s in spec.static) and not spec.movers
+    # below 2 m of half-width the end walls are no longer than an obstacle is wide in a 4 m corridor; they must
+    # still count as walls, or obstacle_fraction thins them away
+    widths = []
+    for seed in range(20):
+        spec = generate_world(WorldConfig(corridor_narrowing=1.5, obstacle_fraction=0.0), np.random.default_rng(seed))
+        widths.append(_half_width(spec))
+        assert len(spec.static) == 4 and all(is_wall(s) for s in spec.static) and not spec.movers
+    assert min(widths) < 2.0

@@ -122,12 +122,13 @@ class WorldConfig:
     mover_clearance: float = 0.4
     """Minimum gap between a mover's path and any static obstacle (m)."""
     start_lateral_range: float = 1.5
-    """Start and goal get a uniform lateral offset in +-this (m), at most 0.8 m short of a wall."""
+    """Start and goal get a uniform lateral offset in +-this (m), kept START_WALL_MARGIN from the walls."""
     corridor_narrowing: float = 0.0
     """Training-time domain randomisation, corridor only: each episode's half-width is 3 m less a uniform draw
-    in [0, this] m, and the static obstacles' lateral positions, the movers' band and the start/goal band shrink
-    with it. At 1.0 a policy meets passages as narrow as the tunnel's (4 m) and goals 0.8 m from a wall without
-    ever seeing the tunnel. 0 (default): the paper's 6 m corridor, drawn from the same random stream as before."""
+    in [0, this] m. The static obstacles move inward with the walls, any that would leave a passage narrower than
+    MIN_PASSAGE is left out, the movers' number scales with the width and the start/goal band shrinks with it.
+    At 1.0 a policy meets passages as narrow as the tunnel's (4 m) and goals 0.8 m from a wall without ever
+    seeing the tunnel. 0 (default): the paper's 6 m corridor, drawn from the same random stream as before."""
 
     def validate(self) -> None:
         if self.world not in WORLDS:
@@ -179,6 +180,8 @@ def _wall(x0: float, y0: float, x1: float, y1: float, thickness: float = 0.2, he
 
 CORRIDOR_LENGTH = 30.0
 CORRIDOR_HALF_WIDTH = 3.0
+START_WALL_MARGIN = 0.8
+"""m: start and goal are drawn at least this far from a side wall, in every world."""
 GOAL_SCALE = (CORRIDOR_LENGTH, 2 * CORRIDOR_HALF_WIDTH, 3.0)
 """m per unit of the observation's relative goal, per axis (each by its own range: learning-notes, dy/30 is
 invisible). The same in every world, so a policy reads the goal alike wherever it flies, in process and on board;
@@ -186,7 +189,7 @@ the tunnel's own width here once made its lateral offsets look 1.5x larger than 
 
 
 MAX_CORRIDOR_NARROWING = 1.5
-"""m of half-width: at most this much narrower, a 3 m wide corridor still leaves a 1 m gap beside any obstacle."""
+"""m of half-width: a corridor at least 3 m wide (near that width MIN_PASSAGE leaves out every obstacle)."""
 WALL_MARGIN = 0.9
 """m between a wall and the farthest lateral position of a static obstacle's centre."""
 MIN_PASSAGE = CORRIDOR_HALF_WIDTH - math.hypot(0.5, 0.5)
@@ -354,14 +357,14 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
         static = corridor_static(layout, half_width)
         lim = (-half_width, half_width)
         movers = draw_movers(rng, static, cfg, lambda x: lim, half_width / CORRIDOR_HALF_WIDTH)
-        lat = min(cfg.start_lateral_range, half_width - 0.8)
+        lat = min(cfg.start_lateral_range, half_width - START_WALL_MARGIN)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
     else:
         layout = 0
         static = tunnel_static()
         movers = draw_movers(rng, static, cfg, lambda x: (tunnel_centre_y(x) - TUNNEL_HALF_WIDTH,
                                                            tunnel_centre_y(x) + TUNNEL_HALF_WIDTH))
-        lat = min(cfg.start_lateral_range, 1.2)
+        lat = min(cfg.start_lateral_range, TUNNEL_HALF_WIDTH - START_WALL_MARGIN)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
     return WorldSpec(cfg.world, layout, static, movers, (1.5, sy, FLIGHT_ALTITUDE), (28.5, gy, FLIGHT_ALTITUDE),
                      (0.0, CORRIDOR_LENGTH))
