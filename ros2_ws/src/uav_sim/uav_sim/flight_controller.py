@@ -75,15 +75,24 @@ class VelocityController:
         self.accel_z = 0.0
         self.roll_rate = 0.0
         self.pitch_rate = 0.0
+        self._gains_dt = -1.0
 
     def reset(self) -> None:
         self.roll = self.pitch = self.yaw_rate = self.accel_z = 0.0
         self.roll_rate = self.pitch_rate = 0.0
 
+    def snapshot(self) -> tuple[float, ...]:
+        """The integrator state, for :meth:`restore` (a simulator that tries a step one way, then another)."""
+        return self.roll, self.pitch, self.yaw_rate, self.accel_z, self.roll_rate, self.pitch_rate
+
+    def restore(self, state: tuple[float, ...]) -> None:
+        self.roll, self.pitch, self.yaw_rate, self.accel_z, self.roll_rate, self.pitch_rate = state
+
     def desired_velocity(self, sp: FlightSetpoint, pos: np.ndarray) -> tuple[float, float, float]:
         p = self.p
         if sp.velocity is not None:
-            vx, vy, vz = (float(v) for v in sp.velocity)
+            v = sp.velocity
+            vx, vy, vz = v.tolist() if isinstance(v, np.ndarray) else map(float, v)
         elif sp.position is not None:
             vx, vy, vz = (p.position_gain * (float(a) - float(b)) for a, b in zip(sp.position, pos))
         else:
@@ -121,7 +130,11 @@ class VelocityController:
         a_fwd, a_left = c * ax + s * ay, -s * ax + c * ay
         pitch_des = min(max(math.atan2(a_fwd, GRAVITY), -p.max_tilt), p.max_tilt)
         roll_des = min(max(math.atan2(-a_left, GRAVITY), -p.max_tilt), p.max_tilt)
-        k = 1.0 - math.exp(-dt / p.attitude_time_constant)
+        if dt != self._gains_dt:  # the first-order lags' per-sub-step factors, for this dt
+            self._gains_dt = dt
+            self._k_attitude = 1.0 - math.exp(-dt / p.attitude_time_constant)
+            self._k_yaw_rate = 1.0 - math.exp(-dt / p.yaw_rate_time_constant)
+        k = self._k_attitude
         new_roll = self.roll + (roll_des - self.roll) * k
         new_pitch = self.pitch + (pitch_des - self.pitch) * k
         self.roll_rate, self.pitch_rate = (new_roll - self.roll) / dt, (new_pitch - self.pitch) / dt
@@ -138,7 +151,7 @@ class VelocityController:
         else:
             yr_des = float(sp.yaw_rate)
         yr_des = min(max(yr_des, -p.max_yaw_rate), p.max_yaw_rate)
-        self.yaw_rate += (yr_des - self.yaw_rate) * (1.0 - math.exp(-dt / p.yaw_rate_time_constant))
+        self.yaw_rate += (yr_des - self.yaw_rate) * self._k_yaw_rate
         return (nvx, nvy, nvz), self.yaw_rate
 
     def fill_state(self, state: VehicleState) -> None:

@@ -15,11 +15,14 @@ import pybullet as p
 from .flight_controller import QuadrotorParams, VelocityController, wrap_angle
 from .lidar import AnalyticLidar, LidarConfig, PybulletLidar, apply_range_model, cast_analytic, cast_analytic_batch
 from .setpoints import FlightSetpoint, VehicleState
-from .world import Box, Cylinder, Sphere, WorldConfig, WorldSpec, generate_world
+from .world import Box, Cylinder, ShapeArrays, Sphere, WorldConfig, WorldSpec, generate_world
 
 CASTERS = ("analytic", "pybullet")
 GOAL_RADIUS = 0.5
 VEHICLE_COLLISION_GROUP = 4
+FREE_FLIGHT_CLEARANCE = 0.2
+"""m of gap beyond the collision radius that a free-flight step keeps from every shape: ten times Bullet's
+contact-breaking threshold (0.02 m), so no contact point can exist in such a step."""
 
 
 @dataclass
@@ -40,6 +43,12 @@ class SimConfig:
     collision_release_steps: int = 20
     """Contact-free steps (1 s) needed before a new contact counts as a new collision onset: a vehicle that
     scrapes along a wall or bounces off an obstacle has one collision, not one per bounce."""
+    free_flight: bool = True
+    """Integrate a control step without pybullet when the vehicle stays FREE_FLIGHT_CLEARANCE clear of every
+    shape over all of its sub-steps. pybullet's own integration of a force-free body whose velocity is set is
+    x += v h, bit for bit (tested), so the trajectory is the same; pybullet still resolves every step that comes
+    near a contact (tested: the same contacts and collisions, positions within 1e-9 m). False: every sub-step
+    through pybullet (the reference)."""
 
     def validate(self) -> None:
         self.world.validate()
@@ -79,6 +88,9 @@ class Simulator:
         self.collisions = 0
         self.path_length = 0.0
         self._steps_since_contact = 10**9
+        self._shapes = ShapeArrays(())
+        self._movers_at: tuple[float, list] = (-1.0, [])
+        self._bodies_synced = True
 
     # ----------------------------------------------------------------------------------------- world
     def reset(self, rng: np.random.Generator) -> WorldSpec:
@@ -107,6 +119,9 @@ class Simulator:
         self.collisions = 0
         self.path_length = 0.0
         self._steps_since_contact = 10**9
+        self._shapes = ShapeArrays(self.spec.static, self.spec.movers)
+        self._movers_at = (-1.0, [])
+        self._bodies_synced = True
         return self.spec
 
     def _add_body(self, shape) -> int:
@@ -126,23 +141,21 @@ class Simulator:
 
     # ------------------------------------------------------------------------------------------ step
     def step(self, setpoint: FlightSetpoint) -> StepOutcome:
-        """Advance one control period tracking ``setpoint``; movers advance on their closed-form paths."""
+        """Advance one control period tracking ``setpoint``; movers advance on their closed-form paths and stand at
+        their end-of-step place during it (as pybullet sees them)."""
         assert self.spec is not None, "call reset() first"
-        c, vid = self.client, self.vehicle_id
         t_next = self.state.time + self.dt
-        for m, bid in zip(self.spec.movers, self.mover_ids):
-            p.resetBasePositionAndOrientation(bid, m.shape_at(t_next).center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
-        h = self.dt / self.substeps
-        pos, vel, yaw = self.state.position, self.state.velocity, self.state.yaw
-        start = pos.copy()
-        for _ in range(self.substeps):
-            new_vel, yaw_rate = self.controller.substep(setpoint, pos, vel, yaw, h)
-            p.resetBaseVelocity(vid, new_vel, (0.0, 0.0, 0.0), physicsClientId=c)
-            p.stepSimulation(physicsClientId=c)
-            pos = np.array(p.getBasePositionAndOrientation(vid, physicsClientId=c)[0])
-            vel = np.array(p.getBaseVelocity(vid, physicsClientId=c)[0])
-            yaw = wrap_angle(yaw + yaw_rate * h)
-        in_contact = len(p.getContactPoints(bodyA=vid, physicsClientId=c)) > 0
+        movers = [m.shape_at(t_next) for m in self.spec.movers]
+        self._movers_at = (t_next, movers)
+        start = self.state.position.copy()
+        flown = self._free_flight(setpoint, movers) if self.cfg.free_flight else None
+        if flown is not None:
+            pos, vel, yaw = flown
+            in_contact = False
+            self._bodies_synced = False
+        else:
+            pos, vel, yaw = self._pybullet_flight(setpoint, movers)
+            in_contact = len(p.getContactPoints(bodyA=self.vehicle_id, physicsClientId=self.client)) > 0
         onset = in_contact and self._steps_since_contact >= self.cfg.collision_release_steps
         self._steps_since_contact = 0 if in_contact else self._steps_since_contact + 1
         self.collisions += int(onset)
@@ -153,6 +166,63 @@ class Simulator:
         dist = self.distance_to_goal()
         return StepOutcome(in_contact, onset, dist, dist < self.cfg.goal_radius)
 
+    def _free_flight(self, setpoint: FlightSetpoint, movers: list):
+        """The sub-steps integrated as pybullet integrates a body in free flight; None (controller untouched) when
+        any sub-step position comes within FREE_FLIGHT_CLEARANCE of a shape."""
+        h = self.dt / self.substeps
+        saved = self.controller.snapshot()
+        x, y, z = self.state.position.tolist()
+        vel, yaw = self.state.velocity.tolist(), self.state.yaw
+        travelled = 0.0
+        for _ in range(self.substeps):
+            vel, yaw_rate = self.controller.substep(setpoint, (x, y, z), vel, yaw, h)
+            x, y, z = x + vel[0] * h, y + vel[1] * h, z + vel[2] * h
+            yaw = wrap_angle(yaw + yaw_rate * h)
+            travelled += math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]) * h
+        # every sub-step position lies within `travelled` of the start, and the movers stand still during a step
+        self._shapes.move(movers)
+        if self._shapes.min_distance(self.state.position) - travelled <= self.cfg.vehicle.collision_radius + FREE_FLIGHT_CLEARANCE:
+            self.controller.restore(saved)
+            return None
+        return np.array((x, y, z)), np.array(vel, dtype=np.float64), yaw
+
+    def _pybullet_flight(self, setpoint: FlightSetpoint, movers: list):
+        c, vid = self.client, self.vehicle_id
+        for shape, bid in zip(movers, self.mover_ids):
+            p.resetBasePositionAndOrientation(bid, shape.center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
+        if not self._bodies_synced:  # the vehicle flew free since pybullet last saw it
+            p.resetBasePositionAndOrientation(vid, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
+                                              physicsClientId=c)
+        h = self.dt / self.substeps
+        pos, vel, yaw = self.state.position, self.state.velocity, self.state.yaw
+        for _ in range(self.substeps):
+            new_vel, yaw_rate = self.controller.substep(setpoint, pos, vel, yaw, h)
+            p.resetBaseVelocity(vid, new_vel, (0.0, 0.0, 0.0), physicsClientId=c)
+            p.stepSimulation(physicsClientId=c)
+            pos = np.array(p.getBasePositionAndOrientation(vid, physicsClientId=c)[0])
+            vel = np.array(p.getBaseVelocity(vid, physicsClientId=c)[0])
+            yaw = wrap_angle(yaw + yaw_rate * h)
+        self._bodies_synced = True
+        return pos, vel, yaw
+
+    def sync_bodies(self) -> None:
+        """Put pybullet's vehicle and movers where the state says (after free-flight steps), for a ray cast or
+        a contact query against pybullet's scene."""
+        if self._bodies_synced or self.spec is None:
+            return
+        c = self.client
+        for shape, bid in zip(self._movers_now(), self.mover_ids):
+            p.resetBasePositionAndOrientation(bid, shape.center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
+        p.resetBasePositionAndOrientation(self.vehicle_id, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
+                                          physicsClientId=c)
+        self._bodies_synced = True
+
+    def _movers_now(self) -> list:
+        t = self.state.time
+        if self._movers_at[0] != t:
+            self._movers_at = (t, [m.shape_at(t) for m in self.spec.movers])
+        return self._movers_at[1]
+
     def distance_to_goal(self) -> float:
         return float(np.linalg.norm(np.asarray(self.spec.goal) - self.state.position))
 
@@ -161,13 +231,13 @@ class Simulator:
         """Noise-free distance per beam from the vehicle's centre (inf where nothing is hit)."""
         caster = caster or self.cfg.caster
         if caster == "pybullet":
+            self.sync_bodies()
             return self.pybullet_lidar.distances(self.state.position, self.state.yaw)
         return cast_analytic(self.state.position[:2], self.state.yaw, self._scan_section(), self.cfg.lidar)
 
     def _scan_section(self):
         """The world (movers at the current time) cut at the vehicle's height: what the analytic caster sees."""
-        moving = [m.shape_at(self.state.time) for m in self.spec.movers]
-        return self.analytic.section(moving, float(self.state.position[2]))
+        return self.analytic.section(self._movers_now(), float(self.state.position[2]))
 
     @staticmethod
     def true_distances_many(sims: list["Simulator"]) -> list[np.ndarray]:

@@ -103,6 +103,50 @@ class WorldSpec:
         return list(self.static) + [m.shape_at(t) for m in self.movers]
 
 
+class ShapeArrays:
+    """A world's shapes as arrays, for the exact 3D distance from a point to the nearest of them (the simulator's
+    test of whether a step can touch anything). Movers keep their row and get new centres with :meth:`move`."""
+
+    def __init__(self, static, movers=()) -> None:
+        shapes = list(static) + [m.shape_at(0.0) for m in movers]
+        boxes = [s for s in shapes if isinstance(s, Box)]
+        round_ = [s for s in shapes if not isinstance(s, Box)]
+        f = np.float64
+        self.box_center = np.array([b.center for b in boxes], f).reshape(-1, 3)
+        self.box_half = np.array([b.half_extents for b in boxes], f).reshape(-1, 3)
+        yaw = np.array([b.yaw for b in boxes], f)
+        self.box_cos, self.box_sin = np.cos(yaw), np.sin(yaw)
+        # cylinders and spheres; a sphere of radius r is a cylinder of height 2 r here, whose surface is never
+        # farther than the sphere's: the distance stays a lower bound, exact for every cylinder
+        self.round_center = np.array([s.center for s in round_], f).reshape(-1, 3)
+        self.round_radius = np.array([s.radius for s in round_], f)
+        self.round_half_height = np.array([s.height / 2 if isinstance(s, Cylinder) else s.radius for s in round_], f)
+        self._mover_rows = np.arange(len(round_) - len(movers), len(round_))
+
+    def move(self, mover_shapes) -> None:
+        """New mover centres, in the order of the movers given to the constructor."""
+        if len(mover_shapes):
+            self.round_center[self._mover_rows] = [s.center for s in mover_shapes]
+
+    def min_distance(self, point) -> float:
+        """Distance from the point (3,) to the nearest shape's surface (<= 0 inside one); +inf without shapes."""
+        x, y, z = (float(v) for v in point)
+        best = math.inf
+        if len(self.box_center):
+            rx, ry = x - self.box_center[:, 0], y - self.box_center[:, 1]
+            lx = np.abs(self.box_cos * rx + self.box_sin * ry) - self.box_half[:, 0]  # in each box's frame
+            ly = np.abs(self.box_cos * ry - self.box_sin * rx) - self.box_half[:, 1]
+            lz = np.abs(z - self.box_center[:, 2]) - self.box_half[:, 2]
+            outside = np.sqrt(np.maximum(lx, 0.0) ** 2 + np.maximum(ly, 0.0) ** 2 + np.maximum(lz, 0.0) ** 2)
+            best = min(best, float((outside + np.minimum(np.maximum(np.maximum(lx, ly), lz), 0.0)).min()))
+        if len(self.round_center):
+            radial = np.hypot(x - self.round_center[:, 0], y - self.round_center[:, 1]) - self.round_radius
+            axial = np.abs(z - self.round_center[:, 2]) - self.round_half_height
+            outside = np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0))
+            best = min(best, float((outside + np.minimum(np.maximum(radial, axial), 0.0)).min()))
+        return best
+
+
 @dataclass
 class WorldConfig:
     """Parameters of world generation (design.md section 4)."""
