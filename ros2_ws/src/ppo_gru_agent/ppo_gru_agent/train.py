@@ -226,6 +226,8 @@ def main(argv: list[str] | None = None) -> int:
         wall_before = float(resume_meta.get("wall_time_s", 0.0))
         best_score = tuple(resume_meta.get("best_score", best_score))  # type: ignore[assignment]
         next_eval = int(resume_meta.get("next_eval", next_eval))
+        while tcfg.eval_every and next_eval <= agent.global_step:  # a finished run evaluated its last step already
+            next_eval += tcfg.eval_every
         print(f"train: resumed {last_path} at step {agent.global_step} (update {agent.num_updates})")
     elif init_meta is not None:
         try:

@@ -39,6 +39,7 @@ def test_train_then_resume_continues_counters(tmp_path):
     assert meta2["wall_time_s"] > meta1["wall_time_s"]
     assert any(k.startswith("optim.") for k in tensors)
     assert _steps(out / "progress.csv") == [256 * i for i in range(1, 9)]
+    assert _steps(out / "eval.csv") == [512, 1024, 1536, 2048]  # no extra evaluation right after the resume
     summary = json.loads((out / "summary.json").read_text())
     assert summary["env_steps"] == 2048 and summary["variant"] == "gru" and summary["param_count"] > 0
     pol = LearnedPolicy.from_checkpoint(out / "best.safetensors")

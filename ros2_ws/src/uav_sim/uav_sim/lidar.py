@@ -159,17 +159,28 @@ class AnalyticLidar:
     def __init__(self, cfg: LidarConfig):
         self.cfg = cfg
         self._static: list[Shape] = []
-        self._static_cache: tuple[tuple, tuple] | None = None  # (key of covered shapes, section)
+        self._static_cache: tuple[float, float, tuple] | None = None  # (z_low, z_high, section) valid in between
 
     def set_static(self, shapes: list[Shape]) -> None:
         self._static = list(shapes)
         self._static_cache = None
+        # the heights where some static shape begins or ends: between two of them the cut is the same
+        # (spheres change their cut continuously, so they get no cache)
+        self._levels = np.unique([lv for s in self._static for lv in _z_extent(s)])
+        self._cacheable = not any(isinstance(s, Sphere) for s in self._static)
 
     def _static_section(self, z: float):
-        key = tuple(_cuts(s, z) for s in self._static)
-        if self._static_cache is None or self._static_cache[0] != key or any(isinstance(s, Sphere) for s in self._static):
-            self._static_cache = (key, plane_section(self._static, z))
-        return self._static_cache[1]
+        c = self._static_cache
+        if c is not None and c[0] < z < c[1]:
+            return c[2]
+        section = plane_section(self._static, z)
+        if self._cacheable:
+            i = int(np.searchsorted(self._levels, z))
+            low = self._levels[i - 1] if i > 0 else -math.inf
+            high = self._levels[i] if i < len(self._levels) else math.inf
+            if low < z < high:  # not exactly on a level, where <= and < decide
+                self._static_cache = (float(low), float(high), section)
+        return section
 
     def section(self, moving: list[Shape], z: float):
         """The world cut at the scan plane: the cached static cut plus the movers'."""
@@ -178,12 +189,9 @@ class AnalyticLidar:
         return tuple(np.concatenate([a, b]) for a, b in zip(st, mv))
 
 
-def _cuts(s: Shape, z: float) -> bool:
-    if isinstance(s, Box):
-        return abs(z - s.center[2]) <= s.half_extents[2]
-    if isinstance(s, Cylinder):
-        return abs(z - s.center[2]) <= s.height / 2
-    return abs(z - s.center[2]) < s.radius
+def _z_extent(s: Shape) -> tuple[float, float]:
+    half = s.half_extents[2] if isinstance(s, Box) else s.height / 2 if isinstance(s, Cylinder) else s.radius
+    return s.center[2] - half, s.center[2] + half
 
 
 class PybulletLidar:

@@ -89,6 +89,11 @@ class Simulator:
         self.path_length = 0.0
         self._steps_since_contact = 10**9
         self._shapes = ShapeArrays(())
+        self._mover_speed_max = 0.0
+        self._clearance: float = -math.inf
+        """Lower bound on the gap (beyond collision radius + FREE_FLIGHT_CLEARANCE) from ``_clearance_from`` to
+        every shape, movers where they stood during the last step."""
+        self._clearance_from: np.ndarray | None = None
         self._movers_at: tuple[float, list] = (-1.0, [])
         self._bodies_synced = True
 
@@ -120,6 +125,8 @@ class Simulator:
         self.path_length = 0.0
         self._steps_since_contact = 10**9
         self._shapes = ShapeArrays(self.spec.static, self.spec.movers)
+        self._mover_speed_max = max((m.speed for m in self.spec.movers), default=0.0)
+        self._clearance, self._clearance_from = -math.inf, None
         self._movers_at = (-1.0, [])
         self._bodies_synced = True
         return self.spec
@@ -179,12 +186,24 @@ class Simulator:
             x, y, z = x + vel[0] * h, y + vel[1] * h, z + vel[2] * h
             yaw = wrap_angle(yaw + yaw_rate * h)
             travelled += math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]) * h
-        # every sub-step position lies within `travelled` of the start, and the movers stand still during a step
-        self._shapes.move(movers)
-        if self._shapes.min_distance(self.state.position) - travelled <= self.cfg.vehicle.collision_radius + FREE_FLIGHT_CLEARANCE:
+        # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
+        # a mover's jump to it no longer than its speed times dt. So a clearance known at the start, less both,
+        # still holds over the whole step and at its end: the exact distance is needed only once that runs out.
+        lost = travelled + self._mover_speed_max * self.dt
+        if self._clearance_from is None or not np.array_equal(self._clearance_from, self.state.position):
+            self._clearance = -math.inf  # first step, or the state was moved from outside
+        if self._clearance - lost <= 0.0:
+            self._shapes.move(movers)
+            reach = self.cfg.vehicle.collision_radius + FREE_FLIGHT_CLEARANCE
+            self._clearance = self._shapes.min_distance(self.state.position) - reach
+            lost = travelled  # the movers' distance is now taken where they stand during this step
+        if self._clearance - lost <= 0.0:
             self.controller.restore(saved)
+            self._clearance_from = None
             return None
-        return np.array((x, y, z)), np.array(vel, dtype=np.float64), yaw
+        end = np.array((x, y, z))
+        self._clearance, self._clearance_from = self._clearance - lost, end
+        return end, np.array(vel, dtype=np.float64), yaw
 
     def _pybullet_flight(self, setpoint: FlightSetpoint, movers: list):
         c, vid = self.client, self.vehicle_id
