@@ -3,8 +3,8 @@
 The chain mirrors PX4's: velocity setpoint -> (limited) acceleration -> roll/pitch that would produce it
 -> attitude that follows with a time constant -> the acceleration the tilted thrust actually gives.
 Roll and pitch are therefore real outputs with their own lag, which is what the paper's stability
-penalty (eq. 6) acts on. Translation itself is integrated by pybullet (which also resolves contacts),
-see :mod:`uav_sim.simulator`.
+penalty (eq. 6) acts on. Translation is integrated by the simulator, through pybullet wherever a
+contact is possible; see :mod:`uav_sim.simulator`.
 """
 
 from __future__ import annotations
