@@ -1,4 +1,5 @@
-"""One simulated vehicle in one world: pybullet for contacts (free flight is integrated as pybullet would), the flight controller, the LiDAR.
+"""One simulated vehicle in one world: pybullet for contacts (free flight integrated as pybullet would), the
+flight controller, the LiDAR.
 
 This class is what both the gymnasium env and ``sim_node`` step, so what is trained is what flies.
 It knows nothing of rewards, observations or ROS.
