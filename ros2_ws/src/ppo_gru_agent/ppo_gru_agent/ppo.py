@@ -86,6 +86,10 @@ class PPOConfig:
     """Floor of the normaliser's std (a near-constant channel is amplified at most 1/floor times)."""
     torch_threads: int = 1
     """torch.set_num_threads for the learner (1 was as fast as 2 in the prototype)."""
+    pipeline_workers: bool = True
+    """With 2+ workers, each worker's envs form a group that steps while the learner picks the next group's
+    actions, so the learner's work overlaps the workers' instead of alternating with it (the normaliser is
+    then updated group by group). False: all envs step together, the learner waiting for all of them."""
     guide: str = ""
     """Imitation guide: "" (none: the paper's PPO) or "baseline" (the follow-the-gap controller labels the
     visited observations; see guide_coef)."""
@@ -195,54 +199,79 @@ class RecurrentPPO:
 
     @torch.no_grad()
     def collect_rollout(self) -> dict:
-        """Run ``rollout_steps`` steps in every env; fill the buffer; return episode statistics."""
+        """Run ``rollout_steps`` steps in every env; fill the buffer; return episode statistics.
+
+        Per group of envs (all of them, or one worker's each with ``pipeline_workers``) and step: collect the
+        group's last step, then choose its next actions and start that step; meanwhile the next group's step
+        is running."""
         if not self._started:
             self._start()
-        cfg, model = self.cfg, self.model
+        cfg = self.cfg
         if self.buf_guide is not None and cfg.guide_coef_at(self.global_step) == 0.0:
             self.envs.stop_guide()  # plain PPO from here on: no labels, no "guide" in the rollouts
             self.buf_guide, self.next_guide = None, None
+        slices = self.envs.worker_slices
+        if cfg.pipeline_workers and len(slices) > 1:
+            groups = [([w], slice(a, b)) for w, (a, b) in enumerate(slices)]
+        else:
+            groups = [(None, slice(0, cfg.num_envs))]
         finished: list[dict] = []
+        in_flight: dict[int, torch.Tensor] = {}  # group -> the recurrent state after its running step
         t0 = time.perf_counter()
         for t in range(cfg.rollout_steps):
-            self.buf_obs[t] = self.next_obs
-            self.buf_starts[t] = self.next_start
-            self.buf_states[t] = self.state
-            if self.buf_guide is not None:
-                self.buf_guide[t] = torch.as_tensor(self.next_guide)
-            mean, value, new_state = model.step(self.next_obs, self.state, self.next_start)
-            dist = model.distribution(mean)
-            action = dist.sample()
-            self.buf_actions[t] = action
-            self.buf_logprobs[t] = dist.log_prob(action).sum(-1)
-            self.buf_values[t] = value.numpy()
-
-            env_action = action.clamp(-1.0, 1.0).numpy()
-            raw_obs, reward, terminated, truncated, final = self.envs.step(env_action)
-            reward = reward * cfg.reward_scale
-            # time-limit truncation: bootstrap V(final obs) with the state the episode had reached
-            boot = [i for i in final if truncated[i] and not terminated[i]]
-            if boot:
-                f_obs = torch.as_tensor(self.obs_norm(np.stack([final[i][0] for i in boot])))
-                _, f_val, _ = model.step(f_obs, new_state[boot])
-                reward[boot] += cfg.gamma * f_val.numpy()
-            done = np.logical_or(terminated, truncated)
-            self.buf_rewards[t] = reward
-            self.buf_dones[t] = done
-            finished += [stats for _, stats in final.values()]
-
-            self.obs_norm.update(raw_obs)
-            self.next_obs = torch.as_tensor(self.obs_norm(raw_obs))
-            self.next_guide = self.envs.guide_actions
-            self.next_start = torch.as_tensor(done, dtype=torch.float32)
-            self.state = new_state
-        _, last_value, _ = model.step(self.next_obs, self.state, self.next_start)
+            for g, (workers, envs) in enumerate(groups):
+                if t > 0:
+                    finished += self._finish_step(t - 1, workers, envs, in_flight.pop(g))
+                in_flight[g] = self._start_step(t, workers, envs)
+        for g, (workers, envs) in enumerate(groups):
+            finished += self._finish_step(cfg.rollout_steps - 1, workers, envs, in_flight.pop(g))
+        _, last_value, _ = self.model.step(self.next_obs, self.state, self.next_start)
         self.advantages, self.returns = compute_gae(self.buf_rewards, self.buf_values, self.buf_dones,
                                                     last_value.numpy(), cfg.gamma, cfg.gae_lambda)
         self.global_step += cfg.steps_per_update()
         self.episodes_done += len(finished)
         self.recent.extend(finished)
         return {"episodes": finished, "rollout_time": time.perf_counter() - t0}
+
+    def _start_step(self, t: int, workers, envs: slice) -> torch.Tensor:
+        """Record step t's inputs of these envs, sample their actions and start the step; returns the new state."""
+        model = self.model
+        obs, state, start = self.next_obs[envs], self.state[envs], self.next_start[envs]
+        self.buf_obs[t, envs] = obs
+        self.buf_starts[t, envs] = start
+        self.buf_states[t, envs] = state
+        if self.buf_guide is not None:
+            self.buf_guide[t, envs] = torch.as_tensor(self.next_guide[envs])
+        mean, value, new_state = model.step(obs, state, start)
+        dist = model.distribution(mean)
+        action = dist.sample()
+        self.buf_actions[t, envs] = action
+        self.buf_logprobs[t, envs] = dist.log_prob(action).sum(-1)
+        self.buf_values[t, envs] = value.numpy()
+        self.envs.step_async(action.clamp(-1.0, 1.0).numpy(), workers)
+        return new_state
+
+    def _finish_step(self, t: int, workers, envs: slice, new_state: torch.Tensor) -> list[dict]:
+        """Collect step t of these envs: rewards, ends and the next observations; returns finished episodes."""
+        cfg = self.cfg
+        raw_obs, reward, terminated, truncated, final = self.envs.step_wait(workers)
+        reward = reward * cfg.reward_scale
+        # time-limit truncation: bootstrap V(final obs) with the state the episode had reached
+        boot = [i for i in final if truncated[i] and not terminated[i]]
+        if boot:
+            f_obs = torch.as_tensor(self.obs_norm(np.stack([final[i][0] for i in boot])))
+            _, f_val, _ = self.model.step(f_obs, new_state[boot])
+            reward[boot] += cfg.gamma * f_val.numpy()
+        done = np.logical_or(terminated, truncated)
+        self.buf_rewards[t, envs] = reward
+        self.buf_dones[t, envs] = done
+        self.obs_norm.update(raw_obs)
+        self.next_obs[envs] = torch.as_tensor(self.obs_norm(raw_obs))
+        if self.next_guide is not None:
+            self.next_guide[envs] = self.envs.guide_actions
+        self.next_start[envs] = torch.as_tensor(done, dtype=torch.float32)
+        self.state[envs] = new_state
+        return [stats for _, stats in final.values()]
 
     # ---------------------------------------------------------------------------------------- update
     def rollout_sequences(self) -> dict:

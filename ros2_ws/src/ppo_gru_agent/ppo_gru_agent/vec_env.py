@@ -212,18 +212,44 @@ class SubprocVecEnv:
         self.guide_actions = None if parts[0][1] is None else np.concatenate([p[1] for p in parts])
         return np.concatenate([p[0] for p in parts])
 
+    @property
+    def worker_slices(self) -> list[tuple[int, int]]:
+        """The env index range ``[a, b)`` of each worker (one range for all envs in-process)."""
+        return [(0, self.num_envs)] if self._local is not None else list(self._slices)
+
     def step(self, actions: np.ndarray):
         """Returns ``obs [N, D], reward [N], terminated [N], truncated [N], final`` where ``final`` maps an
         env index whose episode just ended to ``(final_obs, episode_stats)``."""
+        self.step_async(actions)
+        return self.step_wait()
+
+    def step_async(self, actions: np.ndarray, workers: list[int] | None = None) -> None:
+        """Start a step of the given workers' envs (default all; ``actions`` for their envs only, in order) and
+        return at once: the learner can work on other envs meanwhile. :meth:`step_wait` with the same workers
+        collects it."""
         if self._local is not None:
-            return self._step_local(actions)
-        for r, (a, b) in zip(self._remotes, self._slices):
-            r.send(("step", actions[a:b]))
+            self._pending = actions
+            return
+        workers = range(len(self._remotes)) if workers is None else workers
+        i = 0
+        for w in workers:
+            a, b = self._slices[w]
+            self._remotes[w].send(("step", actions[i:i + b - a]))
+            i += b - a
+
+    def step_wait(self, workers: list[int] | None = None):
+        """The result of :meth:`step_async` for these workers, as :meth:`step` returns it (``final``'s keys are
+        indices into the given workers' envs, in order); ``guide_actions`` holds their labels after it."""
+        if self._local is not None:
+            return self._step_local(self._pending)
+        workers = range(len(self._remotes)) if workers is None else workers
         obs, rew, term, trunc, final, labels = [], [], [], [], {}, []
-        for r, (a, _) in zip(self._remotes, self._slices):
-            o, rw, te, tr, fi, lb = self._recv(r)
+        offset = 0
+        for w in workers:
+            o, rw, te, tr, fi, lb = self._recv(self._remotes[w])
             obs.append(o), rew.append(rw), term.append(te), trunc.append(tr), labels.append(lb)
-            final.update({a + i: v for i, v in fi.items()})
+            final.update({offset + i: v for i, v in fi.items()})
+            offset += len(o)
         self.guide_actions = None if labels[0] is None else np.concatenate(labels)
         return np.concatenate(obs), np.concatenate(rew), np.concatenate(term), np.concatenate(trunc), final
 
