@@ -185,7 +185,8 @@ def _bare_env_rate(num_envs: int, seconds: float, **env_kwargs) -> float:
     return rate
 
 
-def _train_rate(variant: str, steps: int, num_envs: int = 16, workers: int = 2, rollout: int = 512) -> dict:
+def _train_rate(variant: str, steps: int, num_envs: int = 16, workers: int = 2, rollout: int = 512,
+                extra: tuple[str, ...] = ()) -> dict:
     """Run the in-process trainer for ``steps`` env steps and read its measured rate back from progress.csv."""
     import csv
     import tempfile
@@ -193,7 +194,7 @@ def _train_rate(variant: str, steps: int, num_envs: int = 16, workers: int = 2, 
     out = Path(tempfile.mkdtemp(prefix="deltanav-bench-train-"))
     cmd = [sys.executable, "-m", "ppo_gru_agent.train", "--variant", variant, "--total-steps", str(steps),
            "--num-envs", str(num_envs), "--workers", str(workers), "--rollout-steps", str(rollout),
-           "--out", str(out), "--eval-every", str(10 ** 9), "--no-progress"]
+           "--out", str(out), "--eval-every", str(10 ** 9), "--no-progress", *extra]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
@@ -212,11 +213,14 @@ def bench_train(quick: bool) -> dict:
     steps = 49_152 if quick else 163_840
     bare = _bare_env_rate(16, 5.0 if quick else 15.0)
     train = _train_rate("gru_delta", steps)
+    synchronous = _train_rate("gru_delta", steps, extra=("--no-pipeline-workers",))  # what pipelining gains
     bare_after = _bare_env_rate(16, 5.0 if quick else 15.0)
     bare_mean = 0.5 * (bare + bare_after)
     return {"bare_env_steps_per_s_one_core": bare_mean, "train_steps_per_s_two_workers": train["steps_per_s"],
+            "train_steps_per_s_two_workers_synchronous": synchronous["steps_per_s"],
             "ppo_update_share_of_time": train["update_share"],
             "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
+            "ratio_pipelined_vs_synchronous": train["steps_per_s"] / synchronous["steps_per_s"],
             "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"}}
 
 

@@ -10,6 +10,7 @@ Conventions: a pose is (x, y, yaw) in a world frame; a scan's beam i points at
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -27,6 +28,13 @@ class ScanGeometry:
 
     def angles(self) -> np.ndarray:
         return self.angle_min + self.angle_increment * np.arange(self.num_beams)
+
+    @functools.cached_property
+    def unit_vectors(self) -> tuple[np.ndarray, np.ndarray]:
+        """cos and sin of every beam's bearing (read-only: computed once per geometry, used for every scan)."""
+        c, s = np.cos(self.angles()), np.sin(self.angles())
+        c.flags.writeable = s.flags.writeable = False
+        return c, s
 
 
 def ego_motion(previous_pose: np.ndarray, current_pose: np.ndarray) -> np.ndarray:
@@ -48,8 +56,9 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
     """
     r = np.asarray(previous_ranges, dtype=np.float64)
     ok = np.isfinite(r) & (r > 0.0)
-    ang = geometry.angles()[ok]
-    px, py = r[ok] * np.cos(ang), r[ok] * np.sin(ang)
+    cos_b, sin_b = geometry.unit_vectors
+    rk = r[ok]
+    px, py = rk * cos_b[ok], rk * sin_b[ok]
     dx, dy, dth = (float(v) for v in increment)
     c, s = math.cos(dth), math.sin(dth)
     qx, qy = px - dx, py - dy  # into the current frame: p' = R(-dth) (p - t)
