@@ -86,10 +86,12 @@ class PPOConfig:
     """Floor of the normaliser's std (a near-constant channel is amplified at most 1/floor times)."""
     torch_threads: int = 1
     """torch.set_num_threads for the learner (1 was as fast as 2 in the prototype)."""
-    pipeline_workers: bool = True
+    pipeline_workers: bool = False
     """With 2+ workers, each worker's envs form a group that steps while the learner picks the next group's
     actions, so the learner's work overlaps the workers' instead of alternating with it (the normaliser is
-    then updated group by group). False: all envs step together, the learner waiting for all of them."""
+    then updated group by group). Off by default: on 2 cores, with the workers already using both, it ran at
+    0.90x the synchronous rate (`./deltanav bench`, train), since the learner then runs the policy once per
+    group; it is for machines with a core to spare for the learner. False: all envs step together."""
     guide: str = ""
     """Imitation guide: "" (none: the paper's PPO) or "baseline" (the follow-the-gap controller labels the
     visited observations; see guide_coef)."""
