@@ -90,8 +90,9 @@ class PPOConfig:
     """With 2+ workers, each worker's envs form a group that steps while the learner picks the next group's
     actions, so the learner's work overlaps the workers' instead of alternating with it (the normaliser is
     then updated group by group). Off by default: on 2 cores, with the workers already using both, it ran at
-    0.90x the synchronous rate (`./deltanav bench`, train), since the learner then runs the policy once per
-    group; it is for machines with a core to spare for the learner. False: all envs step together."""
+    0.90-0.94x the synchronous rate (two `./deltanav bench` runs), since the learner then runs the policy once
+    per group. It might pay where the learner has a core of its own; that was not measured. False: all envs
+    step together."""
     guide: str = ""
     """Imitation guide: "" (none: the paper's PPO) or "baseline" (the follow-the-gap controller labels the
     visited observations; see guide_coef)."""

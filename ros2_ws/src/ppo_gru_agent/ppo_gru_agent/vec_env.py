@@ -169,6 +169,7 @@ class SubprocVecEnv:
             self._trackers = [EpisodeTracker() for _ in self._local]
             self._many = batched_step_fn(self._local)
             self._guide = guide_fn() if guide_fn is not None else None
+            self._pending = None  # the actions of step_async, stepped by step_wait
             e = self._local[0]
             self.observation_space, self.action_space = e.observation_space, e.action_space
             self.observation_layout = getattr(e.unwrapped, "observation_layout", None)

@@ -56,3 +56,20 @@ def test_analytic_matches_pybullet_beam_by_beam(world, layout):
     assert agree / beams >= 0.995
     assert inf_beams > 0  # the +inf case is exercised too
     sim.close()
+
+
+def test_cached_static_cut_is_the_cut_at_every_height():
+    # a box whose top (1.6 m) lies inside the flight band: the cached cut must change exactly there
+    from uav_sim.lidar import AnalyticLidar, LidarConfig
+    from uav_sim.world import Box, Cylinder
+
+    shapes = [Box((3.0, 0.0, 0.8), (0.3, 0.3, 0.8)), Cylinder((5.0, 1.0, 1.5), 0.3, 3.0),
+              Box((15.0, 3.1, 3.25), (15.2, 0.1, 3.25))]
+    lidar = AnalyticLidar(LidarConfig())
+    assert [len(a) for a in lidar.section([], 1.5)] == [0, 0, 0, 0, 0]  # no static shapes yet: an empty cut
+    lidar.set_static(shapes)
+    for z in [1.3, 1.45, 1.59, 1.6, 1.61, 1.7, 1.55, 1.3, 1.65, 1.5]:
+        got, want = lidar.section([], z), plane_section(shapes, z)
+        for a, b in zip(got, want, strict=True):
+            assert np.array_equal(a, b), z
+    assert len(lidar.section([], 1.5)[4]) == 2 and len(lidar.section([], 1.65)[4]) == 1

@@ -158,12 +158,11 @@ class AnalyticLidar:
 
     def __init__(self, cfg: LidarConfig):
         self.cfg = cfg
-        self._static: list[Shape] = []
-        self._static_cache: tuple[float, float, tuple] | None = None  # (z_low, z_high, section) valid in between
+        self.set_static([])
 
     def set_static(self, shapes: list[Shape]) -> None:
         self._static = list(shapes)
-        self._static_cache = None
+        self._static_cache: tuple[float, float, tuple] | None = None  # (z_low, z_high, section) valid in between
         # the heights where some static shape begins or ends: between two of them the cut is the same
         # (spheres change their cut continuously, so they get no cache)
         self._levels = np.unique([lv for s in self._static for lv in _z_extent(s)])
