@@ -153,7 +153,7 @@ def test_pip_requirements_match_the_host_venv(dockerfile):
     assert 'docker/requirements.txt' in copies
     image = requirement_pins(DOCKER / 'requirements.txt')
     host = requirement_pins(ROOT / 'tools' / 'requirements.txt')
-    for need in ('pybullet', 'pymavlink', 'gymnasium', 'safetensors', 'rosbags'):
+    for need in ('pybullet', 'numba', 'pymavlink', 'gymnasium', 'safetensors', 'rosbags'):
         assert need in image, f'{need} missing from docker/requirements.txt'
     for name, version in image.items():
         if name in host:

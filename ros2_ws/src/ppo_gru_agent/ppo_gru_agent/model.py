@@ -136,10 +136,17 @@ class RecurrentActorCritic(nn.Module):
         the state to zero before this observation). Returns ``(mean [B, A], value [B], new_state [B, S])``."""
         if episode_start is not None:
             state = state * (1.0 - episode_start.to(state.dtype)).unsqueeze(-1)
-        x = self.encoder(obs).unsqueeze(0)
-        out, new = self.rnn(x, self._split(state))
-        core = out[0]
-        return self.actor_mean(core), self.critic(core).squeeze(-1), self._join(new)
+        x = self.encoder(obs)
+        # One step of the layer's own weights through ATen's cell kernel: on CPU, nn.LSTM's sequence kernel
+        # (oneDNN) costs ~150 us per call at batch 1-8, the cell ~30-50 us; the arithmetic is the same.
+        rnn, h = self.rnn, self.cfg.rnn_hidden
+        weights = (rnn.weight_ih_l0, rnn.weight_hh_l0, rnn.bias_ih_l0, rnn.bias_hh_l0)
+        if self.cfg.rnn_type == "lstm":
+            core, cell = torch.lstm_cell(x, (state[:, :h], state[:, h:]), *weights)
+            new_state = torch.cat([core, cell], dim=-1)
+        else:
+            core = new_state = torch.gru_cell(x, state, *weights)
+        return self.actor_mean(core), self.critic(core).squeeze(-1), new_state
 
     def forward_sequence(self, obs: torch.Tensor, state: torch.Tensor, episode_starts: torch.Tensor):
         """A batch of sequences. ``obs [T, B, D]``, ``state [B, S]`` (state before step 0),
@@ -163,9 +170,31 @@ class RecurrentActorCritic(nn.Module):
         core = torch.cat(outs, dim=0)
         return self.actor_mean(core), self.critic(core).squeeze(-1), state
 
-    def distribution(self, mean: torch.Tensor) -> torch.distributions.Normal:
+    def distribution(self, mean: torch.Tensor) -> "DiagGaussian":
         """Diagonal Gaussian around ``mean`` with the shared clamped std."""
-        return torch.distributions.Normal(mean, self.log_std().exp().expand_as(mean))
+        return DiagGaussian(mean, self.log_std().exp().expand_as(mean))
+
+
+class DiagGaussian:
+    """Independent Normals (``mean``, ``stddev``), per action dimension: the numbers of
+    ``torch.distributions.Normal``, bit for bit (the same sampling call and formulas), without its argument
+    validation and bookkeeping, which at a rollout step cost as much as the policy's encoder."""
+
+    _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+    def __init__(self, mean: torch.Tensor, stddev: torch.Tensor):
+        self.mean, self.stddev = mean, stddev
+
+    def sample(self) -> torch.Tensor:
+        with torch.no_grad():
+            return torch.normal(self.mean, self.stddev)
+
+    def log_prob(self, value: torch.Tensor) -> torch.Tensor:
+        var = self.stddev ** 2
+        return -((value - self.mean) ** 2) / (2 * var) - self.stddev.log() - self._LOG_SQRT_2PI
+
+    def entropy(self) -> torch.Tensor:
+        return 0.5 + 0.5 * math.log(2 * math.pi) + torch.log(self.stddev)
 
 
 def count_parameters(model: nn.Module) -> dict[str, int]:

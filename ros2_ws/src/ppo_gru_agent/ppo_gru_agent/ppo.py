@@ -22,6 +22,7 @@ control, and its weight decays linearly to zero over ``guide_steps``, after whic
 """
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
 from dataclasses import asdict, dataclass
@@ -85,7 +86,11 @@ class PPOConfig:
     obs_std_floor: float = 0.1
     """Floor of the normaliser's std (a near-constant channel is amplified at most 1/floor times)."""
     torch_threads: int = 1
-    """torch.set_num_threads for the learner (1 was as fast as 2 in the prototype)."""
+    """torch.set_num_threads for the learner's rollout steps (batch-8 forward passes gain nothing from more)."""
+    update_threads: int = 0
+    """torch threads during the PPO update. 0: every core this process may use when the envs step in worker
+    processes (they wait during the update, so their cores are free: 1.5x faster updates on 2 cores),
+    else ``torch_threads`` (envs in this process, or the topic trainer, whose nodes keep running)."""
     pipeline_workers: bool = False
     """With 2+ workers, each worker's envs form a group that steps while the learner picks the next group's
     actions, so the learner's work overlaps the workers' instead of alternating with it (the normaliser is
@@ -109,6 +114,11 @@ class PPOConfig:
         if not self.guide or self.guide_steps <= 0:
             return 0.0
         return self.guide_coef * max(0.0, 1.0 - step / self.guide_steps)
+
+    def threads_for_update(self) -> int:
+        if self.update_threads > 0:
+            return self.update_threads
+        return len(os.sched_getaffinity(0)) if self.num_workers > 0 else max(1, self.torch_threads)
 
     def validate(self) -> None:
         if self.rollout_steps % self.seq_len:
@@ -310,6 +320,13 @@ class RecurrentPPO:
         """PPO epochs over sequence minibatches of ``rollout`` (default: the last collected one, see
         :meth:`rollout_sequences` for the keys). The learning rate anneals with ``self.global_step``, which
         already counts the rollout's steps. Returns mean losses and diagnostics."""
+        torch.set_num_threads(self.cfg.threads_for_update())
+        try:
+            return self._update(rollout)
+        finally:
+            torch.set_num_threads(max(1, self.cfg.torch_threads))
+
+    def _update(self, rollout: Optional[dict]) -> dict:
         cfg, model = self.cfg, self.model
         t0 = time.perf_counter()
         if rollout is None:

@@ -66,3 +66,25 @@ def test_log_std_projection():
     assert torch.allclose(m.log_std(), torch.zeros(4))
     m.project_log_std()
     assert torch.all(m.actor_logstd == 0.0)
+
+
+def test_diag_gaussian_is_torch_normal_bit_for_bit():
+    """The policy's light Gaussian gives torch.distributions.Normal's samples (same seed), log-probabilities,
+    entropy and gradients exactly, so switching to it changed no training run."""
+    from ppo_gru_agent.model import DiagGaussian
+
+    mean = torch.randn(6, 4, requires_grad=True)
+    log_std = torch.tensor([-3.0, -1.6, -0.5, 0.0], requires_grad=True)
+    std = log_std.exp().expand_as(mean)
+    ours, ref = DiagGaussian(mean, std), torch.distributions.Normal(mean, std)
+    torch.manual_seed(5)
+    a = ours.sample()
+    torch.manual_seed(5)
+    assert torch.equal(a, ref.sample()) and not a.requires_grad
+    x = a + torch.linspace(-2, 2, 4)
+    assert torch.equal(ours.log_prob(x), ref.log_prob(x))
+    assert torch.equal(ours.entropy(), ref.entropy())
+    g1 = torch.autograd.grad((ours.log_prob(x).sum() + ours.entropy().sum()), (mean, log_std), retain_graph=True)
+    g2 = torch.autograd.grad((ref.log_prob(x).sum() + ref.entropy().sum()), (mean, log_std))
+    for u, v in zip(g1, g2):
+        assert torch.equal(u, v)

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .world import Box, Cylinder, Shape, Sphere
 
@@ -75,66 +76,84 @@ def cast_analytic(origin_xy: np.ndarray, yaw: float, section, cfg: LidarConfig) 
     return cast_analytic_batch(np.asarray(origin_xy, np.float64)[None, :2], [yaw], [section], cfg)[0]
 
 
-_FAR = 1e9  # where padding shapes go: any hit on them lies far beyond range_max
-
-
 def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: LidarConfig) -> np.ndarray:
-    """``cast_analytic`` for K scans at once, (K, N): one scan per env of a worker, so numpy's per-call cost is
-    paid once for all K (measured: ~1.15x more env steps/s at K = 8; most of a scan's time is the elementwise work
-    over beams x shapes). Sections with fewer shapes are padded with empty ones far away. A scan's result does not
-    depend on the others in the batch (a test holds batched steps to single ones)."""
-    o = np.asarray(origins_xy, dtype=np.float64).reshape(-1, 2)  # (K, 2)
-    k = len(o)
+    """``cast_analytic`` for K scans at once, (K, N): one scan per env of a worker. The sections are packed into
+    flat arrays (scan k's shapes between ``offsets[k]`` and ``offsets[k + 1]``) for one compiled call; a scan's
+    result does not depend on the others in the batch (a test holds batched steps to single ones)."""
+    o = np.ascontiguousarray(origins_xy, dtype=np.float64).reshape(-1, 2)  # (K, 2)
     angles = cfg.beam_angles()[None, :] + np.asarray(yaws, np.float64)[:, None]  # (K, N)
+    # trigonometry stays in numpy (its SIMD cos/sin), so the kernel below is plain arithmetic
     dx_w, dy_w = np.cos(angles), np.sin(angles)
-    best = np.full((k, cfg.num_beams), np.inf)
-    sections = [_near(sec, oi, cfg.range_max) for sec, oi in zip(sections, o)]
-    m = max(len(sec[1]) for sec in sections)
-    b = max(len(sec[4]) for sec in sections)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        if m:
-            circ_c, circ_r = np.full((k, m, 2), _FAR), np.zeros((k, m))
-            for i, sec in enumerate(sections):
-                circ_c[i, :len(sec[1])], circ_r[i, :len(sec[1])] = sec[0], sec[1]
-            f = o[:, None, :] - circ_c  # (K, M, 2)
-            bb = dx_w[:, :, None] * f[:, None, :, 0] + dy_w[:, :, None] * f[:, None, :, 1]  # (K, N, M)
-            c = (f[..., 0] * f[..., 0] + f[..., 1] * f[..., 1]) - circ_r ** 2  # (K, M)
-            disc = bb * bb - c[:, None, :]
-            t = -bb - np.sqrt(disc)
-            t = np.where((disc >= 0.0) & (t >= 0.0), t, np.inf)
-            best = np.minimum(best, t.min(axis=2))
-        if b:
-            box_c, box_h, box_yaw = np.full((k, b, 2), _FAR), np.zeros((k, b, 2)), np.zeros((k, b))
-            for i, sec in enumerate(sections):
-                n = len(sec[4])
-                box_c[i, :n], box_h[i, :n], box_yaw[i, :n] = sec[2], sec[3], sec[4]
-            cs, sn = np.cos(box_yaw)[:, None, :], np.sin(box_yaw)[:, None, :]  # (K, 1, B)
-            rel = o[:, None, :] - box_c  # (K, B, 2)
-            ox = cs[:, 0] * rel[..., 0] + sn[:, 0] * rel[..., 1]  # origin in each box's frame, (K, B)
-            oy = -sn[:, 0] * rel[..., 0] + cs[:, 0] * rel[..., 1]
-            dx = dx_w[:, :, None] * cs + dy_w[:, :, None] * sn  # (K, N, B) directions in each box's frame
-            dy = -dx_w[:, :, None] * sn + dy_w[:, :, None] * cs
-            hx, hy = box_h[:, None, :, 0], box_h[:, None, :, 1]
-            tx1, tx2 = (-hx - ox[:, None, :]) / dx, (hx - ox[:, None, :]) / dx
-            ty1, ty2 = (-hy - oy[:, None, :]) / dy, (hy - oy[:, None, :]) / dy
-            tmin = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
-            tmax = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
-            t = np.where((tmax >= tmin) & (tmin >= 0.0), tmin, np.inf)
-            best = np.minimum(best, t.min(axis=2))
+    if len(sections) == 1:
+        circ_c, circ_r, box_c, box_h, box_yaw = sections[0]
+    else:
+        circ_c, circ_r, box_c, box_h, box_yaw = (np.concatenate(parts) for parts in zip(*sections))
+    circ_off = np.cumsum([0] + [len(sec[1]) for sec in sections])
+    box_off = np.cumsum([0] + [len(sec[4]) for sec in sections])
+    f = np.float64
+    best = np.empty((len(o), cfg.num_beams))
+    _cast_kernel(o, dx_w, dy_w, np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f), circ_off,
+                 np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2),
+                 np.cos(box_yaw), np.sin(box_yaw), box_off, float(cfg.range_max), best)
     return best
 
 
-def _near(section, origin_xy: np.ndarray, reach: float):
-    """The shapes of a section that come within ``reach`` of the origin. The others can only be hit beyond it,
-    where the range model reports +inf, so leaving them out changes no return up to range_max (and the cast's
-    cost grows with beams x shapes: in a 30 m corridor most shapes are out of a 5 m sensor's reach)."""
-    circ_c, circ_r, box_c, box_h, box_yaw = section
-    keep_c = np.hypot(circ_c[:, 0] - origin_xy[0], circ_c[:, 1] - origin_xy[1]) - circ_r <= reach
-    cs, sn = np.cos(box_yaw), np.sin(box_yaw)
-    rx, ry = origin_xy[0] - box_c[:, 0], origin_xy[1] - box_c[:, 1]
-    ox, oy = np.abs(cs * rx + sn * ry) - box_h[:, 0], np.abs(-sn * rx + cs * ry) - box_h[:, 1]
-    keep_b = np.hypot(np.maximum(ox, 0.0), np.maximum(oy, 0.0)) <= reach  # distance to the rectangle
-    return circ_c[keep_c], circ_r[keep_c], box_c[keep_b], box_h[keep_b], box_yaw[keep_b]
+@njit(cache=True, nogil=True)
+def _nan_min(a: float, b: float) -> float:
+    # np.minimum's rule: a NaN wins (a ray parallel to a slab through its edge gives 0/0)
+    if a != a or b != b:
+        return math.nan
+    return a if a < b else b
+
+
+@njit(cache=True, nogil=True)
+def _nan_max(a: float, b: float) -> float:
+    if a != a or b != b:
+        return math.nan
+    return a if a > b else b
+
+
+@njit(cache=True, nogil=True, error_model="numpy")  # x / 0 gives inf or nan, as in numpy
+def _cast_kernel(origins, dx_w, dy_w, circ_c, circ_r, circ_off, box_c, box_h, box_cos, box_sin, box_off,
+                 reach, best):
+    """Per scan k and beam n: the nearest hit ``t >= 0`` on the circles and oriented rectangles of scan k
+    (``best[k, n]``, inf when none). Shapes farther than ``reach`` from the origin are skipped: they can only be
+    hit beyond range_max, where the range model reports +inf anyway, and the cost is beams x shapes.
+
+    The arithmetic is the closed form, operation for operation: ray-circle ``t = -b - sqrt(b^2 - c)``, and the
+    slab test in each rectangle's frame."""
+    num_scans, num_beams = dx_w.shape
+    for k in range(num_scans):
+        ox0, oy0 = origins[k, 0], origins[k, 1]
+        for n in range(num_beams):
+            best[k, n] = math.inf
+        for j in range(circ_off[k], circ_off[k + 1]):
+            fx, fy, r = ox0 - circ_c[j, 0], oy0 - circ_c[j, 1], circ_r[j]
+            if math.hypot(fx, fy) - r > reach:
+                continue
+            c = (fx * fx + fy * fy) - r * r
+            for n in range(num_beams):
+                b = dx_w[k, n] * fx + dy_w[k, n] * fy
+                disc = b * b - c
+                if disc >= 0.0:
+                    t = -b - math.sqrt(disc)
+                    if t >= 0.0 and t < best[k, n]:
+                        best[k, n] = t
+        for j in range(box_off[k], box_off[k + 1]):
+            cs, sn, hx, hy = box_cos[j], box_sin[j], box_h[j, 0], box_h[j, 1]
+            rx, ry = ox0 - box_c[j, 0], oy0 - box_c[j, 1]
+            ox, oy = cs * rx + sn * ry, -sn * rx + cs * ry  # the origin in the rectangle's frame
+            if math.hypot(max(abs(ox) - hx, 0.0), max(abs(oy) - hy, 0.0)) > reach:
+                continue
+            for n in range(num_beams):
+                dx = dx_w[k, n] * cs + dy_w[k, n] * sn
+                dy = -dx_w[k, n] * sn + dy_w[k, n] * cs
+                tx1, tx2 = (-hx - ox) / dx, (hx - ox) / dx
+                ty1, ty2 = (-hy - oy) / dy, (hy - oy) / dy
+                tmin = _nan_max(_nan_min(tx1, tx2), _nan_min(ty1, ty2))
+                tmax = _nan_min(_nan_max(tx1, tx2), _nan_max(ty1, ty2))
+                if tmax >= tmin and tmin >= 0.0 and tmin < best[k, n]:
+                    best[k, n] = tmin
 
 
 def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Generator | None) -> np.ndarray:
