@@ -56,3 +56,17 @@ def test_disarmed_vehicle_does_not_move():
 def test_yaw_rate_tracking():
     _, _, yaw, _ = fly(FlightSetpoint(velocity=np.zeros(3), yaw_rate=0.5), seconds=2.0)
     assert 0.85 < yaw < 1.0
+
+
+def test_compiled_hypot_is_cpythons_bit_for_bit():
+    """The controller's speed and acceleration limits use flight_controller.hypot, which must round as
+    math.hypot does (numba's own math.hypot does not, for ~0.6 % of inputs), edge cases included."""
+    from uav_sim.flight_controller import hypot
+
+    rng = np.random.default_rng(0)
+    for scale in (1e-3, 3.0, 1e3):
+        for a, b in rng.normal(0.0, scale, (20_000, 2)):
+            assert hypot(a, b) == math.hypot(a, b), (a, b)
+    for a, b in ((0.0, 0.0), (-0.0, 3.0), (3.0, 4.0), (math.inf, 1.0), (1.0, -math.inf), (2.0, 1e-300)):
+        assert hypot(a, b) == math.hypot(a, b)
+    assert math.isnan(hypot(math.nan, 1.0))

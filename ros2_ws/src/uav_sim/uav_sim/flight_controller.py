@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from .setpoints import FlightSetpoint, VehicleState
 
@@ -56,104 +58,202 @@ class QuadrotorParams:
     sees them, and then hovered 0.5 m above the goal without ever counting as reaching it."""
 
 
+@njit(cache=True)
+def _two_square(x: float) -> tuple[float, float]:
+    """x * x as hi + lo exactly (Veltkamp's split, Dekker's product)."""
+    c = 134217729.0 * x  # 2**27 + 1
+    xh = c - (c - x)
+    xl = x - xh
+    hi = x * x
+    return hi, ((xh * xh - hi) + 2.0 * xh * xl) + xl * xl
+
+
+@njit(cache=True)
+def hypot(x: float, y: float) -> float:
+    """sqrt(x^2 + y^2) correctly rounded, as CPython's math.hypot gives it (numba's math.hypot differs in the
+    last bit for ~0.6 % of inputs; with this one the compiled controller flies the Python one's bits). The sum of
+    squares is kept exact in double-double and the square root gets one Newton correction."""
+    x, y = abs(x), abs(y)
+    if x == math.inf or y == math.inf:
+        return math.inf
+    if x != x or y != y:
+        return math.nan
+    if x < y:
+        x, y = y, x
+    if x == 0.0:
+        return 0.0
+    a, a_err = _two_square(x)
+    b, b_err = _two_square(y)
+    s = a + b
+    s_err = (a - s) + b  # exact, as a >= b
+    h = math.sqrt(s)
+    hh, hh_err = _two_square(h)
+    return h + (((s - hh) - hh_err) + (s_err + a_err + b_err)) / (2.0 * h)
+
+
+@njit(cache=True)
 def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-class VelocityController:
-    """Integrates attitude and returns the next velocity for one physics sub-step.
+class ControllerGains(NamedTuple):
+    """The constants one sub-step reads (QuadrotorParams plus the lag factors for the sub-step's dt)."""
 
-    Plain Python floats on purpose: the sub-step runs 6+ times per env step and numpy's per-call cost
-    on 3-vectors would dominate it.
-    """
+    max_speed_xy: float
+    max_speed_up: float
+    max_speed_down: float
+    max_accel_xy: float
+    max_accel_z: float
+    max_tilt: float
+    max_yaw_rate: float
+    velocity_gain: float
+    position_gain: float
+    yaw_gain: float
+    drag: float
+    altitude_min: float
+    altitude_max: float
+    k_attitude: float
+    """1 - exp(-dt / attitude_time_constant): the first-order lag's factor per sub-step."""
+    k_yaw_rate: float
+
+
+class SetpointArgs(NamedTuple):
+    """A FlightSetpoint as the compiled sub-step takes it (plain floats)."""
+
+    armed: bool
+    mode: int
+    """VELOCITY, POSITION or HOLD (zero velocity)."""
+    x: float
+    y: float
+    z: float
+    """The velocity (VELOCITY) or position (POSITION) target."""
+    yaw: float
+    """Absolute yaw target; NaN: track yaw_rate."""
+    yaw_rate: float
+
+
+VELOCITY, POSITION, HOLD = 0, 1, 2
+
+ROLL, PITCH, YAW_RATE, ACCEL_Z, ROLL_RATE, PITCH_RATE = range(6)
+"""Indices of the controller's integrator state vector."""
+
+
+def setpoint_args(sp: FlightSetpoint) -> SetpointArgs:
+    if sp.velocity is not None:
+        mode, (x, y, z) = VELOCITY, (float(v) for v in sp.velocity)
+    elif sp.position is not None:
+        mode, (x, y, z) = POSITION, (float(v) for v in sp.position)
+    else:
+        mode, x, y, z = HOLD, 0.0, 0.0, 0.0
+    return SetpointArgs(bool(sp.armed), mode, x, y, z, math.nan if sp.yaw is None else float(sp.yaw),
+                        float(sp.yaw_rate))
+
+
+@njit(cache=True)
+def _desired_velocity(g: ControllerGains, sp: SetpointArgs, x: float, y: float, z: float):
+    if sp.mode == VELOCITY:
+        vx, vy, vz = sp.x, sp.y, sp.z
+    elif sp.mode == POSITION:
+        vx, vy, vz = g.position_gain * (sp.x - x), g.position_gain * (sp.y - y), g.position_gain * (sp.z - z)
+    else:
+        vx = vy = vz = 0.0
+    speed = hypot(vx, vy)
+    if speed > g.max_speed_xy:
+        vx, vy = vx * g.max_speed_xy / speed, vy * g.max_speed_xy / speed
+    vz = min(max(vz, -g.max_speed_down), g.max_speed_up)
+    # altitude geofence: never command a climb above / a descent below the band
+    if z >= g.altitude_max and vz > 0.0:
+        vz = g.position_gain * (g.altitude_max - z)
+    elif z <= g.altitude_min and vz < 0.0:
+        vz = g.position_gain * (g.altitude_min - z)
+    return vx, vy, vz
+
+
+@njit(cache=True)
+def controller_substep(att: np.ndarray, g: ControllerGains, sp: SetpointArgs, x: float, y: float, z: float,
+                       vx: float, vy: float, vz: float, yaw: float, dt: float):
+    """Advance the integrator state ``att`` (ROLL ... PITCH_RATE, in place) by dt; return the new world
+    velocity and the yaw rate, for the physics to integrate."""
+    if not sp.armed:
+        # motors off: the emulated vehicle rests on its stand (see README), level and still
+        att[ROLL] = att[PITCH] = att[YAW_RATE] = att[ACCEL_Z] = 0.0
+        return 0.0, 0.0, 0.0, 0.0
+    tvx, tvy, tvz = _desired_velocity(g, sp, x, y, z)
+    ax, ay = g.velocity_gain * (tvx - vx), g.velocity_gain * (tvy - vy)
+    az = g.velocity_gain * (tvz - vz)
+    a = hypot(ax, ay)
+    if a > g.max_accel_xy:
+        ax, ay = ax * g.max_accel_xy / a, ay * g.max_accel_xy / a
+    az = min(max(az, -g.max_accel_z), g.max_accel_z)
+    # tilt that produces the wanted horizontal acceleration (FLU: +pitch tips the nose down -> forward)
+    c, s = math.cos(yaw), math.sin(yaw)
+    a_fwd, a_left = c * ax + s * ay, -s * ax + c * ay
+    pitch_des = min(max(math.atan2(a_fwd, GRAVITY), -g.max_tilt), g.max_tilt)
+    roll_des = min(max(math.atan2(-a_left, GRAVITY), -g.max_tilt), g.max_tilt)
+    roll, pitch = att[ROLL], att[PITCH]
+    new_roll = roll + (roll_des - roll) * g.k_attitude
+    new_pitch = pitch + (pitch_des - pitch) * g.k_attitude
+    att[ROLL_RATE], att[PITCH_RATE] = (new_roll - roll) / dt, (new_pitch - pitch) / dt
+    att[ROLL], att[PITCH] = new_roll, new_pitch
+    att[ACCEL_Z] += (az - att[ACCEL_Z]) * g.k_attitude
+    # the acceleration the tilted thrust really gives, back in the world frame
+    f, l = GRAVITY * math.tan(new_pitch), -GRAVITY * math.tan(new_roll)
+    wax, way = c * f - s * l, s * f + c * l
+    nvx = vx + (wax - g.drag * vx) * dt
+    nvy = vy + (way - g.drag * vy) * dt
+    nvz = vz + (att[ACCEL_Z] - g.drag * vz) * dt
+    if sp.yaw == sp.yaw:  # an absolute yaw target (NaN: none)
+        yr_des = g.yaw_gain * wrap_angle(sp.yaw - yaw)
+    else:
+        yr_des = sp.yaw_rate
+    yr_des = min(max(yr_des, -g.max_yaw_rate), g.max_yaw_rate)
+    att[YAW_RATE] += (yr_des - att[YAW_RATE]) * g.k_yaw_rate
+    return nvx, nvy, nvz, att[YAW_RATE]
+
+
+class VelocityController:
+    """The attitude integrator of one vehicle around :func:`controller_substep` (compiled: the sub-step runs
+    6+ times per env step, and as Python it was the largest item of a step's profile after the LiDAR)."""
 
     def __init__(self, params: QuadrotorParams):
         self.p = params
-        self.roll = 0.0
-        self.pitch = 0.0
-        self.yaw_rate = 0.0
-        self.accel_z = 0.0
-        self.roll_rate = 0.0
-        self.pitch_rate = 0.0
-        self._gains_dt = -1.0
+        self.att = np.zeros(6)
+        """ROLL, PITCH, YAW_RATE, ACCEL_Z, ROLL_RATE, PITCH_RATE."""
+        self._gains: ControllerGains | None = None
 
     def reset(self) -> None:
-        self.roll = self.pitch = self.yaw_rate = self.accel_z = 0.0
-        self.roll_rate = self.pitch_rate = 0.0
+        self.att[:] = 0.0
 
-    def snapshot(self) -> tuple[float, ...]:
+    roll = property(lambda self: float(self.att[ROLL]))
+    pitch = property(lambda self: float(self.att[PITCH]))
+    yaw_rate = property(lambda self: float(self.att[YAW_RATE]))
+
+    def snapshot(self) -> np.ndarray:
         """The integrator state, for :meth:`restore` (a simulator that tries a step one way, then another)."""
-        return self.roll, self.pitch, self.yaw_rate, self.accel_z, self.roll_rate, self.pitch_rate
+        return self.att.copy()
 
-    def restore(self, state: tuple[float, ...]) -> None:
-        self.roll, self.pitch, self.yaw_rate, self.accel_z, self.roll_rate, self.pitch_rate = state
+    def restore(self, state: np.ndarray) -> None:
+        self.att[:] = state
 
-    def desired_velocity(self, sp: FlightSetpoint, pos: np.ndarray) -> tuple[float, float, float]:
-        p = self.p
-        if sp.velocity is not None:
-            v = sp.velocity
-            vx, vy, vz = v.tolist() if isinstance(v, np.ndarray) else map(float, v)
-        elif sp.position is not None:
-            vx, vy, vz = (p.position_gain * (float(a) - float(b)) for a, b in zip(sp.position, pos))
-        else:
-            vx = vy = vz = 0.0
-        speed = math.hypot(vx, vy)
-        if speed > p.max_speed_xy:
-            vx, vy = vx * p.max_speed_xy / speed, vy * p.max_speed_xy / speed
-        vz = min(max(vz, -p.max_speed_down), p.max_speed_up)
-        # altitude geofence: never command a climb above / a descent below the band
-        z = float(pos[2])
-        if z >= p.altitude_max and vz > 0.0:
-            vz = p.position_gain * (p.altitude_max - z)
-        elif z <= p.altitude_min and vz < 0.0:
-            vz = p.position_gain * (p.altitude_min - z)
-        return vx, vy, vz
+    def gains(self, dt: float) -> ControllerGains:
+        """The sub-step's constants for this dt (cached: dt is the same every sub-step)."""
+        g = self._gains
+        if g is None or g.k_attitude != 1.0 - math.exp(-dt / self.p.attitude_time_constant):
+            p = self.p
+            g = self._gains = ControllerGains(
+                p.max_speed_xy, p.max_speed_up, p.max_speed_down, p.max_accel_xy, p.max_accel_z, p.max_tilt,
+                p.max_yaw_rate, p.velocity_gain, p.position_gain, p.yaw_gain, p.drag, p.altitude_min,
+                p.altitude_max, 1.0 - math.exp(-dt / p.attitude_time_constant),
+                1.0 - math.exp(-dt / p.yaw_rate_time_constant))
+        return g
 
-    def substep(self, sp: FlightSetpoint, pos: np.ndarray, vel: np.ndarray, yaw: float,
-                dt: float) -> tuple[tuple[float, float, float], float]:
+    def substep(self, sp: FlightSetpoint, pos, vel, yaw: float, dt: float) -> tuple[tuple[float, float, float], float]:
         """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate."""
-        p = self.p
-        vx, vy, vz = float(vel[0]), float(vel[1]), float(vel[2])
-        if not sp.armed:
-            # motors off: the emulated vehicle rests on its stand (see README), level and still
-            self.roll = self.pitch = self.yaw_rate = self.accel_z = 0.0
-            return (0.0, 0.0, 0.0), 0.0
-        tvx, tvy, tvz = self.desired_velocity(sp, pos)
-        ax, ay = p.velocity_gain * (tvx - vx), p.velocity_gain * (tvy - vy)
-        az = p.velocity_gain * (tvz - vz)
-        a = math.hypot(ax, ay)
-        if a > p.max_accel_xy:
-            ax, ay = ax * p.max_accel_xy / a, ay * p.max_accel_xy / a
-        az = min(max(az, -p.max_accel_z), p.max_accel_z)
-        # tilt that produces the wanted horizontal acceleration (FLU: +pitch tips the nose down -> forward)
-        c, s = math.cos(yaw), math.sin(yaw)
-        a_fwd, a_left = c * ax + s * ay, -s * ax + c * ay
-        pitch_des = min(max(math.atan2(a_fwd, GRAVITY), -p.max_tilt), p.max_tilt)
-        roll_des = min(max(math.atan2(-a_left, GRAVITY), -p.max_tilt), p.max_tilt)
-        if dt != self._gains_dt:  # the first-order lags' per-sub-step factors, for this dt
-            self._gains_dt = dt
-            self._k_attitude = 1.0 - math.exp(-dt / p.attitude_time_constant)
-            self._k_yaw_rate = 1.0 - math.exp(-dt / p.yaw_rate_time_constant)
-        k = self._k_attitude
-        new_roll = self.roll + (roll_des - self.roll) * k
-        new_pitch = self.pitch + (pitch_des - self.pitch) * k
-        self.roll_rate, self.pitch_rate = (new_roll - self.roll) / dt, (new_pitch - self.pitch) / dt
-        self.roll, self.pitch = new_roll, new_pitch
-        self.accel_z += (az - self.accel_z) * k
-        # the acceleration the tilted thrust really gives, back in the world frame
-        f, l = GRAVITY * math.tan(self.pitch), -GRAVITY * math.tan(self.roll)
-        wax, way = c * f - s * l, s * f + c * l
-        nvx = vx + (wax - p.drag * vx) * dt
-        nvy = vy + (way - p.drag * vy) * dt
-        nvz = vz + (self.accel_z - p.drag * vz) * dt
-        if sp.yaw is not None:
-            yr_des = p.yaw_gain * wrap_angle(sp.yaw - yaw)
-        else:
-            yr_des = float(sp.yaw_rate)
-        yr_des = min(max(yr_des, -p.max_yaw_rate), p.max_yaw_rate)
-        self.yaw_rate += (yr_des - self.yaw_rate) * self._k_yaw_rate
-        return (nvx, nvy, nvz), self.yaw_rate
+        nvx, nvy, nvz, yaw_rate = controller_substep(self.att, self.gains(dt), setpoint_args(sp), float(pos[0]),
+                                                     float(pos[1]), float(pos[2]), float(vel[0]), float(vel[1]),
+                                                     float(vel[2]), float(yaw), float(dt))
+        return (nvx, nvy, nvz), yaw_rate
 
     def fill_state(self, state: VehicleState) -> None:
-        state.roll, state.pitch = self.roll, self.pitch
-        state.angular_velocity = np.array([self.roll_rate, self.pitch_rate, self.yaw_rate])
+        state.roll, state.pitch = float(self.att[ROLL]), float(self.att[PITCH])
+        state.angular_velocity = self.att[[ROLL_RATE, PITCH_RATE, YAW_RATE]].copy()

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as p
+from numba import njit
 
-from .flight_controller import QuadrotorParams, VelocityController, wrap_angle
+from .flight_controller import QuadrotorParams, VelocityController, controller_substep, setpoint_args, wrap_angle
 from .lidar import AnalyticLidar, LidarConfig, PybulletLidar, apply_range_model, cast_analytic, cast_analytic_batch
 from .setpoints import FlightSetpoint, VehicleState
 from .world import Box, Cylinder, ShapeArrays, Sphere, WorldConfig, WorldSpec, generate_world
@@ -69,6 +70,19 @@ class StepOutcome:
     collision_onset: bool
     distance_to_goal: float
     goal_reached: bool
+
+
+@njit(cache=True)
+def _integrate_free_flight(att, gains, sp, x, y, z, vx, vy, vz, yaw, h, substeps):
+    """The control step's sub-steps as pybullet integrates a force-free body whose velocity is set (x += v h);
+    returns the end state and the distance flown."""
+    travelled = 0.0
+    for _ in range(substeps):
+        vx, vy, vz, yaw_rate = controller_substep(att, gains, sp, x, y, z, vx, vy, vz, yaw, h)
+        x, y, z = x + vx * h, y + vy * h, z + vz * h
+        yaw = wrap_angle(yaw + yaw_rate * h)
+        travelled += math.sqrt(vx * vx + vy * vy + vz * vz) * h
+    return x, y, z, vx, vy, vz, yaw, travelled
 
 
 class Simulator:
@@ -178,15 +192,11 @@ class Simulator:
         """The sub-steps integrated as pybullet integrates a body in free flight; None (controller untouched) when
         any sub-step position comes within FREE_FLIGHT_CLEARANCE of a shape."""
         h = self.dt / self.substeps
-        saved = self.controller.snapshot()
-        x, y, z = self.state.position.tolist()
-        vel, yaw = self.state.velocity.tolist(), self.state.yaw
-        travelled = 0.0
-        for _ in range(self.substeps):
-            vel, yaw_rate = self.controller.substep(setpoint, (x, y, z), vel, yaw, h)
-            x, y, z = x + vel[0] * h, y + vel[1] * h, z + vel[2] * h
-            yaw = wrap_angle(yaw + yaw_rate * h)
-            travelled += math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]) * h
+        ctl = self.controller
+        saved = ctl.snapshot()
+        x, y, z, vx, vy, vz, yaw, travelled = _integrate_free_flight(
+            ctl.att, ctl.gains(h), setpoint_args(setpoint), *self.state.position.tolist(),
+            *self.state.velocity.tolist(), float(self.state.yaw), h, self.substeps)
         # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
         # a mover's jump to it no longer than its speed times dt. So a clearance known at the start, less both,
         # still holds over the whole step and at its end: the exact distance is needed only once that runs out.
@@ -204,7 +214,7 @@ class Simulator:
             return None
         end = np.array((x, y, z))
         self._clearance, self._clearance_from = self._clearance - lost, end
-        return end, np.array(vel, dtype=np.float64), yaw
+        return end, np.array((vx, vy, vz)), yaw
 
     def _pybullet_flight(self, setpoint: FlightSetpoint, movers: list):
         c, vid = self.client, self.vehicle_id
