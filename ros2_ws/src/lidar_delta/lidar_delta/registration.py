@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -54,28 +55,56 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
     and lands in the beam nearest to its new bearing; when several land in one beam the nearest wins
     (it would occlude the others). Beams that receive no point are +inf.
     """
-    r = np.asarray(previous_ranges, dtype=np.float64)
-    ok = np.isfinite(r) & (r > 0.0)
+    r = np.ascontiguousarray(previous_ranges, dtype=np.float64).reshape(-1)
     cos_b, sin_b = geometry.unit_vectors
-    rk = r[ok]
-    px, py = rk * cos_b[ok], rk * sin_b[ok]
     dx, dy, dth = (float(v) for v in increment)
-    c, s = math.cos(dth), math.sin(dth)
-    qx, qy = px - dx, py - dy  # into the current frame: p' = R(-dth) (p - t)
-    cx, cy = c * qx + s * qy, -s * qx + c * qy
-    rng_new = np.hypot(cx, cy)
-    bins = np.rint((np.arctan2(cy, cx) - geometry.angle_min) / geometry.angle_increment).astype(np.int64)
-    bins %= geometry.num_beams
-    registered = np.full(geometry.num_beams, np.inf)
-    np.minimum.at(registered, bins, rng_new)
+    cx, cy, dist = _move_returns(r, cos_b, sin_b, dx, dy, math.cos(dth), math.sin(dth))
+    # numpy's arctan2 (SIMD) rounds unlike libm's in ~7 % of inputs: it stays numpy's, so the bins do not move
+    bearing = np.arctan2(cy, cx)
+    return _bin_nearest(dist, bearing, geometry.angle_min, geometry.angle_increment, geometry.num_beams)
+
+
+@njit(cache=True)
+def _move_returns(r, cos_b, sin_b, dx, dy, c, s):
+    """The finite, positive returns as points in the current frame: p' = R(-dth) (p - t); their x, y, range."""
+    n = 0
+    for i in range(r.shape[0]):
+        n += 1 if (np.isfinite(r[i]) and r[i] > 0.0) else 0
+    cx, cy, dist = np.empty(n), np.empty(n), np.empty(n)
+    j = 0
+    for i in range(r.shape[0]):
+        if np.isfinite(r[i]) and r[i] > 0.0:
+            qx, qy = r[i] * cos_b[i] - dx, r[i] * sin_b[i] - dy
+            cx[j], cy[j] = c * qx + s * qy, -s * qx + c * qy
+            dist[j] = math.hypot(cx[j], cy[j])
+            j += 1
+    return cx, cy, dist
+
+
+@njit(cache=True)
+def _bin_nearest(dist, bearing, angle_min, angle_increment, num_beams):
+    """Per beam, the nearest of the points whose bearing rounds to it (+inf where none does)."""
+    registered = np.full(num_beams, np.inf)
+    for j in range(dist.shape[0]):
+        b = int(np.rint((bearing[j] - angle_min) / angle_increment)) % num_beams
+        if dist[j] < registered[b]:
+            registered[b] = dist[j]
     return registered
 
 
 def clip_ranges(ranges: np.ndarray, range_max: float) -> np.ndarray:
     """Ranges as the network sees them: no return (+inf) -> range_max, too close (-inf) or NaN -> 0."""
-    r = np.array(ranges, dtype=np.float64)
-    r[np.isnan(r)] = 0.0
-    return np.clip(r, 0.0, range_max, out=r)  # +inf -> range_max, -inf -> 0
+    r = np.asarray(ranges, dtype=np.float64)
+    return _clip_ranges(np.ascontiguousarray(r).reshape(-1), float(range_max)).reshape(r.shape)
+
+
+@njit(cache=True)
+def _clip_ranges(r, range_max):
+    out = np.empty_like(r)
+    for i in range(r.shape[0]):
+        x = r[i]
+        out[i] = 0.0 if (x != x or x < 0.0) else (range_max if x > range_max else x)
+    return out
 
 
 def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,

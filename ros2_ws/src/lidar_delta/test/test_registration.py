@@ -130,3 +130,11 @@ def test_ego_motion_round_trip(x0, y0, t0, x1, y1, t1):
     assert x0 + c * inc[0] - s * inc[1] == pytest.approx(x1, abs=1e-9)
     assert y0 + s * inc[0] + c * inc[1] == pytest.approx(y1, abs=1e-9)
     assert abs(math.remainder(t0 + inc[2] - t1, 2 * math.pi)) < 1e-9
+
+
+def test_clip_ranges_rules_and_shape():
+    r = np.array([[np.inf, -np.inf, np.nan], [0.5, 7.0, 0.0]], np.float32)
+    out = clip_ranges(r, 5.0)
+    assert out.dtype == np.float64 and out.shape == (2, 3)
+    assert out.tolist() == [[5.0, 0.0, 0.0], [0.5, 5.0, 0.0]]
+    assert r[0, 0] == np.inf  # the input is left alone

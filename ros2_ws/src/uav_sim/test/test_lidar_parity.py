@@ -73,3 +73,22 @@ def test_cached_static_cut_is_the_cut_at_every_height():
         for a, b in zip(got, want, strict=True):
             assert np.array_equal(a, b), z
     assert len(lidar.section([], 1.5)[4]) == 2 and len(lidar.section([], 1.65)[4]) == 1
+
+
+def test_range_model_rep117_and_noise_draws():
+    """REP 117: +inf beyond range_max (and for NaN), -inf closer than range_min; noise only on returns, one draw
+    each in beam order from the env's generator, clipped into [range_min, range_max]."""
+    from uav_sim.lidar import LidarConfig, apply_range_model
+
+    cfg = LidarConfig(noise_std=0.05)
+    d = np.array([1.0, np.inf, 0.01, 5.0, 6.0, np.nan, 4.99, 0.07])
+    clean = apply_range_model(d, cfg, None)
+    assert clean.dtype == np.float32
+    assert clean.tolist() == [1.0, np.inf, -np.inf, 5.0, np.inf, np.inf, np.float32(4.99), np.float32(0.07)]
+    noisy = apply_range_model(d, cfg, np.random.default_rng(7))
+    returns = np.array([0, 2, 3, 6, 7])
+    draws = np.random.default_rng(7).normal(0.0, 0.05, size=len(returns))
+    expect = np.clip(d[returns] + draws, cfg.range_min, cfg.range_max).astype(np.float32)
+    expect[1] = -np.inf  # the 0.01 m return stays "too close" whatever its noise
+    assert noisy[returns].tolist() == expect.tolist()
+    assert np.all(np.isposinf(noisy[[1, 4, 5]]))

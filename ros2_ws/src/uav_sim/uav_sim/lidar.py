@@ -11,6 +11,7 @@ The analytic caster exists because pybullet's ``rayTestBatch`` caps one core nea
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -80,22 +81,28 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
     """``cast_analytic`` for K scans at once, (K, N): one scan per env of a worker. The sections are packed into
     flat arrays (scan k's shapes between ``offsets[k]`` and ``offsets[k + 1]``) for one compiled call; a scan's
     result does not depend on the others in the batch (a test holds batched steps to single ones)."""
-    o = np.ascontiguousarray(origins_xy, dtype=np.float64).reshape(-1, 2)  # (K, 2)
-    angles = cfg.beam_angles()[None, :] + np.asarray(yaws, np.float64)[:, None]  # (K, N)
-    # trigonometry stays in numpy (its SIMD cos/sin), so the kernel below is plain arithmetic
-    dx_w, dy_w = np.cos(angles), np.sin(angles)
+    f = np.float64
+    origins = np.ascontiguousarray(origins_xy, dtype=f).reshape(-1, 2)  # (K, 2)
     if len(sections) == 1:
-        circ_c, circ_r, box_c, box_h, box_yaw = sections[0]
+        (circ_c, circ_r, box_c, box_h, box_yaw), = sections
+        circ_off, box_off = np.array((0, len(circ_r))), np.array((0, len(box_yaw)))
     else:
         circ_c, circ_r, box_c, box_h, box_yaw = (np.concatenate(parts) for parts in zip(*sections))
-    circ_off = np.cumsum([0] + [len(sec[1]) for sec in sections])
-    box_off = np.cumsum([0] + [len(sec[4]) for sec in sections])
-    f = np.float64
-    best = np.empty((len(o), cfg.num_beams))
-    _cast_kernel(o, dx_w, dy_w, np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f), circ_off,
-                 np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2),
-                 np.cos(box_yaw), np.sin(box_yaw), box_off, float(cfg.range_max), best)
+        circ_off = np.cumsum([0] + [len(sec[1]) for sec in sections])
+        box_off = np.cumsum([0] + [len(sec[4]) for sec in sections])
+    best = np.empty((len(origins), cfg.num_beams))
+    _cast_kernel(origins, np.asarray(yaws, f).reshape(-1), _beam_angles(cfg.num_beams, cfg.angle_min, cfg.angle_increment),
+                 np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f), circ_off,
+                 np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f),
+                 box_off, float(cfg.range_max), best)
     return best
+
+
+@functools.lru_cache(maxsize=8)
+def _beam_angles(num_beams: int, angle_min: float, angle_increment: float) -> np.ndarray:
+    a = angle_min + angle_increment * np.arange(num_beams)  # LidarConfig.beam_angles, computed once
+    a.flags.writeable = False
+    return a
 
 
 @njit(cache=True, nogil=True)
@@ -114,40 +121,44 @@ def _nan_max(a: float, b: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # x / 0 gives inf or nan, as in numpy
-def _cast_kernel(origins, dx_w, dy_w, circ_c, circ_r, circ_off, box_c, box_h, box_cos, box_sin, box_off,
-                 reach, best):
+def _cast_kernel(origins, yaws, beam_angles, circ_c, circ_r, circ_off, box_c, box_h, box_yaw, box_off, reach,
+                 best):
     """Per scan k and beam n: the nearest hit ``t >= 0`` on the circles and oriented rectangles of scan k
     (``best[k, n]``, inf when none). Shapes farther than ``reach`` from the origin are skipped: they can only be
     hit beyond range_max, where the range model reports +inf anyway, and the cost is beams x shapes.
 
-    The arithmetic is the closed form, operation for operation: ray-circle ``t = -b - sqrt(b^2 - c)``, and the
-    slab test in each rectangle's frame."""
-    num_scans, num_beams = dx_w.shape
-    for k in range(num_scans):
+    The arithmetic is the closed form, operation for operation as numpy evaluated it before this was compiled
+    (cos and sin are libm's in both): ray-circle ``t = -b - sqrt(b^2 - c)``, and the slab test in each
+    rectangle's frame."""
+    num_beams = beam_angles.shape[0]
+    dx_w, dy_w = np.empty(num_beams), np.empty(num_beams)
+    for k in range(origins.shape[0]):
         ox0, oy0 = origins[k, 0], origins[k, 1]
         for n in range(num_beams):
             best[k, n] = math.inf
+            angle = beam_angles[n] + yaws[k]
+            dx_w[n], dy_w[n] = math.cos(angle), math.sin(angle)
         for j in range(circ_off[k], circ_off[k + 1]):
             fx, fy, r = ox0 - circ_c[j, 0], oy0 - circ_c[j, 1], circ_r[j]
             if math.hypot(fx, fy) - r > reach:
                 continue
             c = (fx * fx + fy * fy) - r * r
             for n in range(num_beams):
-                b = dx_w[k, n] * fx + dy_w[k, n] * fy
+                b = dx_w[n] * fx + dy_w[n] * fy
                 disc = b * b - c
                 if disc >= 0.0:
                     t = -b - math.sqrt(disc)
                     if t >= 0.0 and t < best[k, n]:
                         best[k, n] = t
         for j in range(box_off[k], box_off[k + 1]):
-            cs, sn, hx, hy = box_cos[j], box_sin[j], box_h[j, 0], box_h[j, 1]
+            cs, sn, hx, hy = math.cos(box_yaw[j]), math.sin(box_yaw[j]), box_h[j, 0], box_h[j, 1]
             rx, ry = ox0 - box_c[j, 0], oy0 - box_c[j, 1]
             ox, oy = cs * rx + sn * ry, -sn * rx + cs * ry  # the origin in the rectangle's frame
             if math.hypot(max(abs(ox) - hx, 0.0), max(abs(oy) - hy, 0.0)) > reach:
                 continue
             for n in range(num_beams):
-                dx = dx_w[k, n] * cs + dy_w[k, n] * sn
-                dy = -dx_w[k, n] * sn + dy_w[k, n] * cs
+                dx = dx_w[n] * cs + dy_w[n] * sn
+                dy = -dx_w[n] * sn + dy_w[n] * cs
                 tx1, tx2 = (-hx - ox) / dx, (hx - ox) / dx
                 ty1, ty2 = (-hy - oy) / dy, (hy - oy) / dy
                 tmin = _nan_max(_nan_min(tx1, tx2), _nan_min(ty1, ty2))
@@ -158,14 +169,27 @@ def _cast_kernel(origins, dx_w, dy_w, circ_c, circ_r, circ_off, box_c, box_h, bo
 
 def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Generator | None) -> np.ndarray:
     """Turn true distances into a LaserScan's ranges: noise, clipping and the REP 117 infinities."""
-    r = np.asarray(distances, dtype=np.float64).copy()
-    hit = r <= cfg.range_max
-    if rng is not None and cfg.noise_std > 0.0:
-        r[hit] += rng.normal(0.0, cfg.noise_std, size=int(hit.sum()))
-        r[hit] = np.clip(r[hit], cfg.range_min, cfg.range_max)
-    out = np.where(hit, r, np.inf)
-    out[hit & (np.asarray(distances) < cfg.range_min)] = -np.inf
-    return out.astype(np.float32)
+    d = np.ascontiguousarray(distances, dtype=np.float64).reshape(-1)
+    noisy = rng is not None and cfg.noise_std > 0.0
+    # one draw per return, in beam order, from the env's generator (the same stream whatever computes the rest)
+    noise = rng.normal(0.0, cfg.noise_std, size=np.count_nonzero(d <= cfg.range_max)) if noisy else np.empty(0)
+    return _range_model(d, noise, noisy, cfg.range_min, cfg.range_max).reshape(np.shape(distances))
+
+
+@njit(cache=True)
+def _range_model(d, noise, noisy, range_min, range_max):
+    out = np.empty(d.shape[0], np.float32)
+    j = 0
+    for i in range(d.shape[0]):
+        if not d[i] <= range_max:  # beyond range (or NaN): no return
+            out[i] = np.inf
+            continue
+        r = d[i]
+        if noisy:
+            r = min(max(r + noise[j], range_min), range_max)
+            j += 1
+        out[i] = -np.inf if d[i] < range_min else r
+    return out
 
 
 class AnalyticLidar:

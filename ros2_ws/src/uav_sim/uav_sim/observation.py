@@ -53,23 +53,32 @@ def observation_space(layout: list[tuple[str, int]]):
 
 def heading_frame(vector_world: np.ndarray, yaw: float) -> np.ndarray:
     """Rotate a world ENU vector into the level frame that turns with the vehicle's yaw."""
+    return np.array(_heading_frame(*(float(v) for v in vector_world), yaw))
+
+
+def _heading_frame(x: float, y: float, z: float, yaw: float) -> tuple[float, float, float]:
     c, s = math.cos(yaw), math.sin(yaw)
-    x, y, z = (float(v) for v in vector_world)
-    return np.array([c * x + s * y, -s * x + c * y, z])
+    return c * x + s * y, -s * x + c * y, z
 
 
 def build_observation(*, lidar_clipped: np.ndarray, delta: np.ndarray | None, range_max: float,
                       velocity_world: np.ndarray, roll: float, pitch: float, yaw: float,
                       position: np.ndarray, goal: np.ndarray, goal_scale: tuple[float, float, float],
                       limits: ActionLimits = ActionLimits()) -> np.ndarray:
-    parts = [np.asarray(lidar_clipped, dtype=np.float64) / range_max]
+    lidar = np.asarray(lidar_clipped, dtype=np.float64).reshape(-1)
+    delta = None if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
+    n, m = lidar.shape[0], 0 if delta is None else delta.shape[0]
+    out = np.empty(n + m + 9, np.float32)
+    out[:n] = lidar / range_max
     if delta is not None:
-        parts.append(np.asarray(delta, dtype=np.float64) / range_max)
-    parts.append(np.clip(heading_frame(velocity_world, yaw) / limits.max_speed_xy, -3.0, 3.0))
-    parts.append(np.array([roll, pitch, yaw]) / math.pi)
-    rel = heading_frame(np.asarray(goal, dtype=np.float64) - np.asarray(position, dtype=np.float64), yaw)
-    parts.append(np.clip(rel / np.asarray(goal_scale), -1.0, 1.0))
-    return np.concatenate(parts).astype(np.float32)
+        out[n:n + m] = delta / range_max
+    # the last nine as Python floats: numpy's per-call cost on 3-vectors was a tenth of an env step
+    vel = _heading_frame(*(float(v) for v in velocity_world), yaw)
+    rel = _heading_frame(*(float(g) - float(p) for g, p in zip(goal, position)), yaw)
+    out[n + m:] = (*(min(max(v / limits.max_speed_xy, -3.0), 3.0) for v in vel),
+                   roll / math.pi, pitch / math.pi, yaw / math.pi,
+                   *(min(max(r / float(k), -1.0), 1.0) for r, k in zip(rel, goal_scale)))
+    return out
 
 
 def action_to_velocity_command(action: np.ndarray, yaw: float, layout: str = "px4_4",
