@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from uav_sim.world import GOAL_SCALE
 from uav_sim.observation import ActionLimits, observation_layout
@@ -69,10 +70,7 @@ class FollowTheGapPolicy:
             return np.full(len(r), c.range_max)
         rn = r[near]
         half_width = np.arcsin(np.clip(c.safety_radius / rn, 0.0, 1.0))
-        blocked = self._diff[:, near] <= half_width[None, :]
-        # along bearing i, obstacle j (at range r_j) stops the vehicle about r_j * cos(diff) - safety ahead
-        stop = np.where(blocked, rn[None, :] * self._cos_diff[:, near] - c.safety_radius, np.inf)
-        return np.minimum(stop.min(axis=1), c.range_max)
+        return _free_distance(self._diff, self._cos_diff, near, rn, half_width, c.safety_radius, c.range_max)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         c = self.cfg
@@ -99,3 +97,28 @@ class FollowTheGapPolicy:
         a = np.array([vx / self.limits.max_speed_xy, vy / self.limits.max_speed_xy, vz / self.limits.max_speed_z,
                       yaw_rate / self.limits.max_yaw_rate])
         return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+@njit(cache=True)
+def _free_distance(diff, cos_diff, near, near_ranges, half_width, safety_radius, range_max):
+    """Per bearing i: the nearest stop over the returns j whose inflated disc covers it (|diff| <= half width);
+    along bearing i, return j (at range r_j) stops the vehicle about r_j * cos(diff) - safety ahead.
+
+    Compiled, and each return visits only the bearings around its own beam that its half width can reach (the
+    beams are evenly spaced; two beams of margin for rounding): in numpy, bearings x returns took 0.6 ms, more
+    than an env step, and the guide labels every step."""
+    n = diff.shape[0]
+    increment = 2.0 * math.pi / n
+    out = np.full(n, np.inf)
+    for k in range(near.shape[0]):
+        j = near[k]
+        reach = min(int(half_width[k] / increment) + 2, n // 2)
+        for offset in range(-reach, reach + 1):
+            i = (j + offset) % n
+            if diff[i, j] <= half_width[k]:
+                stop = near_ranges[k] * cos_diff[i, j] - safety_radius
+                if stop < out[i]:
+                    out[i] = stop
+    for i in range(n):
+        out[i] = min(out[i], range_max)
+    return out
