@@ -121,17 +121,22 @@ def bench_env(quick: bool) -> dict:
     return out
 
 
-def profile_table(prof: cProfile.Profile, top: int = 12) -> list[dict]:
-    """Cumulative time of the functions that matter in one env step, as shares of the total."""
+ENV_STEP_FILES = ("env.py", "simulator.py", "lidar.py", "registration.py", "observation.py", "flight_controller.py",
+                  "reward.py", "vehicle.py", "world.py", "px4_commander.py", "~")
+PPO_UPDATE_FILES = ("ppo.py", "model.py", "adam.py", "optimizer.py", "clip_grad.py", "rnn.py", "linear.py",
+                    "activation.py", "_tensor.py", "__init__.py", "~")
+
+
+def profile_table(prof: cProfile.Profile, top: int = 12, files: tuple[str, ...] = ENV_STEP_FILES) -> list[dict]:
+    """Cumulative time of the functions that matter (those defined in ``files``; "~" is C code), as shares of
+    the profiled total."""
     st = pstats.Stats(prof)
     total = max(st.total_tt, 1e-12)
     rows = []
     for (file, line, func), (cc, nc, tt, ct, callers) in st.stats.items():
         rows.append({"function": f"{Path(file).name}:{func}", "calls": nc, "self_s": tt, "cum_s": ct})
     rows.sort(key=lambda r: -r["cum_s"])
-    keep = [r for r in rows if r["function"].split(":")[0] in (
-        "env.py", "simulator.py", "lidar.py", "registration.py", "observation.py", "flight_controller.py",
-        "reward.py", "vehicle.py", "world.py", "px4_commander.py", "~")][:top]
+    keep = [r for r in rows if r["function"].split(":")[0] in files and "disable" not in r["function"]][:top]
     for r in keep:
         r["share_of_total"] = round(r["cum_s"] / total, 3)
     return keep
@@ -216,12 +221,44 @@ def bench_train(quick: bool) -> dict:
     pipelined = _train_rate("gru_delta", steps, extra=("--pipeline-workers",))  # the option's gain, or loss, here
     bare_after = _bare_env_rate(16, 5.0 if quick else 15.0)
     bare_mean = 0.5 * (bare + bare_after)
+    update_s, update_profile = _profile_update(quick)
     return {"bare_env_steps_per_s_one_core": bare_mean, "train_steps_per_s_two_workers": train["steps_per_s"],
             "train_steps_per_s_two_workers_pipelined": pipelined["steps_per_s"],
             "ppo_update_share_of_time": train["update_share"],
             "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
             "ratio_pipelined_vs_synchronous": pipelined["steps_per_s"] / train["steps_per_s"],
-            "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"}}
+            "ppo_update_seconds_profiled": update_s,
+            "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"},
+            "profile_update": update_profile}
+
+
+def _profile_update(quick: bool) -> tuple[float, list[dict]]:
+    """cProfile of one PPO update of the default run (gru_delta, 16 envs x 512 steps, 4 epochs of 4 minibatches),
+    with the threads training gives it; the rollout is collected first, in this process."""
+    import functools
+
+    import torch
+
+    from ppo_gru_agent.model import ModelConfig
+    from ppo_gru_agent.ppo import PPOConfig, RecurrentPPO
+    from ppo_gru_agent.vec_env import make_env
+
+    n_envs, steps = (4, 128) if quick else (16, 512)
+    cfg = PPOConfig(num_envs=n_envs, num_workers=0, rollout_steps=steps, total_steps=10 ** 7,
+                    update_threads=len(os.sched_getaffinity(0)))
+    fns = [functools.partial(make_env, "deltanav/Corridor-v0") for _ in range(n_envs)]
+    agent = RecurrentPPO(cfg, ModelConfig(), fns)
+    agent.collect_rollout()
+    agent.update()  # warm-up (first-call allocations)
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    agent.update()
+    prof.disable()
+    seconds = time.perf_counter() - t0
+    agent.close()
+    torch.set_num_threads(1)
+    return seconds, profile_table(prof, top=14, files=PPO_UPDATE_FILES)
 
 
 @benchmark("sb3")
@@ -506,12 +543,61 @@ def render_markdown(results: dict) -> str:
                         lines.append(f"| {k}.{kk} | " + ", ".join(f"{a}={b:,}" for a, b in vv.items()) + " |")
         if "targets" in r["result"]:
             lines += ["", "Targets: " + "; ".join(f"`{k}` {v}" for k, v in r["result"]["targets"].items())]
-        if "profile" in r["result"]:
-            lines += ["", "Where one env step's time goes (cProfile, cumulative share of the profiled loop):", "",
-                      "| function | calls | share |", "| --- | --- | --- |"]
-            lines += [f"| {p['function']} | {p['calls']} | {p['share_of_total']:.1%} |" for p in r["result"]["profile"]]
+        for key, title in (("profile", "Where one env step's time goes (cProfile, cumulative share of the profiled loop):"),
+                           ("profile_update", "Where one PPO update's time goes (cProfile, cumulative share of one update):")):
+            if key in r["result"]:
+                lines += ["", title, "", "| function | calls | share |", "| --- | --- | --- |"]
+                lines += [f"| {p['function']} | {p['calls']} | {p['share_of_total']:.1%} |" for p in r["result"][key]]
         lines.append("")
     return "\n".join(lines)
+
+
+TARGET_FIGURES = (  # (benchmark, figure, target, "min" = at least / "max" = at most, label)
+    ("env", "ratio_env_analytic_vs_bare_raycast", 4.0, "min", "env steps/s / bare pybullet cast (1 env)"),
+    ("env", "ratio_env_batched_vs_bare_raycast", 4.0, "min", "env steps/s / bare pybullet cast (8 envs)"),
+    ("train", "ratio_train_vs_bare_env", 0.85, "min", "training steps/s (2 cores) / bare env (1 core)"),
+    ("sb3", "ratio_deltanav_vs_sb3", 3.5, "min", "deltanav / sb3-contrib RecurrentPPO steps/s"),
+    ("inference", "ratio_gru_vs_lstm_median", 0.6, "max", "GRU / LSTM step latency (batch 1)"),
+    ("inference", "gru_delta.median_ms", 1.0, "max", "gru_delta step latency (ms)"),
+    ("graph", "latency_ms_p99", 10.0, "max", "graph scan-to-setpoint p99 (ms)"),
+    ("topics", "ratio_topics_n2_vs_in_process", 0.25, "min", "topic training (2 sims) / in-process"),
+)
+
+
+def plot_targets(results: dict, path: Path) -> None:
+    """Each target figure of the last runs against its target: one bar per figure, green when met."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = []
+    for bench, key, target, kind, label in TARGET_FIGURES:
+        r = results.get("benchmarks", {}).get(bench, {}).get("result", {})
+        value = r
+        for part in key.split("."):
+            value = value.get(part) if isinstance(value, dict) else None
+        if isinstance(value, (int, float)):
+            met = value >= target if kind == "min" else value <= target
+            rows.append((f"{label}\n({bench}, {results['benchmarks'][bench].get('when', '?')})", value, target, kind, met))
+    if not rows:
+        return
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 1.15 * len(rows) + 0.6), squeeze=False)
+    for ax, (label, value, target, kind, met) in zip(axes[:, 0], rows):
+        ax.barh([0], [value], color="tab:green" if met else "tab:red", height=0.6)
+        ax.axvline(target, color="black", lw=1.5, ls="--")
+        ax.set_xlim(0, 1.25 * max(value, target))
+        ax.set_yticks([])
+        ax.set_title(label, fontsize=8, loc="left")
+        ax.text(value, 0, f" {value:.2f}", va="center", fontsize=8)
+        ax.text(target, 0.42, f" target {'>=' if kind == 'min' else '<='} {target:g}", fontsize=7)
+        ax.tick_params(axis="x", labelsize=7)
+    fig.suptitle("deltanav bench: each target figure (green: met)", fontsize=10)
+    fig.tight_layout()
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
 
 
 RUN_ORDER = ("graph", "topics", "env", "inference", "train", "sb3")
@@ -545,7 +631,8 @@ def main(argv=None) -> int:
     os.replace(tmp, out_path)
     md = out_path.with_name("RESULTS.md")
     md.write_text(render_markdown(results))
-    print(f"bench: wrote {out_path} and {md}")
+    plot_targets(results, out_path.with_name("targets.png"))
+    print(f"bench: wrote {out_path}, {md} and {out_path.with_name('targets.png')}")
     return 0
 
 
