@@ -56,6 +56,8 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
     (it would occlude the others). Beams that receive no point are +inf.
     """
     r = np.ascontiguousarray(previous_ranges, dtype=np.float64).reshape(-1)
+    if r.shape[0] != geometry.num_beams:  # the kernel indexes the beam table with it (no bounds checks)
+        raise ValueError(f"scan has {r.shape[0]} ranges, the geometry {geometry.num_beams}")
     cos_b, sin_b = geometry.unit_vectors
     dx, dy, dth = (float(v) for v in increment)
     cx, cy, dist = _move_returns(r, cos_b, sin_b, dx, dy, math.cos(dth), math.sin(dth))

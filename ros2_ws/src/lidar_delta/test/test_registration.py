@@ -138,3 +138,8 @@ def test_clip_ranges_rules_and_shape():
     assert out.dtype == np.float64 and out.shape == (2, 3)
     assert out.tolist() == [[5.0, 0.0, 0.0], [0.5, 5.0, 0.0]]
     assert r[0, 0] == np.inf  # the input is left alone
+
+
+def test_registration_refuses_a_scan_of_another_geometry():
+    with pytest.raises(ValueError, match="720 ranges"):
+        register_previous_scan(np.ones(720), np.zeros(3), GEOM)

@@ -83,6 +83,9 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
     result does not depend on the others in the batch (a test holds batched steps to single ones)."""
     f = np.float64
     origins = np.ascontiguousarray(origins_xy, dtype=f).reshape(-1, 2)  # (K, 2)
+    yaws = np.asarray(yaws, f).reshape(-1)
+    if not len(origins) == len(yaws) == len(sections):  # the kernel has no bounds checks
+        raise ValueError(f"{len(origins)} origins, {len(yaws)} yaws and {len(sections)} sections: one each per scan")
     if len(sections) == 1:
         (circ_c, circ_r, box_c, box_h, box_yaw), = sections
         circ_off, box_off = np.array((0, len(circ_r))), np.array((0, len(box_yaw)))
@@ -91,7 +94,7 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
         circ_off = np.cumsum([0] + [len(sec[1]) for sec in sections])
         box_off = np.cumsum([0] + [len(sec[4]) for sec in sections])
     best = np.empty((len(origins), cfg.num_beams))
-    _cast_kernel(origins, np.asarray(yaws, f).reshape(-1), _beam_angles(cfg.num_beams, cfg.angle_min, cfg.angle_increment),
+    _cast_kernel(origins, yaws, _beam_angles(cfg.num_beams, cfg.angle_min, cfg.angle_increment),
                  np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f), circ_off,
                  np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f),
                  box_off, float(cfg.range_max), best)
