@@ -70,9 +70,10 @@ def _two_square(x: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def hypot(x: float, y: float) -> float:
-    """sqrt(x^2 + y^2) correctly rounded, as CPython's math.hypot gives it (numba's math.hypot differs in the
-    last bit for ~0.6 % of inputs; with this one the compiled controller flies the Python one's bits). The sum of
-    squares is kept exact in double-double and the square root gets one Newton correction."""
+    """sqrt(x^2 + y^2) rounded as CPython's math.hypot rounds it (a test holds the two together; numba's
+    math.hypot differs in the last bit for ~0.6 % of inputs), so the compiled controller flies the Python one's
+    bits. The sum of squares is kept exact in double-double and the square root gets one Newton correction.
+    No rescaling: meant for speeds and accelerations (|x|, |y| < 1e150, where x * x cannot overflow)."""
     x, y = abs(x), abs(y)
     if x == math.inf or y == math.inf:
         return math.inf
