@@ -15,6 +15,7 @@ RUNS = {  # label: (eval csv, progress csv, wall time already spent before this 
     "fifth session, stage 2 (narrowing, from stage 1's 1.25 M; validated narrowed)": ("stage2_eval.csv", "stage2_progress.csv", 28.1),
     "sixth session, s8 (guided + narrowing from step 0; validated narrowed)": ("s8_eval.csv", "s8_progress.csv", 0.0),
     "sixth session, s9 (s8 + shorter guide, KL limit, lr to 0; validated narrowed)": ("s9_eval.csv", "s9_progress.csv", 0.0),
+    "seventh session, s10 (s8's recipe, seed 10, compiled env; validated narrowed)": ("s10_eval.csv", "s10_progress.csv", 0.0),
 }
 
 
@@ -23,7 +24,7 @@ def minutes_at(progress: Path) -> dict[int, float]:
 
 
 def main() -> None:
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = plt.subplots(figsize=(8, 6))
     for label, (ev, pr, offset) in RUNS.items():
         if not (HERE / ev).exists():
             continue
@@ -39,7 +40,7 @@ def main() -> None:
     ax.set_ylim(0, 125)
     ax.set_yticks(range(0, 101, 20))
     ax.set_title("gru_delta from scratch: held-out validation during training")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14))  # below: the curves fill the top
     fig.tight_layout()
     fig.savefig(HERE / "validation_vs_wall_time.png", dpi=110)
     print(HERE / "validation_vs_wall_time.png")
