@@ -212,6 +212,20 @@ def controller_substep(att: np.ndarray, g: ControllerGains, sp: SetpointArgs, x:
     return nvx, nvy, nvz, att[YAW_RATE]
 
 
+@njit(cache=True)
+def integrate_free_flight(att, gains, sp, x, y, z, vx, vy, vz, yaw, h, substeps):
+    """A control step's sub-steps as pybullet integrates a force-free body whose velocity is set (x += v h), for
+    the simulator's free-flight path; returns the end state and the distance flown. It lives here, beside
+    controller_substep, because numba's cache only notices edits to the file of the function it caches."""
+    travelled = 0.0
+    for _ in range(substeps):
+        vx, vy, vz, yaw_rate = controller_substep(att, gains, sp, x, y, z, vx, vy, vz, yaw, h)
+        x, y, z = x + vx * h, y + vy * h, z + vz * h
+        yaw = wrap_angle(yaw + yaw_rate * h)
+        travelled += math.sqrt(vx * vx + vy * vy + vz * vz) * h
+    return x, y, z, vx, vy, vz, yaw, travelled
+
+
 class VelocityController:
     """The attitude integrator of one vehicle around :func:`controller_substep` (compiled: the sub-step runs
     6+ times per env step, and as Python it was the largest item of a step's profile after the LiDAR)."""

@@ -12,9 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as p
-from numba import njit
 
-from .flight_controller import QuadrotorParams, VelocityController, controller_substep, setpoint_args, wrap_angle
+from .flight_controller import QuadrotorParams, VelocityController, integrate_free_flight, setpoint_args, wrap_angle
 from .lidar import AnalyticLidar, LidarConfig, PybulletLidar, apply_range_model, cast_analytic, cast_analytic_batch
 from .setpoints import FlightSetpoint, VehicleState
 from .world import Box, Cylinder, ShapeArrays, Sphere, WorldConfig, WorldSpec, generate_world
@@ -70,19 +69,6 @@ class StepOutcome:
     collision_onset: bool
     distance_to_goal: float
     goal_reached: bool
-
-
-@njit(cache=True)
-def _integrate_free_flight(att, gains, sp, x, y, z, vx, vy, vz, yaw, h, substeps):
-    """The control step's sub-steps as pybullet integrates a force-free body whose velocity is set (x += v h);
-    returns the end state and the distance flown."""
-    travelled = 0.0
-    for _ in range(substeps):
-        vx, vy, vz, yaw_rate = controller_substep(att, gains, sp, x, y, z, vx, vy, vz, yaw, h)
-        x, y, z = x + vx * h, y + vy * h, z + vz * h
-        yaw = wrap_angle(yaw + yaw_rate * h)
-        travelled += math.sqrt(vx * vx + vy * vy + vz * vz) * h
-    return x, y, z, vx, vy, vz, yaw, travelled
 
 
 class Simulator:
@@ -194,7 +180,7 @@ class Simulator:
         h = self.dt / self.substeps
         ctl = self.controller
         saved = ctl.snapshot()
-        x, y, z, vx, vy, vz, yaw, travelled = _integrate_free_flight(
+        x, y, z, vx, vy, vz, yaw, travelled = integrate_free_flight(
             ctl.att, ctl.gains(h), setpoint_args(setpoint), *self.state.position.tolist(),
             *self.state.velocity.tolist(), float(self.state.yaw), h, self.substeps)
         # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
