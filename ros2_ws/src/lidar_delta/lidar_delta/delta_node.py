@@ -20,7 +20,7 @@ from sensor_msgs.msg import LaserScan
 from rclpy.qos import QoSProfile
 from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
-from .registration import ScanGeometry
+from .registration import ScanGeometry, warm_up
 from .stream import DeltaStream
 
 
@@ -38,6 +38,7 @@ class DeltaNode(Node):
         max_wait = float(self.declare_parameter("max_wait", 0.05).value)
         geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, range_max)
         self.stream = DeltaStream(geometry, max_pose_age=self.get_parameter("max_pose_age").value, max_wait=max_wait)
+        warm_up(geometry)  # the numba kernels, before the first scan arrives
         self._headers: dict[float, tuple] = {}
         self._warned: dict[str, float] = {}
         self.pub = self.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)

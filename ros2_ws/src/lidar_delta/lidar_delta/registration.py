@@ -117,3 +117,10 @@ def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, i
         return np.zeros_like(cur)
     prev = clip_ranges(register_previous_scan(previous_ranges, increment, geometry), geometry.range_max)
     return cur - prev
+
+
+def warm_up(geometry: ScanGeometry) -> None:
+    """Compile the kernels above, or load them from numba's cache, now: a node calls this before it spins, so
+    its first scans are not held up by it (0.1-0.2 s, long enough to miss their odometry)."""
+    ranges = np.ones(geometry.num_beams)
+    scan_delta(ranges, ranges, np.zeros(3), geometry)
