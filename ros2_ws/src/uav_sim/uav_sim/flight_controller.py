@@ -234,7 +234,7 @@ class VelocityController:
         self.p = params
         self.att = np.zeros(6)
         """ROLL, PITCH, YAW_RATE, ACCEL_Z, ROLL_RATE, PITCH_RATE."""
-        self._gains: ControllerGains | None = None
+        self._gains: tuple[float, ControllerGains] | None = None  # (dt, the gains for it)
 
     def reset(self) -> None:
         self.att[:] = 0.0
@@ -252,15 +252,14 @@ class VelocityController:
 
     def gains(self, dt: float) -> ControllerGains:
         """The sub-step's constants for this dt (cached: dt is the same every sub-step)."""
-        g = self._gains
-        if g is None or g.k_attitude != 1.0 - math.exp(-dt / self.p.attitude_time_constant):
+        if self._gains is None or self._gains[0] != dt:
             p = self.p
-            g = self._gains = ControllerGains(
+            self._gains = (dt, ControllerGains(
                 p.max_speed_xy, p.max_speed_up, p.max_speed_down, p.max_accel_xy, p.max_accel_z, p.max_tilt,
                 p.max_yaw_rate, p.velocity_gain, p.position_gain, p.yaw_gain, p.drag, p.altitude_min,
                 p.altitude_max, 1.0 - math.exp(-dt / p.attitude_time_constant),
-                1.0 - math.exp(-dt / p.yaw_rate_time_constant))
-        return g
+                1.0 - math.exp(-dt / p.yaw_rate_time_constant)))
+        return self._gains[1]
 
     def substep(self, sp: FlightSetpoint, pos, vel, yaw: float, dt: float) -> tuple[tuple[float, float, float], float]:
         """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate."""

@@ -94,7 +94,7 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
         circ_off = np.cumsum([0] + [len(sec[1]) for sec in sections])
         box_off = np.cumsum([0] + [len(sec[4]) for sec in sections])
     best = np.empty((len(origins), cfg.num_beams))
-    _cast_kernel(origins, yaws, _beam_angles(cfg.num_beams, cfg.angle_min, cfg.angle_increment),
+    _cast_kernel(origins, yaws, _beam_angles(cfg),
                  np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f), circ_off,
                  np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f),
                  box_off, float(cfg.range_max), best)
@@ -102,8 +102,8 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
 
 
 @functools.lru_cache(maxsize=8)
-def _beam_angles(num_beams: int, angle_min: float, angle_increment: float) -> np.ndarray:
-    a = angle_min + angle_increment * np.arange(num_beams)  # LidarConfig.beam_angles, computed once
+def _beam_angles(cfg: LidarConfig) -> np.ndarray:
+    a = cfg.beam_angles()  # once per sensor configuration, not per scan
     a.flags.writeable = False
     return a
 
