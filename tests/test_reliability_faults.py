@@ -87,11 +87,12 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         assert spin_until(node, lambda: odom and odom[-1][0] > t_kill + 1.0 and speed(odom[-1][1]) < 0.1, 6.0), \
             "the vehicle did not come to a hold"
         t_still = odom[-1][0] - t_kill
-        # moving on the last setpoint until COM_OF_LOSS_T (1 s), braking after it: still fast at 0.8 s. Measured
-        # against the speed at the kill, not the last second's top speed: the policy may have been braking or
-        # turning just before it (a CI run: 1.51 m/s top in the last second, then 0.54 m/s and rising after the kill).
+        # moving on the last setpoint until COM_OF_LOSS_T (1 s), braking after it. A hold brakes at the 3 m/s^2
+        # acceleration limit, so even from the 2 m/s speed limit it would stop by 0.67 s, inside this window; on the
+        # last setpoint the speed may dip while the vehicle turns onto it (CI: 1.10 m/s at the kill, 0.54 at
+        # 0.3 s, then rising), but it does not stop.
         fast_until = [speed(m) for t, m in odom if t_kill + 0.3 < t < t_kill + 0.8]
-        assert fast_until and min(fast_until) > 0.5 * v_kill, f"it slowed down before COM_OF_LOSS_T ({v_kill:.2f} m/s at the kill)"
+        assert fast_until and min(fast_until) > 0.3, f"it slowed down before COM_OF_LOSS_T ({v_kill:.2f} m/s at the kill)"
         # the mode shows on the next heartbeat (1 Hz): 1 s + a control period + up to one heartbeat period
         assert t_pos <= 1.0 + 0.05 + 1.0 + 0.4, f"POSCTL seen {t_pos:.2f} s after the kill"
         note("faults", "fault", "kill -9 policy_node in flight", 1,
