@@ -55,15 +55,20 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
     and lands in the beam nearest to its new bearing; when several land in one beam the nearest wins
     (it would occlude the others). Beams that receive no point are +inf.
     """
+    cx, cy, dist = _previous_returns_moved(previous_ranges, increment, geometry)
+    # numpy's arctan2 (SIMD) rounds unlike libm's in ~7 % of inputs: it stays numpy's, so the bins do not move
+    bearing = np.arctan2(cy, cx)
+    return _bin_nearest(dist, bearing, geometry.angle_min, geometry.angle_increment, geometry.num_beams)
+
+
+def _previous_returns_moved(previous_ranges, increment, geometry: ScanGeometry):
     r = np.ascontiguousarray(previous_ranges, dtype=np.float64).reshape(-1)
     if r.shape[0] != geometry.num_beams:  # the kernel indexes the beam table with it (no bounds checks)
         raise ValueError(f"scan has {r.shape[0]} ranges, the geometry {geometry.num_beams}")
     cos_b, sin_b = geometry.unit_vectors
-    dx, dy, dth = (float(v) for v in increment)
-    cx, cy, dist = _move_returns(r, cos_b, sin_b, dx, dy, math.cos(dth), math.sin(dth))
-    # numpy's arctan2 (SIMD) rounds unlike libm's in ~7 % of inputs: it stays numpy's, so the bins do not move
-    bearing = np.arctan2(cy, cx)
-    return _bin_nearest(dist, bearing, geometry.angle_min, geometry.angle_increment, geometry.num_beams)
+    dx, dy, dth = increment
+    dx, dy, dth = float(dx), float(dy), float(dth)
+    return _move_returns(r, cos_b, sin_b, dx, dy, math.cos(dth), math.sin(dth))
 
 
 @njit(cache=True)
@@ -112,11 +117,28 @@ def _clip_ranges(r, range_max):
 def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
                geometry: ScanGeometry) -> np.ndarray:
     """``clip(current) - clip(registered previous)`` in metres; zeros when there is no previous scan."""
+    return clipped_scan_and_delta(current_ranges, previous_ranges, increment, geometry)[1]
+
+
+def clipped_scan_and_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
+                           geometry: ScanGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """``(clip(current), scan_delta(...))``: the two halves of a delta observation, the current scan clipped once."""
     cur = clip_ranges(current_ranges, geometry.range_max)
     if previous_ranges is None:
-        return np.zeros_like(cur)
-    prev = clip_ranges(register_previous_scan(previous_ranges, increment, geometry), geometry.range_max)
-    return cur - prev
+        return cur, np.zeros_like(cur)
+    if cur.size != geometry.num_beams:
+        raise ValueError(f"scan has {cur.size} ranges, the geometry {geometry.num_beams}")
+    cx, cy, dist = _previous_returns_moved(previous_ranges, increment, geometry)
+    delta = _delta_to_nearest(cur.reshape(-1), dist, np.arctan2(cy, cx), geometry.angle_min,
+                              geometry.angle_increment, geometry.range_max)
+    return cur, delta.reshape(cur.shape)
+
+
+@njit(cache=True)
+def _delta_to_nearest(cur_clipped, dist, bearing, angle_min, angle_increment, range_max):
+    """``cur_clipped - clip(_bin_nearest(...))`` in one pass, the same operations as the three steps."""
+    registered = _bin_nearest(dist, bearing, angle_min, angle_increment, cur_clipped.shape[0])
+    return cur_clipped - _clip_ranges(registered, range_max)
 
 
 def warm_up(geometry: ScanGeometry) -> None:

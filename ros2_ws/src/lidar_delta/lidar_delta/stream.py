@@ -1,7 +1,7 @@
 """Delta-LiDAR over a live stream of scans and odometry: stamp matching and bad-input handling.
 
 Plain Python (no rclpy), so the node is a thin shell and the rules are unit-tested. The arithmetic itself is
-:func:`lidar_delta.registration.scan_delta`, the same function the gymnasium env uses.
+:func:`lidar_delta.registration.clipped_scan_and_delta`, the same function the gymnasium env uses.
 
 Defined behaviour for bad input (design.md section 7), each counted in ``counters``:
 - wrong beam count or angle fields: the scan is dropped;
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .registration import ScanGeometry, clip_ranges, ego_motion, scan_delta
+from .registration import ScanGeometry, clipped_scan_and_delta, ego_motion
 
 
 @dataclass
@@ -178,11 +178,10 @@ class DeltaStream:
             inc, dt, prev_r = np.zeros(3), 0.0, None
         else:
             inc, dt, prev_r = ego_motion(self._prev[2], pose), stamp - self._prev[0], self._prev[1]
-        d = scan_delta(r, prev_r, inc, self.geometry)
+        clipped, d = clipped_scan_and_delta(r, prev_r, inc, self.geometry)
         self._prev = (stamp, r, pose)
         self.counters["published"] += 1
-        g = self.geometry
-        return DeltaResult(stamp, clip_ranges(r, g.range_max), d, inc, dt), (
+        return DeltaResult(stamp, clipped, d, inc, dt), (
             f"{int(invalid.sum())} NaN/negative ranges read as no return" if invalid.any() else None)
 
     def reset(self) -> None:

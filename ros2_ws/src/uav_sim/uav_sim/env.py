@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lidar_delta.registration import ScanGeometry, clip_ranges, ego_motion, scan_delta
+from lidar_delta.registration import ScanGeometry, clip_ranges, clipped_scan_and_delta, ego_motion
 
 from .lidar import LidarConfig
 from .observation import (ACTION_LAYOUTS, ActionLimits, action_to_velocity_command, build_observation,
@@ -89,7 +89,7 @@ class UavNavEnv(gym.Env):
         self._lifetime_steps = 0
         self._initial_seed = seed
         self._prev_ranges: np.ndarray | None = None
-        self._prev_pose: np.ndarray | None = None
+        self._prev_pose: tuple[float, float, float] | None = None
         self._steps = 0
         self.spec_world = None
 
@@ -150,17 +150,19 @@ class UavNavEnv(gym.Env):
     def _observe(self, distances: np.ndarray | None = None) -> np.ndarray:
         st = self.sim.state
         ranges = self.sim.scan(self.np_random, distances)
-        pose = np.array([st.position[0], st.position[1], st.yaw])
-        delta = None
+        x, y, _ = st.position.tolist()
+        pose = (x, y, st.yaw)
         if self.delta_lidar:
-            inc = ego_motion(self._prev_pose, pose) if self._prev_ranges is not None else np.zeros(3)
-            delta = scan_delta(ranges, self._prev_ranges, inc, self.geometry)
+            inc = ego_motion(self._prev_pose, pose) if self._prev_ranges is not None else (0.0, 0.0, 0.0)
+            lidar, delta = clipped_scan_and_delta(ranges, self._prev_ranges, inc, self.geometry)
+        else:
+            lidar, delta = clip_ranges(ranges, self.geometry.range_max), None
         self._prev_ranges, self._prev_pose = ranges, pose
         self.last_ranges = ranges
-        return build_observation(lidar_clipped=clip_ranges(ranges, self.geometry.range_max), delta=delta,
-                                 range_max=self.geometry.range_max, velocity_world=st.velocity, roll=st.roll,
-                                 pitch=st.pitch, yaw=st.yaw, position=st.position, goal=self.spec_world.goal,
-                                 goal_scale=GOAL_SCALE, limits=self.limits)
+        return build_observation(lidar_clipped=lidar, delta=delta, range_max=self.geometry.range_max,
+                                 velocity_world=st.velocity, roll=st.roll, pitch=st.pitch, yaw=st.yaw,
+                                 position=st.position, goal=self.spec_world.goal, goal_scale=GOAL_SCALE,
+                                 limits=self.limits)
 
     def _info(self, outcome, terms: dict[str, float]) -> dict[str, Any]:
         st = self.sim.state
@@ -170,7 +172,7 @@ class UavNavEnv(gym.Env):
             "in_contact": bool(outcome.in_contact) if outcome else False,
             "collisions": self.sim.collisions,
             "goal_reached": bool(outcome.goal_reached) if outcome else False,
-            "distance_to_goal": self.sim.distance_to_goal(),
+            "distance_to_goal": outcome.distance_to_goal if outcome else self.sim.distance_to_goal(),
             "position": st.position.copy(),
             "velocity": st.velocity.copy(),
             "attitude": np.array([st.roll, st.pitch, st.yaw]),

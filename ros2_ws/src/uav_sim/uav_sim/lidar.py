@@ -51,25 +51,53 @@ def plane_section(shapes: list[Shape], z: float) -> tuple[np.ndarray, np.ndarray
     Returns circles (centres (M, 2), radii (M,)) and oriented rectangles (centres (B, 2),
     half extents (B, 2), yaws (B,)). Shapes the plane misses are left out.
     """
-    cc, cr, bc, bh, by = [], [], [], [], []
-    for s in shapes:
-        if isinstance(s, Cylinder):
-            if abs(z - s.center[2]) <= s.height / 2:
-                cc.append(s.center[:2])
-                cr.append(s.radius)
-        elif isinstance(s, Sphere):
-            dz = z - s.center[2]
-            if abs(dz) < s.radius:
-                cc.append(s.center[:2])
-                cr.append(math.sqrt(s.radius * s.radius - dz * dz))
-        elif isinstance(s, Box):
-            if abs(z - s.center[2]) <= s.half_extents[2]:
-                bc.append(s.center[:2])
-                bh.append(s.half_extents[:2])
-                by.append(s.yaw)
+    round_ = RoundShapes([s for s in shapes if not isinstance(s, Box)])
+    centres, radii = np.empty((len(round_.x), 2)), np.empty(len(round_.x))
+    n = round_.cut(round_.y, z, centres, radii, 0)
+    boxes = [s for s in shapes if isinstance(s, Box) and abs(z - s.center[2]) <= s.half_extents[2]]
     f = np.float64
-    return (np.asarray(cc, f).reshape(-1, 2), np.asarray(cr, f), np.asarray(bc, f).reshape(-1, 2),
-            np.asarray(bh, f).reshape(-1, 2), np.asarray(by, f))
+    return (centres[:n], radii[:n], np.asarray([b.center[:2] for b in boxes], f).reshape(-1, 2),
+            np.asarray([b.half_extents[:2] for b in boxes], f).reshape(-1, 2), np.asarray([b.yaw for b in boxes], f))
+
+
+class RoundShapes:
+    """Cylinders and spheres as arrays, for cutting them at a height in one compiled call; the movers keep
+    these arrays for the whole episode and only pass their current y."""
+
+    def __init__(self, shapes) -> None:
+        f = np.float64
+        self.x = np.array([s.center[0] for s in shapes], f)
+        self.y = np.array([s.center[1] for s in shapes], f)
+        self.z = np.array([s.center[2] for s in shapes], f)
+        self.radius = np.array([s.radius for s in shapes], f)
+        self.half_height = np.array([s.height / 2 if isinstance(s, Cylinder) else s.radius for s in shapes], f)
+        self.is_sphere = np.array([isinstance(s, Sphere) for s in shapes], np.bool_)
+
+    def cut(self, y: np.ndarray, z: float, centres: np.ndarray, radii: np.ndarray, start: int) -> int:
+        """Write the circles the plane at height z cuts (with the shapes' centres at ``y``) into rows
+        ``start...`` of centres and radii, in shape order; return the row after the last one written."""
+        if not (len(y) == len(self.x) and len(radii) >= start + len(self.x) and len(centres) == len(radii)):
+            raise ValueError("RoundShapes.cut: one y per shape and room for every circle")  # no bounds checks below
+        return _cut_round_shapes(self.x, np.asarray(y, np.float64), self.z, self.radius, self.half_height,
+                                 self.is_sphere, float(z), centres, radii, start)
+
+
+@njit(cache=True)
+def _cut_round_shapes(x, y, zc, radius, half_height, is_sphere, z, centres, radii, start):
+    n = start
+    for i in range(x.shape[0]):
+        dz = z - zc[i]
+        if is_sphere[i]:
+            if not abs(dz) < radius[i]:
+                continue
+            r = math.sqrt(radius[i] * radius[i] - dz * dz)
+        elif abs(dz) <= half_height[i]:
+            r = radius[i]
+        else:
+            continue
+        centres[n, 0], centres[n, 1], radii[n] = x[i], y[i], r
+        n += 1
+    return n
 
 
 def cast_analytic(origin_xy: np.ndarray, yaw: float, section, cfg: LidarConfig) -> np.ndarray:
@@ -205,6 +233,7 @@ class AnalyticLidar:
     def __init__(self, cfg: LidarConfig):
         self.cfg = cfg
         self.set_static([])
+        self.set_movers([])
 
     def set_static(self, shapes: list[Shape]) -> None:
         self._static = list(shapes)
@@ -213,6 +242,12 @@ class AnalyticLidar:
         # (spheres change their cut continuously, so they get no cache)
         self._levels = np.unique([lv for s in self._static for lv in _z_extent(s)])
         self._cacheable = not any(isinstance(s, Sphere) for s in self._static)
+        self._circles_for: tuple | None = None
+
+    def set_movers(self, movers) -> None:
+        """The world's movers (:class:`~uav_sim.world.Mover`): fixed x, z and size, a new y at every scan."""
+        self._movers = RoundShapes([m.shape for m in movers])
+        self._circles_for = None
 
     def _static_section(self, z: float):
         c = self._static_cache
@@ -227,11 +262,17 @@ class AnalyticLidar:
                 self._static_cache = (float(low), float(high), section)
         return section
 
-    def section(self, moving: list[Shape], z: float):
-        """The world cut at the scan plane: the cached static cut plus the movers'."""
+    def section(self, mover_ys, z: float):
+        """The world cut at the scan plane, the movers at ``mover_ys`` (one y per mover of :meth:`set_movers`):
+        the cached static cut, then the movers' circles. The arrays are valid until the next call."""
         st = self._static_section(z)
-        mv = plane_section(moving, z)
-        return tuple(np.concatenate([a, b]) for a, b in zip(st, mv))
+        if self._circles_for is not st:  # the static cut changed: a new buffer, its circles first
+            n = len(st[1])
+            self._circle_c, self._circle_r = np.empty((n + len(self._movers.x), 2)), np.empty(n + len(self._movers.x))
+            self._circle_c[:n], self._circle_r[:n] = st[0], st[1]
+            self._circles_for = st
+        end = self._movers.cut(mover_ys, z, self._circle_c, self._circle_r, len(st[1]))
+        return self._circle_c[:end], self._circle_r[:end], st[2], st[3], st[4]
 
 
 def _z_extent(s: Shape) -> tuple[float, float]:

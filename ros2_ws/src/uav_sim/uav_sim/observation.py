@@ -69,15 +69,19 @@ def build_observation(*, lidar_clipped: np.ndarray, delta: np.ndarray | None, ra
     delta = None if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
     n, m = lidar.shape[0], 0 if delta is None else delta.shape[0]
     out = np.empty(n + m + 9, np.float32)
-    out[:n] = lidar / range_max
+    np.divide(lidar, range_max, out=out[:n])  # in float64, then rounded to float32
     if delta is not None:
-        out[n:n + m] = delta / range_max
+        np.divide(delta, range_max, out=out[n:n + m])
     # the last nine as Python floats: numpy's per-call cost on 3-vectors was a tenth of an env step
-    vel = _heading_frame(*(float(v) for v in velocity_world), yaw)
-    rel = _heading_frame(*(float(g) - float(p) for g, p in zip(goal, position)), yaw)
-    out[n + m:] = (*(min(max(v / limits.max_speed_xy, -3.0), 3.0) for v in vel),
+    vx, vy, vz = velocity_world
+    vel = _heading_frame(float(vx), float(vy), float(vz), yaw)
+    (gx, gy, gz), (px, py, pz) = goal, position
+    rel = _heading_frame(float(gx) - float(px), float(gy) - float(py), float(gz) - float(pz), yaw)
+    s, (kx, ky, kz) = limits.max_speed_xy, goal_scale
+    out[n + m:] = (min(max(vel[0] / s, -3.0), 3.0), min(max(vel[1] / s, -3.0), 3.0), min(max(vel[2] / s, -3.0), 3.0),
                    roll / math.pi, pitch / math.pi, yaw / math.pi,
-                   *(min(max(r / float(k), -1.0), 1.0) for r, k in zip(rel, goal_scale)))
+                   min(max(rel[0] / float(kx), -1.0), 1.0), min(max(rel[1] / float(ky), -1.0), 1.0),
+                   min(max(rel[2] / float(kz), -1.0), 1.0))
     return out
 
 
@@ -89,9 +93,10 @@ def action_to_velocity_command(action: np.ndarray, yaw: float, layout: str = "px
     a = np.asarray(action, dtype=np.float64).reshape(-1)
     if a.shape[0] != ACTION_LAYOUTS[layout]:
         raise ValueError(f"action for layout {layout!r} must have {ACTION_LAYOUTS[layout]} values, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"action contains NaN or inf: {a.tolist()}")
-    a = np.clip(a, -1.0, 1.0)
+    values = a.tolist()  # plain floats from here: this runs every step
+    if not all(math.isfinite(x) for x in values):
+        raise ValueError(f"action contains NaN or inf: {values}")
+    a = [min(max(x, -1.0), 1.0) for x in values]
     yaw_rate = a[3] if layout == "px4_4" else a[4]  # paper5: a[3] is wy, dropped like MAVROS drops angular x/y
     c, s = math.cos(yaw), math.sin(yaw)
     vx, vy = a[0] * limits.max_speed_xy, a[1] * limits.max_speed_xy

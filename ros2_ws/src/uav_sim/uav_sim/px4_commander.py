@@ -575,14 +575,14 @@ class Px4Commander:
         self.counters["setpoints"] += 1
         was_clipped = False
         if sp.velocity is not None:
-            v = np.where(sp.velocity_axes, sp.velocity, 0.0)
-            clipped = self._clip_velocity(v)
-            if clipped.tolist() != v.tolist():  # inside the limits _clip_velocity returns v exactly
+            v = tuple(x if used else 0.0 for x, used in zip(sp.velocity.tolist(), sp.velocity_axes))
+            clipped = self._clip_velocity_xyz(*v)
+            if clipped != v:  # inside the limits _clip_velocity_xyz returns v exactly
                 was_clipped = True
                 self._rlog(logging.INFO, "sp_clip", "offboard velocity %s clipped to PX4 limits %s",
-                           np.round(v, 2).tolist(), np.round(clipped, 2).tolist())
-            sp = Setpoint(position=sp.position, velocity=clipped, acceleration=sp.acceleration, yaw=sp.yaw,
-                          yaw_rate=sp.yaw_rate, position_axes=sp.position_axes,
+                           [round(x, 2) for x in v], [round(x, 2) for x in clipped])
+            sp = Setpoint(position=sp.position, velocity=np.array(clipped), acceleration=sp.acceleration,
+                          yaw=sp.yaw, yaw_rate=sp.yaw_rate, position_axes=sp.position_axes,
                           velocity_axes=sp.velocity_axes)
         if sp.yaw_rate is not None:
             lim = math.radians(self.params.MC_YAWRATE_MAX)
@@ -718,13 +718,17 @@ class Px4Commander:
         self._rtl_phase = "climb"
 
     def _clip_velocity(self, v: np.ndarray) -> np.ndarray:
+        return np.array(self._clip_velocity_xyz(*(float(x) for x in v)))
+
+    def _clip_velocity_xyz(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """PX4's velocity limits: horizontal speed to MPC_XY_VEL_MAX (direction kept), vertical to the up/down
+        limits. Plain floats: this runs twice per control tick."""
         p = self.params
-        v = np.array(v, dtype=float)
-        hn = float(np.hypot(v[0], v[1]))
+        hn = float(np.hypot(x, y))
         if hn > p.MPC_XY_VEL_MAX > 0:
-            v[:2] *= p.MPC_XY_VEL_MAX / hn
-        v[2] = min(max(v[2], -p.MPC_Z_VEL_MAX_DN), p.MPC_Z_VEL_MAX_UP)
-        return v
+            k = p.MPC_XY_VEL_MAX / hn
+            x, y = x * k, y * k
+        return x, y, min(max(z, -p.MPC_Z_VEL_MAX_DN), p.MPC_Z_VEL_MAX_UP)
 
     def _goto_velocity(self, target: np.ndarray, pos: np.ndarray, xy_speed: float) -> np.ndarray:
         p = self.params
@@ -817,15 +821,17 @@ class Px4Commander:
         if all(pa) and not any(va):
             return FlightSetpoint(velocity=None, position=np.array(sp.position, dtype=float), yaw=yaw,
                                   yaw_rate=yaw_rate, armed=True)
-        v = np.zeros(3)
+        v = [0.0, 0.0, 0.0]
+        vel = sp.velocity.tolist() if any(va) else None
+        target, here = (sp.position.tolist(), pos.tolist()) if any(pa) else (None, None)
         gains = (p.MPC_XY_P, p.MPC_XY_P, p.MPC_Z_P)
         for i in range(3):
             if va[i]:
-                v[i] += sp.velocity[i]
+                v[i] += vel[i]
             if pa[i]:
-                v[i] += gains[i] * (sp.position[i] - pos[i])
-        return FlightSetpoint(velocity=self._clip_velocity(v), position=None, yaw=yaw, yaw_rate=yaw_rate,
-                              armed=True)
+                v[i] += gains[i] * (target[i] - here[i])
+        return FlightSetpoint(velocity=np.array(self._clip_velocity_xyz(*v)), position=None, yaw=yaw,
+                              yaw_rate=yaw_rate, armed=True)
 
 
 __all__ = [

@@ -30,35 +30,39 @@ class RewardConfig:
 
 
 class RewardFunction:
-    """Stateful (eq. 7 needs the last K+1 velocities): ``reset`` at every episode start."""
+    """Stateful (eq. 7 needs the last K velocity changes): ``reset`` at every episode start."""
 
     def __init__(self, cfg: RewardConfig | None = None):
         self.cfg = cfg or RewardConfig()
-        self._velocities: deque[np.ndarray] = deque(maxlen=self.cfg.smoothness_window + 1)
+        self._squared_changes: deque[float] = deque(maxlen=self.cfg.smoothness_window)
+        """|v_k - v_(k-1)|^2 of the last K steps (plain floats: numpy's per-call cost on 3-vectors was most of
+        this function's time)."""
+        self._last_velocity = (0.0, 0.0, 0.0)
         self._last_distance = 0.0
 
     def reset(self, velocity: np.ndarray, distance_to_goal: float) -> None:
-        self._velocities.clear()
-        self._velocities.append(np.asarray(velocity, dtype=np.float64).copy())
+        self._squared_changes.clear()
+        vx, vy, vz = velocity
+        self._last_velocity = (float(vx), float(vy), float(vz))
         self._last_distance = float(distance_to_goal)
 
     def __call__(self, *, velocity: np.ndarray, roll: float, pitch: float, distance_to_goal: float,
                  collision_onset: bool, goal_reached: bool) -> tuple[float, dict[str, float]]:
         """Reward of one step and each term separately (keys ``REWARD_TERMS``)."""
         c = self.cfg
-        self._velocities.append(np.asarray(velocity, dtype=np.float64).copy())
-        v = np.asarray(self._velocities)
-        if len(v) >= 2:
-            diffs = np.diff(v, axis=0)
-            smooth = float(np.sum(diffs * diffs) / c.smoothness_window)
-        else:
-            smooth = 0.0
+        vx, vy, vz = velocity
+        vx, vy, vz = float(vx), float(vy), float(vz)
+        px, py, pz = self._last_velocity
+        dx, dy, dz = vx - px, vy - py, vz - pz
+        self._squared_changes.append(dx * dx + dy * dy + dz * dz)
+        self._last_velocity = (vx, vy, vz)
+        distance_to_goal = float(distance_to_goal)
         terms = {
             "goal": c.goal_reward if goal_reached else 0.0,
             "collision": -c.collision_penalty if collision_onset else 0.0,
             "stability": -c.stability_weight * (abs(float(roll)) + abs(float(pitch))),
-            "smoothness": -c.smoothness_weight * smooth,
-            "progress": c.progress_per_metre * (self._last_distance - float(distance_to_goal)),
+            "smoothness": -c.smoothness_weight * (sum(self._squared_changes) / c.smoothness_window),
+            "progress": c.progress_per_metre * (self._last_distance - distance_to_goal),
         }
-        self._last_distance = float(distance_to_goal)
+        self._last_distance = distance_to_goal
         return float(sum(terms.values())), terms

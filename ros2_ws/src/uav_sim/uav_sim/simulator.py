@@ -94,8 +94,9 @@ class Simulator:
         self._clearance: float = -math.inf
         """Lower bound on the gap (beyond collision radius + FREE_FLIGHT_CLEARANCE) from ``_clearance_from`` to
         every shape, movers where they stood during the last step."""
-        self._clearance_from: np.ndarray | None = None
-        self._movers_at: tuple[float, list] = (-1.0, [])
+        self._clearance_from: list[float] | None = None
+        """Where ``_clearance`` holds from (the end of the last free-flight step)."""
+        self._mover_ys_at: tuple[float, np.ndarray] = (-1.0, np.empty(0))
         self._bodies_synced = True
 
     # ----------------------------------------------------------------------------------------- world
@@ -111,6 +112,7 @@ class Simulator:
             self._add_body(shape)
         self.mover_ids = [self._add_body(m.shape_at(0.0)) for m in self.spec.movers]
         self.analytic.set_static(list(self.spec.static))
+        self.analytic.set_movers(self.spec.movers)
         col = p.createCollisionShape(p.GEOM_SPHERE, radius=self.cfg.vehicle.collision_radius, physicsClientId=c)
         self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.spec.start, physicsClientId=c)
         p.changeDynamics(self.vehicle_id, -1, lateralFriction=0.0, restitution=0.2, linearDamping=0.0,
@@ -128,7 +130,7 @@ class Simulator:
         self._shapes = ShapeArrays(self.spec.static, self.spec.movers)
         self._mover_speed_max = max((m.speed for m in self.spec.movers), default=0.0)
         self._clearance, self._clearance_from = -math.inf, None
-        self._movers_at = (-1.0, [])
+        self._mover_ys_at = (-1.0, np.empty(0))
         self._bodies_synced = True
         return self.spec
 
@@ -153,44 +155,45 @@ class Simulator:
         their end-of-step place during it (as pybullet sees them)."""
         assert self.spec is not None, "call reset() first"
         t_next = self.state.time + self.dt
-        movers = [m.shape_at(t_next) for m in self.spec.movers]
-        self._movers_at = (t_next, movers)
-        start = self.state.position.copy()
-        flown = self._free_flight(setpoint, movers) if self.cfg.free_flight else None
+        x0, y0, z0 = self.state.position.tolist()
+        flown = self._free_flight(setpoint, t_next) if self.cfg.free_flight else None
         if flown is not None:
             pos, vel, yaw = flown
             in_contact = False
             self._bodies_synced = False
         else:
-            pos, vel, yaw = self._pybullet_flight(setpoint, movers)
+            pos, vel, yaw = self._pybullet_flight(setpoint, t_next)
             in_contact = len(p.getContactPoints(bodyA=self.vehicle_id, physicsClientId=self.client)) > 0
         onset = in_contact and self._steps_since_contact >= self.cfg.collision_release_steps
         self._steps_since_contact = 0 if in_contact else self._steps_since_contact + 1
         self.collisions += int(onset)
-        self.path_length += float(np.linalg.norm(pos - start))
+        x1, y1, z1 = pos.tolist()
+        dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+        self.path_length += math.sqrt(dx * dx + dy * dy + dz * dz)
         st = self.state
         st.position, st.velocity, st.yaw, st.time = pos, vel, yaw, t_next
         self.controller.fill_state(st)
         dist = self.distance_to_goal()
         return StepOutcome(in_contact, onset, dist, dist < self.cfg.goal_radius)
 
-    def _free_flight(self, setpoint: FlightSetpoint, movers: list):
+    def _free_flight(self, setpoint: FlightSetpoint, t_next: float):
         """The sub-steps integrated as pybullet integrates a body in free flight; None (controller untouched) when
         any sub-step position comes within FREE_FLIGHT_CLEARANCE of a shape."""
         h = self.dt / self.substeps
         ctl = self.controller
         saved = ctl.snapshot()
+        start = self.state.position.tolist()
         x, y, z, vx, vy, vz, yaw, travelled = integrate_free_flight(
-            ctl.att, ctl.gains(h), setpoint_args(setpoint), *self.state.position.tolist(),
-            *self.state.velocity.tolist(), float(self.state.yaw), h, self.substeps)
+            ctl.att, ctl.gains(h), setpoint_args(setpoint), *start, *self.state.velocity.tolist(),
+            float(self.state.yaw), h, self.substeps)
         # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
         # a mover's jump to it no longer than its speed times dt. So a clearance known at the start, less both,
         # still holds over the whole step and at its end: the exact distance is needed only once that runs out.
         lost = travelled + self._mover_speed_max * self.dt
-        if self._clearance_from is None or not np.array_equal(self._clearance_from, self.state.position):
+        if self._clearance_from != start:
             self._clearance = -math.inf  # first step, or the state was moved from outside
         if self._clearance - lost <= 0.0:
-            self._shapes.move(movers)
+            self._shapes.move(self._mover_ys(t_next))
             reach = self.cfg.vehicle.collision_radius + FREE_FLIGHT_CLEARANCE
             self._clearance = self._shapes.min_distance(self.state.position) - reach
             lost = travelled  # the movers' distance is now taken where they stand during this step
@@ -198,13 +201,12 @@ class Simulator:
             self.controller.restore(saved)
             self._clearance_from = None
             return None
-        end = np.array((x, y, z))
-        self._clearance, self._clearance_from = self._clearance - lost, end
-        return end, np.array((vx, vy, vz)), yaw
+        self._clearance, self._clearance_from = self._clearance - lost, [x, y, z]
+        return np.array((x, y, z)), np.array((vx, vy, vz)), yaw
 
-    def _pybullet_flight(self, setpoint: FlightSetpoint, movers: list):
+    def _pybullet_flight(self, setpoint: FlightSetpoint, t_next: float):
         c, vid = self.client, self.vehicle_id
-        for shape, bid in zip(movers, self.mover_ids):
+        for shape, bid in zip(self._mover_shapes(t_next), self.mover_ids):
             p.resetBasePositionAndOrientation(bid, shape.center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
         if not self._bodies_synced:  # the vehicle flew free since pybullet last saw it
             p.resetBasePositionAndOrientation(vid, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
@@ -227,20 +229,25 @@ class Simulator:
         if self._bodies_synced or self.spec is None:
             return
         c = self.client
-        for shape, bid in zip(self._movers_now(), self.mover_ids):
+        for shape, bid in zip(self._mover_shapes(self.state.time), self.mover_ids):
             p.resetBasePositionAndOrientation(bid, shape.center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
         p.resetBasePositionAndOrientation(self.vehicle_id, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
                                           physicsClientId=c)
         self._bodies_synced = True
 
-    def _movers_now(self) -> list:
-        t = self.state.time
-        if self._movers_at[0] != t:
-            self._movers_at = (t, [m.shape_at(t) for m in self.spec.movers])
-        return self._movers_at[1]
+    def _mover_ys(self, t: float) -> np.ndarray:
+        """Every mover's y at time t (cached: the step, the scan and the clearance ask for the same t)."""
+        if self._mover_ys_at[0] != t:
+            self._mover_ys_at = (t, np.array([m.position_y(t) for m in self.spec.movers]))
+        return self._mover_ys_at[1]
+
+    def _mover_shapes(self, t: float) -> list:
+        return [m.shape_at(t) for m in self.spec.movers]
 
     def distance_to_goal(self) -> float:
-        return float(np.linalg.norm(np.asarray(self.spec.goal) - self.state.position))
+        (gx, gy, gz), (x, y, z) = self.spec.goal, self.state.position.tolist()
+        dx, dy, dz = gx - x, gy - y, gz - z
+        return math.sqrt(dx * dx + dy * dy + dz * dz)
 
     # ------------------------------------------------------------------------------------------ scan
     def true_distances(self, caster: str | None = None) -> np.ndarray:
@@ -253,7 +260,7 @@ class Simulator:
 
     def _scan_section(self):
         """The world (movers at the current time) cut at the vehicle's height: what the analytic caster sees."""
-        return self.analytic.section(self._movers_now(), float(self.state.position[2]))
+        return self.analytic.section(self._mover_ys(self.state.time), float(self.state.position[2]))
 
     @staticmethod
     def true_distances_many(sims: list["Simulator"]) -> list[np.ndarray]:

@@ -123,10 +123,9 @@ class ShapeArrays:
         self.round_half_height = np.array([s.height / 2 if isinstance(s, Cylinder) else s.radius for s in round_], f)
         self._mover_rows = np.arange(len(round_) - len(movers), len(round_))
 
-    def move(self, mover_shapes) -> None:
-        """New mover centres, in the order of the movers given to the constructor."""
-        if len(mover_shapes):
-            self.round_center[self._mover_rows] = [s.center for s in mover_shapes]
+    def move(self, mover_ys) -> None:
+        """The movers' y now (they shuttle along y), in the order of the movers given to the constructor."""
+        self.round_center[self._mover_rows, 1] = mover_ys
 
     def min_distance(self, point) -> float:
         """Distance from the point (3,) to the nearest shape's surface (<= 0 inside one); +inf without shapes."""
