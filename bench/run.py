@@ -218,15 +218,12 @@ def bench_train(quick: bool) -> dict:
     steps = 49_152 if quick else 163_840
     bare = _bare_env_rate(16, 5.0 if quick else 15.0)
     train = _train_rate("gru_delta", steps)
-    pipelined = _train_rate("gru_delta", steps, extra=("--pipeline-workers",))  # the option's gain, or loss, here
     bare_after = _bare_env_rate(16, 5.0 if quick else 15.0)
     bare_mean = 0.5 * (bare + bare_after)
     update_s, update_profile = _profile_update(quick)
     return {"bare_env_steps_per_s_one_core": bare_mean, "train_steps_per_s_two_workers": train["steps_per_s"],
-            "train_steps_per_s_two_workers_pipelined": pipelined["steps_per_s"],
             "ppo_update_share_of_time": train["update_share"],
             "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
-            "ratio_pipelined_vs_synchronous": pipelined["steps_per_s"] / train["steps_per_s"],
             "ppo_update_seconds_profiled": update_s,
             "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"},
             "profile_update": update_profile}

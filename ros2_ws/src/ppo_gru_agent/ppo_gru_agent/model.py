@@ -185,9 +185,9 @@ class DiagGaussian:
     def __init__(self, mean: torch.Tensor, stddev: torch.Tensor):
         self.mean, self.stddev = mean, stddev
 
-    def sample(self) -> torch.Tensor:
+    def sample(self, generator: torch.Generator | None = None) -> torch.Tensor:
         with torch.no_grad():
-            return torch.normal(self.mean, self.stddev)
+            return torch.normal(self.mean, self.stddev, generator=generator)
 
     def log_prob(self, value: torch.Tensor) -> torch.Tensor:
         var = self.stddev ** 2

@@ -21,13 +21,19 @@ class RunningNormalizer:
         self.mean = np.zeros(self.dim, np.float64)
         self.var = np.ones(self.dim, np.float64)
         self.count = 1e-4
+        self._f32_of: tuple | None = None
 
     def update(self, x: np.ndarray) -> None:
         """Fold a batch ``[N, dim]`` into the statistics (no-op when disabled)."""
         if not self.enabled:
             return
         x = np.asarray(x, np.float64).reshape(-1, self.dim)
-        b_mean, b_var, b_n = x.mean(0), x.var(0), x.shape[0]
+        self.merge(x.mean(0), x.var(0), x.shape[0])
+
+    def merge(self, b_mean: np.ndarray, b_var: np.ndarray, b_n: int) -> None:
+        """Fold in a batch given by its moments (the rollout actors send these, not their observations)."""
+        if not self.enabled or b_n <= 0:
+            return
         delta = b_mean - self.mean
         tot = self.count + b_n
         self.mean = self.mean + delta * b_n / tot
@@ -43,7 +49,9 @@ class RunningNormalizer:
         x = np.asarray(x, np.float32)
         if not self.enabled:
             return x
-        y = (x - self.mean.astype(np.float32)) / self.scale().astype(np.float32)
+        if self._f32_of is None or self._f32_of[0] is not self.mean or self._f32_of[1] is not self.var:
+            self._f32_of = (self.mean, self.var, self.mean.astype(np.float32), self.scale().astype(np.float32))
+        y = (x - self._f32_of[2]) / self._f32_of[3]  # float32 statistics, cached until mean or var is replaced
         return np.clip(y, -self.clip, self.clip).astype(np.float32)
 
     def state_dict(self) -> dict:

@@ -2,8 +2,9 @@
 
 Algorithm per update (paper Algorithm 1 + the standard PPO implementation details):
 
-1. ``collect_rollout``: ``num_envs`` envs (in subprocess workers) run ``rollout_steps`` steps each with the
-   current policy. For each step we store the normalised observation, the episode-start flag, the recurrent
+1. ``collect_rollout``: ``num_envs`` envs run ``rollout_steps`` steps each with the current policy, in rollout
+   actors (:mod:`ppo_gru_agent.rollout_actors`: worker processes that each run the policy beside their envs,
+   with the observation normaliser frozen for the rollout and updated after it). For each step we store the normalised observation, the episode-start flag, the recurrent
    state *before* the step, the action (unclipped Gaussian sample), its log-prob and the value. Rewards are
    multiplied by ``reward_scale``. At a time-limit truncation the value of the final observation (computed
    with the recurrent state the episode had reached) is bootstrapped into the reward: r += gamma * V(s_T).
@@ -34,7 +35,7 @@ from torch import nn
 
 from .model import ModelConfig, RecurrentActorCritic
 from .normalizer import RunningNormalizer
-from .vec_env import SubprocVecEnv
+from .rollout_actors import RolloutActors, RolloutRequest
 
 
 @dataclass
@@ -46,7 +47,7 @@ class PPOConfig:
     num_envs: int = 16
     """Parallel environments (spread over ``num_workers`` subprocesses)."""
     num_workers: int = 2
-    """Subprocesses stepping envs (0 = step in the learner process)."""
+    """Rollout actor processes, each running the policy for its share of the envs (0 = in the learner process)."""
     rollout_steps: int = 512
     """Steps per env per rollout; ``num_envs * rollout_steps`` steps per update (a multiple of seq_len)."""
     seq_len: int = 32
@@ -86,18 +87,12 @@ class PPOConfig:
     obs_std_floor: float = 0.1
     """Floor of the normaliser's std (a near-constant channel is amplified at most 1/floor times)."""
     torch_threads: int = 1
-    """torch.set_num_threads for the learner's rollout steps (batch-8 forward passes gain nothing from more)."""
+    """torch.set_num_threads in the learner outside the update (the in-process actor's batch-16 steps gain
+    nothing from more; actor processes always use 1)."""
     update_threads: int = 0
-    """torch threads during the PPO update. 0: every core this process may use when the envs step in worker
+    """torch threads during the PPO update. 0: every core this process may use when the envs step in actor
     processes (they wait during the update, so their cores are free: 1.5x faster updates on 2 cores),
     else ``torch_threads`` (envs in this process, or the topic trainer, whose nodes keep running)."""
-    pipeline_workers: bool = False
-    """With 2+ workers, each worker's envs form a group that steps while the learner picks the next group's
-    actions, so the learner's work overlaps the workers' instead of alternating with it (the normaliser is
-    then updated group by group). Off by default: on 2 cores, with the workers already using both, it ran at
-    0.90-0.94x the synchronous rate (two `./deltanav bench` runs), since the learner then runs the policy once
-    per group. It might pay where the learner has a core of its own; that was not measured. False: all envs
-    step together."""
     guide: str = ""
     """Imitation guide: "" (none: the paper's PPO) or "baseline" (the follow-the-gap controller labels the
     visited observations; see guide_coef)."""
@@ -170,7 +165,8 @@ class RecurrentPPO:
         else:
             if cfg.guide and guide_fn is None:
                 raise ValueError(f"guide {cfg.guide!r} needs a guide_fn")
-            self.envs = SubprocVecEnv(env_fns, cfg.num_workers, self.env_seeds, guide_fn if cfg.guide else None)
+            self.envs = RolloutActors(env_fns, cfg.num_workers, self.env_seeds, sample_seed=seed,
+                                      guide_fn=guide_fn if cfg.guide else None)
             obs_dim = int(np.prod(self.envs.observation_space.shape))
             act_dim = int(np.prod(self.envs.action_space.shape))
         if model_cfg.obs_dim != obs_dim or model_cfg.action_dim != act_dim:
@@ -187,104 +183,45 @@ class RecurrentPPO:
 
         if self.envs is None:
             return
-        T, N, S = cfg.rollout_steps, cfg.num_envs, self.model.state_size
-        self.buf_obs = torch.zeros(T, N, obs_dim)
-        self.buf_starts = torch.zeros(T, N)
-        self.buf_states = torch.zeros(T, N, S)
-        self.buf_actions = torch.zeros(T, N, act_dim)
-        self.buf_logprobs = torch.zeros(T, N)
-        self.buf_values = np.zeros((T, N))
-        self.buf_rewards = np.zeros((T, N))
-        self.buf_dones = np.zeros((T, N))
-        self.buf_guide = torch.zeros(T, N, act_dim) if cfg.guide else None
+        self.envs.set_model(self.model, self.model_cfg)
+        # the rollout buffer ([T, N, ...], filled by collect_rollout)
+        self.buf_obs = self.buf_starts = self.buf_states = self.buf_actions = self.buf_logprobs = None
+        self.buf_values = self.buf_rewards = self.buf_dones = self.buf_guide = None
 
     # ---------------------------------------------------------------------------------------- rollout
     def _start(self) -> None:
         """First reset of all envs (also after a resume: episodes restart, counters do not)."""
-        seeds = [(s + 7919 * self.num_updates) % 1_000_000 for s in self.env_seeds]
-        raw = self.envs.reset(seeds)
-        self.obs_norm.update(raw)
-        self.next_obs = torch.as_tensor(self.obs_norm(raw))
-        self.next_guide = self.envs.guide_actions
-        self.next_start = torch.ones(self.cfg.num_envs)
-        self.state = self.model.initial_state(self.cfg.num_envs)
+        self.envs.reset([(s + 7919 * self.num_updates) % 1_000_000 for s in self.env_seeds])
         self._started = True
 
-    @torch.no_grad()
     def collect_rollout(self) -> dict:
-        """Run ``rollout_steps`` steps in every env; fill the buffer; return episode statistics.
-
-        Per group of envs (all of them, or one worker's each with ``pipeline_workers``) and step: collect the
-        group's last step, then choose its next actions and start that step; meanwhile the next group's step
-        is running."""
+        """Run ``rollout_steps`` steps in every env (in the rollout actors); fill the buffer; fold the rollout's
+        observations into the normaliser; compute GAE. Returns episode statistics and timings."""
         if not self._started:
             self._start()
         cfg = self.cfg
-        if self.buf_guide is not None and cfg.guide_coef_at(self.global_step) == 0.0:
+        if self.envs.labelling and cfg.guide_coef_at(self.global_step) == 0.0:
             self.envs.stop_guide()  # plain PPO from here on: no labels, no "guide" in the rollouts
-            self.buf_guide, self.next_guide = None, None
-        slices = self.envs.worker_slices
-        if cfg.pipeline_workers and len(slices) > 1:
-            groups = [([w], slice(a, b)) for w, (a, b) in enumerate(slices)]
-        else:
-            groups = [(None, slice(0, cfg.num_envs))]
-        finished: list[dict] = []
-        in_flight: dict[int, torch.Tensor] = {}  # group -> the recurrent state after its running step
         t0 = time.perf_counter()
-        for t in range(cfg.rollout_steps):
-            for g, (workers, envs) in enumerate(groups):
-                if t > 0:
-                    finished += self._finish_step(t - 1, workers, envs, in_flight.pop(g))
-                in_flight[g] = self._start_step(t, workers, envs)
-        for g, (workers, envs) in enumerate(groups):
-            finished += self._finish_step(cfg.rollout_steps - 1, workers, envs, in_flight.pop(g))
-        _, last_value, _ = self.model.step(self.next_obs, self.state, self.next_start)
+        part = self.envs.collect(RolloutRequest(cfg.rollout_steps, cfg.reward_scale, cfg.gamma, self.obs_norm),
+                                 self.model)
+        self.buf_obs, self.buf_starts = torch.from_numpy(part["obs"]), torch.from_numpy(part["starts"])
+        self.buf_states, self.buf_actions = torch.from_numpy(part["states"]), torch.from_numpy(part["actions"])
+        self.buf_logprobs = torch.from_numpy(part["logprobs"])
+        self.buf_values, self.buf_rewards, self.buf_dones = part["values"], part["rewards"], part["dones"]
+        self.buf_guide = torch.from_numpy(part["guide"]) if "guide" in part else None
+        # the state to go on from, and the observation it acts on next (normalised as this rollout's were)
+        self.next_obs, self.state = torch.from_numpy(part["next_obs"]), torch.from_numpy(part["state"])
+        self.next_start = torch.from_numpy(part["next_start"])
+        for moments in part["obs_moments"]:
+            self.obs_norm.merge(*moments)
         self.advantages, self.returns = compute_gae(self.buf_rewards, self.buf_values, self.buf_dones,
-                                                    last_value.numpy(), cfg.gamma, cfg.gae_lambda)
+                                                    part["last_value"], cfg.gamma, cfg.gae_lambda)
         self.global_step += cfg.steps_per_update()
-        self.episodes_done += len(finished)
-        self.recent.extend(finished)
-        return {"episodes": finished, "rollout_time": time.perf_counter() - t0}
-
-    def _start_step(self, t: int, workers, envs: slice) -> torch.Tensor:
-        """Record step t's inputs of these envs, sample their actions and start the step; returns the new state."""
-        model = self.model
-        obs, state, start = self.next_obs[envs], self.state[envs], self.next_start[envs]
-        self.buf_obs[t, envs] = obs
-        self.buf_starts[t, envs] = start
-        self.buf_states[t, envs] = state
-        if self.buf_guide is not None:
-            self.buf_guide[t, envs] = torch.as_tensor(self.next_guide[envs])
-        mean, value, new_state = model.step(obs, state, start)
-        dist = model.distribution(mean)
-        action = dist.sample()
-        self.buf_actions[t, envs] = action
-        self.buf_logprobs[t, envs] = dist.log_prob(action).sum(-1)
-        self.buf_values[t, envs] = value.numpy()
-        self.envs.step_async(action.clamp(-1.0, 1.0).numpy(), workers)
-        return new_state
-
-    def _finish_step(self, t: int, workers, envs: slice, new_state: torch.Tensor) -> list[dict]:
-        """Collect step t of these envs: rewards, ends and the next observations; returns finished episodes."""
-        cfg = self.cfg
-        raw_obs, reward, terminated, truncated, final = self.envs.step_wait(workers)
-        reward = reward * cfg.reward_scale
-        # time-limit truncation: bootstrap V(final obs) with the state the episode had reached
-        boot = [i for i in final if truncated[i] and not terminated[i]]
-        if boot:
-            f_obs = torch.as_tensor(self.obs_norm(np.stack([final[i][0] for i in boot])))
-            _, f_val, _ = self.model.step(f_obs, new_state[boot])
-            reward[boot] += cfg.gamma * f_val.numpy()
-        done = np.logical_or(terminated, truncated)
-        self.buf_rewards[t, envs] = reward
-        self.buf_dones[t, envs] = done
-        self.obs_norm.update(raw_obs)
-        self.next_obs[envs] = torch.as_tensor(self.obs_norm(raw_obs))
-        if self.next_guide is not None:
-            self.next_guide[envs] = self.envs.guide_actions
-        self.next_start[envs] = torch.as_tensor(done, dtype=torch.float32)
-        self.state[envs] = new_state
-        return [stats for _, stats in final.values()]
+        self.episodes_done += len(part["episodes"])
+        self.recent.extend(part["episodes"])
+        return {"episodes": part["episodes"], "rollout_time": time.perf_counter() - t0,
+                "actor_seconds": part["actor_seconds"]}
 
     # ---------------------------------------------------------------------------------------- update
     def rollout_sequences(self) -> dict:

@@ -1,18 +1,14 @@
-"""Vectorised envs in subprocesses (no torch import here, so workers start light).
+"""A group of envs stepped together in one process, with episode statistics (no torch import here).
 
-Each worker process owns several envs and steps them one after the other; the learner talks to all
-workers at once, so with W workers W cores step envs in parallel. Envs auto-reset: when an episode ends the
-worker returns the episode's final observation (for the time-limit bootstrap) and a statistics dict, and
-the observation it sends for that env is the first one of the next episode.
+A rollout actor (:mod:`ppo_gru_agent.rollout_actors`) owns one :class:`EnvGroup` and steps its envs one after
+the other, with one LiDAR cast for all of them where the env supports it (``UavNavEnv.step_many``).
 
 With a ``guide_fn`` (a picklable factory of a policy with ``act(obs) -> action``, e.g. the follow-the-gap
-controller), each worker also labels every observation it returns with the guide's action, so the labelling
-runs in parallel with the envs; the learner reads them as ``guide_actions`` after ``reset``/``step``.
+controller), the group also labels every observation it returns with the guide's action (``guide_actions``),
+so the labelling runs in the actor processes, in parallel.
 """
 from __future__ import annotations
 
-import multiprocessing as mp
-import traceback
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -115,176 +111,46 @@ def step_envs(envs: list, trackers: list[EpisodeTracker], actions, many: Callabl
     return obs, np.asarray(rew_l, np.float64), np.asarray(term_l, bool), np.asarray(trunc_l, bool), final
 
 
-def _worker(remote, env_fns: list[Callable], guide_fn: Callable | None = None) -> None:
-    try:
-        envs = [fn() for fn in env_fns]
-        trackers = [EpisodeTracker() for _ in envs]
-        many = batched_step_fn(envs)
-        guide = guide_fn() if guide_fn is not None else None
-        while True:
-            cmd, data = remote.recv()
-            if cmd == "reset":
-                obs = [env.reset(seed=int(s))[0] for env, s in zip(envs, data)]
-                for t in trackers:
-                    t.__init__()
-                obs = np.stack(obs).astype(np.float32)
-                remote.send((obs, _labels(guide, obs)))
-            elif cmd == "step":
-                obs, rew, term, trunc, final = step_envs(envs, trackers, data, many)
-                remote.send((obs, rew, term, trunc, final, _labels(guide, obs)))
-            elif cmd == "stop_guide":
-                guide = None
-                remote.send(None)
-            elif cmd == "spaces":
-                e = envs[0].unwrapped
-                remote.send((envs[0].observation_space, envs[0].action_space,
-                             getattr(e, "observation_layout", None)))
-            elif cmd == "close":
-                for env in envs:
-                    env.close()
-                remote.send(None)
-                break
-    except (KeyboardInterrupt, EOFError, BrokenPipeError):
-        pass
-    except Exception:  # report to the learner instead of dying silently
-        try:
-            remote.send(("__error__", traceback.format_exc()))
-        except Exception:
-            pass
-    finally:
-        remote.close()
+class EnvGroup:
+    """Several envs stepped one after the other in this process (a rollout actor's envs), auto-resetting: when
+    an episode ends, ``step`` returns its final observation (for the time-limit bootstrap) and statistics, and
+    the observation it returns for that env is the first one of the next episode."""
 
-
-class SubprocVecEnv:
-    """``num_envs`` envs split over ``num_workers`` processes (``num_workers=0``: in this process)."""
-
-    def __init__(self, env_fns: list[Callable], num_workers: int, seeds: list[int] | None = None,
-                 guide_fn: Callable | None = None):
-        self.num_envs = len(env_fns)
-        self.guide_actions: np.ndarray | None = None  # [N, A]: the guide's action for the latest observations
+    def __init__(self, env_fns: list[Callable], seeds: list[int] | None = None, guide_fn: Callable | None = None):
+        self.envs = [fn() for fn in env_fns]
+        self.num_envs = len(self.envs)
         self.seeds = list(seeds) if seeds is not None else list(range(self.num_envs))
-        self.num_workers = max(0, min(int(num_workers), self.num_envs))
-        if self.num_workers == 0:
-            self._local = [fn() for fn in env_fns]
-            self._trackers = [EpisodeTracker() for _ in self._local]
-            self._many = batched_step_fn(self._local)
-            self._guide = guide_fn() if guide_fn is not None else None
-            self._pending = None  # the actions of step_async, stepped by step_wait
-            e = self._local[0]
-            self.observation_space, self.action_space = e.observation_space, e.action_space
-            self.observation_layout = getattr(e.unwrapped, "observation_layout", None)
-            return
-        self._local = None
-        ctx = mp.get_context("spawn")
-        chunks = np.array_split(np.arange(self.num_envs), self.num_workers)
-        self._slices = [(int(c[0]), int(c[-1]) + 1) for c in chunks]
-        self._remotes, self._procs = [], []
-        for a, b in self._slices:
-            parent, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(child, env_fns[a:b], guide_fn), daemon=True)
-            p.start()
-            child.close()
-            self._remotes.append(parent)
-            self._procs.append(p)
-        self._remotes[0].send(("spaces", None))
-        self.observation_space, self.action_space, self.observation_layout = self._recv(self._remotes[0])
-
-    @staticmethod
-    def _recv(remote):
-        try:
-            msg = remote.recv()
-        except (EOFError, ConnectionError) as e:
-            raise RuntimeError(f"env worker exited unexpectedly ({e!r}); see its traceback above") from None
-        if isinstance(msg, tuple) and len(msg) == 2 and isinstance(msg[0], str) and msg[0] == "__error__":
-            raise RuntimeError("env worker failed:\n" + msg[1])
-        return msg
+        self.trackers = [EpisodeTracker() for _ in self.envs]
+        self._many = batched_step_fn(self.envs)
+        self._guide = guide_fn() if guide_fn is not None else None
+        self.guide_actions: np.ndarray | None = None
+        """[N, A]: the guide's action for the latest observations (None without a guide)."""
+        e = self.envs[0]
+        self.observation_space, self.action_space = e.observation_space, e.action_space
+        self.observation_layout = getattr(e.unwrapped, "observation_layout", None)
 
     def reset(self, seeds: list[int] | None = None) -> np.ndarray:
         seeds = list(seeds) if seeds is not None else self.seeds
-        if self._local is not None:
-            for t in self._trackers:
-                t.__init__()
-            obs = np.stack([e.reset(seed=int(s))[0] for e, s in zip(self._local, seeds)]).astype(np.float32)
-            self.guide_actions = _labels(self._guide, obs)
-            return obs
-        for r, (a, b) in zip(self._remotes, self._slices):
-            r.send(("reset", seeds[a:b]))
-        parts = [self._recv(r) for r in self._remotes]
-        self.guide_actions = None if parts[0][1] is None else np.concatenate([p[1] for p in parts])
-        return np.concatenate([p[0] for p in parts])
-
-    @property
-    def worker_slices(self) -> list[tuple[int, int]]:
-        """The env index range ``[a, b)`` of each worker (one range for all envs in-process)."""
-        return [(0, self.num_envs)] if self._local is not None else list(self._slices)
+        for t in self.trackers:
+            t.__init__()
+        obs = np.stack([e.reset(seed=int(s))[0] for e, s in zip(self.envs, seeds)]).astype(np.float32)
+        self.guide_actions = _labels(self._guide, obs)
+        return obs
 
     def step(self, actions: np.ndarray):
         """Returns ``obs [N, D], reward [N], terminated [N], truncated [N], final`` where ``final`` maps an
         env index whose episode just ended to ``(final_obs, episode_stats)``."""
-        self.step_async(actions)
-        return self.step_wait()
-
-    def step_async(self, actions: np.ndarray, workers: list[int] | None = None) -> None:
-        """Start a step of the given workers' envs (default all; ``actions`` for their envs only, in order) and
-        return at once: the learner can work on other envs meanwhile. :meth:`step_wait` with the same workers
-        collects it."""
-        if self._local is not None:
-            self._pending = actions
-            return
-        workers = range(len(self._remotes)) if workers is None else workers
-        i = 0
-        for w in workers:
-            a, b = self._slices[w]
-            self._remotes[w].send(("step", actions[i:i + b - a]))
-            i += b - a
-
-    def step_wait(self, workers: list[int] | None = None):
-        """The result of :meth:`step_async` for these workers, as :meth:`step` returns it (``final``'s keys are
-        indices into the given workers' envs, in order); ``guide_actions`` holds their labels after it."""
-        if self._local is not None:
-            return self._step_local(self._pending)
-        workers = range(len(self._remotes)) if workers is None else workers
-        obs, rew, term, trunc, final, labels = [], [], [], [], {}, []
-        offset = 0
-        for w in workers:
-            o, rw, te, tr, fi, lb = self._recv(self._remotes[w])
-            obs.append(o), rew.append(rw), term.append(te), trunc.append(tr), labels.append(lb)
-            final.update({offset + i: v for i, v in fi.items()})
-            offset += len(o)
-        self.guide_actions = None if labels[0] is None else np.concatenate(labels)
-        return np.concatenate(obs), np.concatenate(rew), np.concatenate(term), np.concatenate(trunc), final
-
-    def _step_local(self, actions):
-        obs, rew, term, trunc, final = step_envs(self._local, self._trackers, actions, self._many)
+        obs, rew, term, trunc, final = step_envs(self.envs, self.trackers, actions, self._many)
         self.guide_actions = _labels(self._guide, obs)
         return obs, rew, term, trunc, final
 
     def stop_guide(self) -> None:
         """Stop labelling observations (the guide's weight has decayed to 0): its act() per env step is then
         wasted work, about as long as the env step itself for follow-the-gap."""
-        if self._local is not None:
-            self._guide = None
-        else:
-            for r in self._remotes:
-                r.send(("stop_guide", None))
-            for r in self._remotes:
-                self._recv(r)
+        self._guide = None
         self.guide_actions = None
 
     def close(self) -> None:
-        if self._local is not None:
-            for e in self._local:
-                e.close()
-            self._local = []
-            return
-        for r in self._remotes:
-            try:
-                r.send(("close", None))
-                r.recv()
-            except (EOFError, BrokenPipeError, OSError):
-                pass
-        for p in self._procs:
-            p.join(timeout=5)
-            if p.is_alive():
-                p.terminate()
-        self._remotes, self._procs = [], []
+        for e in self.envs:
+            e.close()
+        self.envs = []

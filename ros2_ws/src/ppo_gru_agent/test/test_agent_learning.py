@@ -66,7 +66,7 @@ def test_guide_pulls_the_actor_mean_and_decays_to_plain_ppo():
             if cfg.guide_coef_at(ag.global_step - cfg.steps_per_update()) > 0.0:
                 assert np.allclose(roll["guide"].numpy(), 0.7)  # every step labelled by the worker
             else:  # decayed: the workers stopped labelling
-                assert "guide" not in roll and ag.envs.guide_actions is None
+                assert "guide" not in roll and not ag.envs.labelling
             logs.append(ag.update())
             # on-policy: what was executed is the policy's own sample, not the guide's action
             assert not np.allclose(ag.buf_actions.numpy(), 0.7)

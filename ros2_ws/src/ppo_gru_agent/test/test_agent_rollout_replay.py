@@ -1,6 +1,6 @@
 """A rollout's buffer is what the envs and the policy really did: replayed action by action in fresh envs it gives
 the same observations and rewards, and the policy gives the same states, values and log-probabilities. Held for
-the pipelined rollout (each worker's envs stepping while the learner acts for the other's) and the plain one."""
+rollout actors in two worker processes and for the one in the learner's process."""
 
 import functools
 
@@ -15,10 +15,9 @@ from ppo_gru_agent.vec_env import make_env
 ENV = "deltanav/Corridor-v0"
 
 
-@pytest.mark.parametrize("pipeline", [True, False])
-def test_rollout_buffer_replays_exactly(pipeline):
-    cfg = PPOConfig(num_envs=4, num_workers=2, rollout_steps=48, seq_len=16, norm_obs=False, reward_scale=0.01,
-                    pipeline_workers=pipeline)
+@pytest.mark.parametrize("workers", [2, 0])
+def test_rollout_buffer_replays_exactly(workers):
+    cfg = PPOConfig(num_envs=4, num_workers=workers, rollout_steps=48, seq_len=16, norm_obs=False, reward_scale=0.01)
     fns = [functools.partial(make_env, ENV, {"max_episode_steps": 20}) for _ in range(cfg.num_envs)]
     ag = RecurrentPPO(cfg, ModelConfig(mlp_hidden=(32,), rnn_hidden=16), fns, seed=0)
     try:
