@@ -55,16 +55,23 @@ def machine() -> dict:
     return info
 
 
-def rate(fn, seconds: float, min_calls: int = 20) -> float:
-    """Calls per second of ``fn`` over about ``seconds`` of wall time."""
-    fn()
-    n, t0 = 0, time.perf_counter()
-    while True:
+def interleaved_rates(fns: dict, seconds: float, rounds: int = 3) -> dict:
+    """Calls per second of each function, measured in ``rounds`` alternating windows of ``seconds / rounds``
+    each: a change of the machine's load during the measurement falls on all of them alike."""
+    counts, spent = dict.fromkeys(fns, 0), dict.fromkeys(fns, 0.0)
+    for fn in fns.values():
         fn()
-        n += 1
-        dt = time.perf_counter() - t0
-        if dt >= seconds and n >= min_calls:
-            return n / dt
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            while True:
+                fn()
+                counts[name] += 1
+                dt = time.perf_counter() - t0
+                if dt >= seconds / rounds:
+                    spent[name] += dt
+                    break
+    return {name: counts[name] / spent[name] for name in fns}
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -73,49 +80,64 @@ def bench_env(quick: bool) -> dict:
     """Env steps/s (random actions, one env, one process) next to pybullet's bare 360-ray cast in the same scene."""
     from uav_sim.env import UavNavEnv
 
+    from ppo_gru_agent.vec_env import batched_step_fn, make_env
+
     secs = 2.0 if quick else 6.0
     out = {}
-    for caster in ("analytic", "pybullet"):
-        env = UavNavEnv(seed=0, caster=caster)
-        env.reset()
-        rng = np.random.default_rng(0)
+    pb_env = UavNavEnv(seed=0, caster="pybullet")
+    pb_env.reset()
+    env = UavNavEnv(seed=0)
+    env.reset()
+    rng = np.random.default_rng(0)
 
+    def stepper(e):
         def step():
-            _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+            _, _, term, trunc, _ = e.step(rng.uniform(-1, 1, 4).astype(np.float32))
             if term or trunc:
-                env.reset()
-        out[f"env_steps_per_s_{caster}_lidar"] = rate(step, secs)
-        if caster == "analytic":
-            sim = env.sim
-            out["bare_raytestbatch_scans_per_s"] = rate(lambda: sim.true_distances("pybullet"), secs)
-            out["analytic_scans_per_s"] = rate(lambda: sim.true_distances("analytic"), secs)
-            # where one step's time goes
-            prof = cProfile.Profile()
-            prof.enable()
-            for _ in range(1500 if not quick else 300):
-                step()
-            prof.disable()
-            out["profile"] = profile_table(prof)
-        env.close()
-    # a vec-env worker's way: 8 envs stepped together, one LiDAR cast for all (UavNavEnv.step_many)
-    from ppo_gru_agent.vec_env import make_env, batched_step_fn
+                e.reset()
+        return step
+
+    # a vec-env worker's way: 8 envs stepped together, one LiDAR cast for all (UavNavEnv.step_many), next to the
+    # same 8 envs stepped one by one
     envs = [make_env("deltanav/Corridor-v0") for _ in range(8)]
     for k, e in enumerate(envs):
         e.reset(seed=k)
-    many, rng = batched_step_fn(envs), np.random.default_rng(0)
+    many, inner = batched_step_fn(envs), [e.unwrapped for e in envs]
 
-    def step_batch():
-        for e, (_, _, term, trunc, _) in zip(envs, many(rng.uniform(-1, 1, (8, 4)).astype(np.float32))):
+    def step_batch(batched: bool = True):
+        actions = rng.uniform(-1, 1, (8, 4)).astype(np.float32)
+        results = many(actions) if batched else [e.step(a) for e, a in zip(inner, actions)]
+        for e, (_, _, term, trunc, _) in zip(envs, results):
             if term or trunc:
                 e.reset()
-    out["env_steps_per_s_batched_8_envs"] = 8 * rate(step_batch, secs)
-    for e in envs:
+
+    sim = env.sim
+    # everything in alternating windows (interleaved_rates), so that the ratios share the machine's load
+    rates = interleaved_rates({"env": stepper(env), "bare": lambda: sim.true_distances("pybullet"),
+                               "analytic": lambda: sim.true_distances("analytic"), "pybullet_env": stepper(pb_env),
+                               "batched": step_batch, "one_by_one": lambda: step_batch(False)}, secs)
+    out["env_steps_per_s_analytic_lidar"] = rates["env"]
+    out["bare_raytestbatch_scans_per_s"] = rates["bare"]
+    out["analytic_scans_per_s"] = rates["analytic"]
+    out["env_steps_per_s_pybullet_lidar"] = rates["pybullet_env"]
+    out["env_steps_per_s_batched_8_envs"] = 8 * rates["batched"]
+    out["env_steps_per_s_same_8_envs_one_by_one"] = 8 * rates["one_by_one"]
+    # where one step's time goes
+    prof = cProfile.Profile()
+    prof.enable()
+    step = stepper(env)
+    for _ in range(1500 if not quick else 300):
+        step()
+    prof.disable()
+    out["profile"] = profile_table(prof)
+    for e in [env, pb_env] + envs:
         e.close()
     ceiling = out["bare_raytestbatch_scans_per_s"]
     out["ratio_env_analytic_vs_bare_raycast"] = out["env_steps_per_s_analytic_lidar"] / ceiling
     out["ratio_env_pybullet_vs_bare_raycast"] = out["env_steps_per_s_pybullet_lidar"] / ceiling
     out["ratio_analytic_vs_bare_raycast"] = out["analytic_scans_per_s"] / ceiling
     out["ratio_env_batched_vs_bare_raycast"] = out["env_steps_per_s_batched_8_envs"] / ceiling
+    out["ratio_batched_vs_one_by_one"] = out["env_steps_per_s_batched_8_envs"] / out["env_steps_per_s_same_8_envs_one_by_one"]
     out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 0.6 (issue 2), >= 4 (issue 8)",
                       "ratio_env_batched_vs_bare_raycast": ">= 4 (issue 8)"}
     return out
