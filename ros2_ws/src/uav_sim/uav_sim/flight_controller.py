@@ -261,13 +261,16 @@ class VelocityController:
                 1.0 - math.exp(-dt / p.yaw_rate_time_constant)))
         return self._gains[1]
 
-    def substep(self, sp: FlightSetpoint, pos, vel, yaw: float, dt: float) -> tuple[tuple[float, float, float], float]:
-        """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate."""
-        nvx, nvy, nvz, yaw_rate = controller_substep(self.att, self.gains(dt), setpoint_args(sp), float(pos[0]),
+    def substep(self, sp: FlightSetpoint | SetpointArgs, pos, vel, yaw: float,
+                dt: float) -> tuple[tuple[float, float, float], float]:
+        """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate. ``sp`` may
+        come converted already (``setpoint_args``), once for the sub-steps of a control step."""
+        args = sp if isinstance(sp, SetpointArgs) else setpoint_args(sp)
+        nvx, nvy, nvz, yaw_rate = controller_substep(self.att, self.gains(dt), args, float(pos[0]),
                                                      float(pos[1]), float(pos[2]), float(vel[0]), float(vel[1]),
                                                      float(vel[2]), float(yaw), float(dt))
         return (nvx, nvy, nvz), yaw_rate
 
     def fill_state(self, state: VehicleState) -> None:
         state.roll, state.pitch = float(self.att[ROLL]), float(self.att[PITCH])
-        state.angular_velocity = self.att[[ROLL_RATE, PITCH_RATE, YAW_RATE]].copy()
+        state.angular_velocity = self.att[[ROLL_RATE, PITCH_RATE, YAW_RATE]]  # fancy indexing copies

@@ -206,22 +206,22 @@ class Simulator:
 
     def _pybullet_flight(self, setpoint: FlightSetpoint, t_next: float):
         c, vid = self.client, self.vehicle_id
-        for shape, bid in zip(self._mover_shapes(t_next), self.mover_ids):
-            p.resetBasePositionAndOrientation(bid, shape.center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
+        self._place_movers(t_next)
         if not self._bodies_synced:  # the vehicle flew free since pybullet last saw it
             p.resetBasePositionAndOrientation(vid, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
                                               physicsClientId=c)
         h = self.dt / self.substeps
-        pos, vel, yaw = self.state.position, self.state.velocity, self.state.yaw
+        pos, vel, yaw = self.state.position.tolist(), self.state.velocity.tolist(), self.state.yaw
+        args = setpoint_args(setpoint)  # pybullet's tuples and plain floats until the end: 6+ sub-steps per step
         for _ in range(self.substeps):
-            new_vel, yaw_rate = self.controller.substep(setpoint, pos, vel, yaw, h)
+            new_vel, yaw_rate = self.controller.substep(args, pos, vel, yaw, h)
             p.resetBaseVelocity(vid, new_vel, (0.0, 0.0, 0.0), physicsClientId=c)
             p.stepSimulation(physicsClientId=c)
-            pos = np.array(p.getBasePositionAndOrientation(vid, physicsClientId=c)[0])
-            vel = np.array(p.getBaseVelocity(vid, physicsClientId=c)[0])
+            pos = p.getBasePositionAndOrientation(vid, physicsClientId=c)[0]
+            vel = p.getBaseVelocity(vid, physicsClientId=c)[0]
             yaw = wrap_angle(yaw + yaw_rate * h)
         self._bodies_synced = True
-        return pos, vel, yaw
+        return np.array(pos), np.array(vel), yaw
 
     def sync_bodies(self) -> None:
         """Put pybullet's vehicle and movers where the state says (after free-flight steps), for a ray cast or
@@ -229,8 +229,7 @@ class Simulator:
         if self._bodies_synced or self.spec is None:
             return
         c = self.client
-        for shape, bid in zip(self._mover_shapes(self.state.time), self.mover_ids):
-            p.resetBasePositionAndOrientation(bid, shape.center, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
+        self._place_movers(self.state.time)
         p.resetBasePositionAndOrientation(self.vehicle_id, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
                                           physicsClientId=c)
         self._bodies_synced = True
@@ -241,8 +240,11 @@ class Simulator:
             self._mover_ys_at = (t, np.array([m.position_y(t) for m in self.spec.movers]))
         return self._mover_ys_at[1]
 
-    def _mover_shapes(self, t: float) -> list:
-        return [m.shape_at(t) for m in self.spec.movers]
+    def _place_movers(self, t: float) -> None:
+        """Move pybullet's mover bodies to where they stand at time t (they shuttle along y)."""
+        for m, y, bid in zip(self.spec.movers, self._mover_ys(t).tolist(), self.mover_ids):
+            x, _, z = m.shape.center
+            p.resetBasePositionAndOrientation(bid, (x, y, z), (0.0, 0.0, 0.0, 1.0), physicsClientId=self.client)
 
     def distance_to_goal(self) -> float:
         (gx, gy, gz), (x, y, z) = self.spec.goal, self.state.position.tolist()
