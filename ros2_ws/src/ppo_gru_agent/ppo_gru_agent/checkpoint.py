@@ -8,7 +8,8 @@
 * Integrity: the metadata holds a SHA-256 over every tensor's name, dtype, shape and bytes; loading
   refuses a file whose header or data is truncated or corrupt, whose tensors do not match the model the
   metadata describes, or whose values are not finite, with a :class:`CheckpointError`.
-* Atomic save: write ``<path>.tmp-<pid>``, flush + fsync, ``os.replace`` onto the target, fsync the directory.
+* Atomic save: write ``<path>.tmp-<pid>``, flush + fsync, ``os.replace`` onto the target, fsync the directory; the
+  next save deletes the temporary file of a writer that was killed (SIGKILL) before its rename.
 """
 from __future__ import annotations
 
@@ -64,10 +65,30 @@ def _json_default(o):
     return repr(o)
 
 
+def remove_stale_temporaries(path: str | os.PathLike) -> None:
+    """Delete ``<path>.tmp-<pid>`` files of writers that no longer run: a writer killed by SIGKILL between its
+    write and its rename cannot clean up after itself. A file whose pid is alive (perhaps another writer) stays."""
+    path = Path(path)
+    for tmp in path.parent.glob(f"{path.name}.tmp-*"):
+        pid = tmp.name.rsplit("-", 1)[-1]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+        except OSError:  # alive, but not ours to signal
+            pass
+
+
 def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` so that a reader sees the old file or the new one, never a mix."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path)
     tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as f:

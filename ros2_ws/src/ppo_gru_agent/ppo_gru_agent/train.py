@@ -33,7 +33,7 @@ import torch
 
 from . import VARIANTS
 from .checkpoint import (CheckpointError, LearnedPolicy, build_model, check_output_dir, load_checkpoint,
-                         load_optimizer_state, save_checkpoint)
+                         load_optimizer_state, remove_stale_temporaries, save_checkpoint)
 from .dataclass_args import add_dataclass_args, given_fields
 from .model import ModelConfig, count_parameters
 from .ppo import PPOConfig, RecurrentPPO
@@ -155,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     tcfg = TrainConfig(**run_given)
     out = Path(tcfg.out or f"runs/train/{tcfg.variant}_s{tcfg.seed}")
     last_path, best_path = out / "last.safetensors", out / "best.safetensors"
+    for path in (last_path, best_path, last_path.with_suffix(".json"), best_path.with_suffix(".json")):
+        remove_stale_temporaries(path)  # what a run killed mid-save left
 
     # ---- resume: stored settings are the base, options given now override them
     resume_tensors, resume_meta = None, None

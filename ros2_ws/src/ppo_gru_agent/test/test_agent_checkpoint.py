@@ -120,3 +120,23 @@ def test_optimizer_state_round_trip(tmp_path):
     for k in s1:
         for name in ("exp_avg", "exp_avg_sq", "step"):
             torch.testing.assert_close(torch.as_tensor(s1[k][name]).float(), torch.as_tensor(s2[k][name]).float())
+
+
+def test_next_save_removes_the_temporary_of_a_killed_writer(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from ppo_gru_agent.checkpoint import atomic_write
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # its pid no longer runs: what a SIGKILLed trainer leaves is a temporary named after it
+    target = tmp_path / "last.safetensors"
+    stale = tmp_path / f"last.safetensors.tmp-{dead.pid}"
+    alive = tmp_path / f"last.safetensors.tmp-{os.getppid()}"  # a writer that still runs keeps its file
+    other = tmp_path / f"best.safetensors.tmp-{dead.pid}"  # another file's temporaries are left to its saves
+    for f in (stale, alive, other):
+        f.write_bytes(b"partial")
+    atomic_write(target, b"new")
+    assert target.read_bytes() == b"new"
+    assert not stale.exists() and alive.exists() and other.exists()
