@@ -116,7 +116,10 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
             # each flown step was answered exactly once, and in order
             flown = [s.step for s in steps if s.active]
             assert flown == sorted(flown) and len(flown) == len(set(flown)) and len(flown) > 100
-            assert flown == list(range(flown[0], flown[0] + len(flown))), "a step of the flight was not answered"
+            gaps = sorted(set(range(flown[0], flown[-1] + 1)) - set(flown))
+            inactive = [s.step for s in steps if not s.active and s.step in gaps]
+            assert not gaps, (f"steps {gaps[:10]} of the flight were not answered as flying (answered, but not "
+                              f"flying: {inactive[:10]})\n" + g.log("policy")[-3000:] + g.log("sim")[-2000:])
             ev_steps = [e.step for e in events]
             assert ev_steps == list(range(ev_steps[0], ev_steps[0] + len(ev_steps)))
             # and the sim never had to step without the answer once the policy flew
