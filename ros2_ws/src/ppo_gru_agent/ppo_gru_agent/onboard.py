@@ -19,8 +19,8 @@ Defined behaviour for bad input (design.md section 7; ``policy_node`` logs each 
   :class:`Watchdog` rebase their timers instead of waiting for the clock to catch up (so the setpoint
   keep-alive and the OFFBOARD retries never stall);
 - ``mavros/state`` silent for ``state_timeout`` s (the bridge died; a live MAVROS publishes on every FCU
-  heartbeat, 1 Hz): the FCU link is treated as lost (``connected`` false, no OFFBOARD/arming requests, not
-  flying) until a state message comes again;
+  heartbeat, 1 Hz), on the wall clock and on the node's (sim) clock: the FCU link is treated as lost
+  (``connected`` false, no OFFBOARD/arming requests, not flying) until a state message comes again;
 - an action with NaN/inf from the policy: a hold is sent instead, never a NaN setpoint.
 """
 

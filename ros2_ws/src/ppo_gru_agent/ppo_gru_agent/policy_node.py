@@ -11,7 +11,8 @@ one is kept), a scan without odometry of its instant, with the wrong beam count 
 gets a hold (zero velocity) instead, out-of-order scan stamps are dropped, NaN / negative ranges read as no
 return, a ``/clock`` jumping back does not stall the keep-alive, and ``mavros/state`` silent for
 ``state_timeout`` s (default 3; the bridge died) counts as a lost FCU link: no requests, not flying, until
-the bridge is back. Each kind has its own rate-limited log line.
+the bridge is back. Silent means for that long both on the wall clock and on the node's clock: under
+``use_sim_time`` a lockstep sim that waits for an answer stops its clock and its 1 Hz heartbeat alike. Each kind has its own rate-limited log line.
 
 Determinism (replay parity): the answer to a scan depends on the stamps of the inputs, not on their arrival
 order, so replaying a recorded flight (``uav_bringup replay``) reproduces the recorded setpoints. Scans wait in
@@ -78,7 +79,8 @@ class PolicyNode(Node):
         self.state = State()
         self.odoms = StampedHistory(maxlen=64)
         self.states = StampedHistory(maxlen=32)
-        self.state_watch = Watchdog(float(P("state_timeout", 3.0).value))
+        self.state_watch = Watchdog(float(P("state_timeout", 3.0).value))  # on the wall clock
+        self.state_watch_node_clock = Watchdog(self.state_watch.timeout)  # on /clock under use_sim_time
         self.link_lost = False
         self.stamp_gate = StampGate()
         self.keep_alive_watch = Watchdog(0.25)
@@ -122,13 +124,17 @@ class PolicyNode(Node):
         self.state = msg
         self.states.add(stamp_seconds(msg.header.stamp), msg)
         self.state_watch.feed(self._wall_s())
+        self.state_watch_node_clock.feed(self.get_clock().now().nanoseconds * 1e-9)
         if self.link_lost:
             self.link_lost = False
             self.get_logger().info(f"mavros/state back (connected: {msg.connected}, mode {msg.mode})")
 
     def check_link(self) -> None:
-        """No mavros/state for state_timeout s: the bridge is gone; its last (latched) state is not the truth."""
-        if not self.link_lost and self.state_watch.last is not None and self.state_watch.expired(self._wall_s()):
+        """No mavros/state for state_timeout s: the bridge is gone; its last (latched) state is not the truth.
+        Both clocks must say so: a lockstep sim stalled 3 s of wall time (waiting for an answer on a loaded
+        machine) sends no heartbeat in that time, but its clock stood still too, and the link was fine."""
+        if not self.link_lost and self.state_watch.last is not None and self.state_watch.expired(self._wall_s()) \
+                and self.state_watch_node_clock.expired(self.get_clock().now().nanoseconds * 1e-9):
             self.link_lost = True
             self.state = State(connected=False, armed=self.state.armed, mode=self.state.mode)
             self.get_logger().warning(f"no mavros/state for {self.state_watch.timeout:.1f} s: FCU link considered "
