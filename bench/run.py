@@ -137,7 +137,8 @@ def bench_env(quick: bool) -> dict:
     out["ratio_env_pybullet_vs_bare_raycast"] = out["env_steps_per_s_pybullet_lidar"] / ceiling
     out["ratio_analytic_vs_bare_raycast"] = out["analytic_scans_per_s"] / ceiling
     out["ratio_env_batched_vs_bare_raycast"] = out["env_steps_per_s_batched_8_envs"] / ceiling
-    out["ratio_batched_vs_one_by_one"] = out["env_steps_per_s_batched_8_envs"] / out["env_steps_per_s_same_8_envs_one_by_one"]
+    out["ratio_batched_vs_one_by_one"] = (out["env_steps_per_s_batched_8_envs"]
+                                          / out["env_steps_per_s_same_8_envs_one_by_one"])
     out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 0.6 (issue 2), >= 4 (issue 8)",
                       "ratio_env_batched_vs_bare_raycast": ">= 4 (issue 8)"}
     return out

@@ -12,7 +12,8 @@ gets a hold (zero velocity) instead, out-of-order scan stamps are dropped, NaN /
 return, a ``/clock`` jumping back does not stall the keep-alive, and ``mavros/state`` silent for
 ``state_timeout`` s (default 3; the bridge died) counts as a lost FCU link: no requests, not flying, until
 the bridge is back. Silent means for that long both on the wall clock and on the node's clock: under
-``use_sim_time`` a lockstep sim that waits for an answer stops its clock and its 1 Hz heartbeat alike. Each kind has its own rate-limited log line.
+``use_sim_time`` a lockstep sim that waits for an answer stops its clock and its 1 Hz heartbeat alike. Each
+kind has its own rate-limited log line.
 
 Determinism (replay parity): the answer to a scan depends on the stamps of the inputs, not on their arrival
 order, so replaying a recorded flight (``uav_bringup replay``) reproduces the recorded setpoints. Scans wait in
@@ -124,7 +125,7 @@ class PolicyNode(Node):
         self.state = msg
         self.states.add(stamp_seconds(msg.header.stamp), msg)
         self.state_watch.feed(self._wall_s())
-        self.state_watch_node_clock.feed(self.get_clock().now().nanoseconds * 1e-9)
+        self.state_watch_node_clock.feed(self._node_s())
         if self.link_lost:
             self.link_lost = False
             self.get_logger().info(f"mavros/state back (connected: {msg.connected}, mode {msg.mode})")
@@ -134,7 +135,7 @@ class PolicyNode(Node):
         Both clocks must say so: a lockstep sim stalled 3 s of wall time (waiting for an answer on a loaded
         machine) sends no heartbeat in that time, but its clock stood still too, and the link was fine."""
         if not self.link_lost and self.state_watch.last is not None and self.state_watch.expired(self._wall_s()) \
-                and self.state_watch_node_clock.expired(self.get_clock().now().nanoseconds * 1e-9):
+                and self.state_watch_node_clock.expired(self._node_s()):
             self.link_lost = True
             self.state = State(connected=False, armed=self.state.armed, mode=self.state.mode)
             self.get_logger().warning(f"no mavros/state for {self.state_watch.timeout:.1f} s: FCU link considered "
@@ -192,6 +193,10 @@ class PolicyNode(Node):
 
     def _wall_s(self) -> float:
         return self.wall.now().nanoseconds * 1e-9
+
+    def _node_s(self) -> float:
+        """The node's clock (/clock under use_sim_time), s."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def flush(self) -> None:
         """Act on the queued observations, in order, once the odometry of each one's instant is in (or after

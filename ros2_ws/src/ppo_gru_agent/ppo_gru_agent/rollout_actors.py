@@ -16,7 +16,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -50,7 +50,6 @@ class RolloutActor:
     def __init__(self, env_fns: list[Callable], seeds: list[int], sample_seed: int,
                  guide_fn: Callable | None = None):
         self.envs = EnvGroup(env_fns, seeds, guide_fn)
-        self.seeds = list(seeds)
         self.generator = torch.Generator().manual_seed(int(sample_seed))
         self.model: RecurrentActorCritic | None = None
 
@@ -241,8 +240,7 @@ class RolloutActors:
             parts = [self._local.collect(req)]
         else:
             weights = {k: v.detach().numpy() for k, v in model.state_dict().items()}
-            parts = self._all("collect", [RolloutRequest(req.steps, req.reward_scale, req.gamma, req.normalizer,
-                                                         weights)] * len(self._remotes))
+            parts = self._all("collect", [replace(req, weights=weights)] * len(self._remotes))
         joined = {k: np.concatenate([p[k] for p in parts], axis=1) for k in ROLLOUT_KEYS if k in parts[0]}
         for k in ("next_obs", "state", "next_start", "last_value"):
             joined[k] = np.concatenate([p[k] for p in parts], axis=0)

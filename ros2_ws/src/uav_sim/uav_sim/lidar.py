@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .world import Box, Cylinder, Shape, Sphere
+from .world import Box, Shape, Sphere, half_height
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class RoundShapes:
         self.y = np.array([s.center[1] for s in shapes], f)
         self.z = np.array([s.center[2] for s in shapes], f)
         self.radius = np.array([s.radius for s in shapes], f)
-        self.half_height = np.array([s.height / 2 if isinstance(s, Cylinder) else s.radius for s in shapes], f)
+        self.half_height = np.array([half_height(s) for s in shapes], f)
         self.is_sphere = np.array([isinstance(s, Sphere) for s in shapes], np.bool_)
 
     def cut(self, y: np.ndarray, z: float, centres: np.ndarray, radii: np.ndarray, start: int) -> int:
@@ -276,8 +276,7 @@ class AnalyticLidar:
 
 
 def _z_extent(s: Shape) -> tuple[float, float]:
-    half = s.half_extents[2] if isinstance(s, Box) else s.height / 2 if isinstance(s, Cylinder) else s.radius
-    return s.center[2] - half, s.center[2] + half
+    return s.center[2] - half_height(s), s.center[2] + half_height(s)
 
 
 class PybulletLidar:

@@ -50,6 +50,11 @@ class Sphere:
 Shape = Box | Cylinder | Sphere
 
 
+def half_height(s: Shape) -> float:
+    """Half of the shape's vertical extent (a sphere's is its radius)."""
+    return s.half_extents[2] if isinstance(s, Box) else s.height / 2 if isinstance(s, Cylinder) else s.radius
+
+
 @dataclass(frozen=True)
 class Mover:
     """A dynamic obstacle shuttling along y between ``y_low`` and ``y_high`` at constant ``speed``.
@@ -120,7 +125,7 @@ class ShapeArrays:
         # farther than the sphere's: the distance stays a lower bound, exact for every cylinder
         self.round_center = np.array([s.center for s in round_], f).reshape(-1, 3)
         self.round_radius = np.array([s.radius for s in round_], f)
-        self.round_half_height = np.array([s.height / 2 if isinstance(s, Cylinder) else s.radius for s in round_], f)
+        self.round_half_height = np.array([half_height(s) for s in round_], f)
         self._mover_rows = np.arange(len(round_) - len(movers), len(round_))
 
     def move(self, mover_ys) -> None:
