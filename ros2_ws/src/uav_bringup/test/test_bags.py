@@ -238,7 +238,10 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     clocks = [r['clock'] for r in recs if r['topic'] == '/clock']
     assert len(clocks) >= 0.5 * 100 * expected
     assert clocks == sorted(clocks)
-    assert min(scans.values()) <= clocks[0] and clocks[-1] <= max(scans.values()) + 1
+    # the clock runs over the bag's time line, which ends with its last message of any topic (often a scan_delta
+    # a few ms after the last scan; a CI run failed when the bound was the last scan)
+    stamps = [ts for _, ts, _ in bag]
+    assert min(stamps) <= clocks[0] and clocks[-1] <= max(stamps) + 1
     # nodes with use_sim_time follow the bag time: `now` at receipt ~ the recorded time of that scan
     lag = [abs(r['now'] - scans[r['i']]) / 1e9 for r in got]
     assert np.median(lag) < 0.05 and max(lag) < 0.25, (np.median(lag), max(lag))
