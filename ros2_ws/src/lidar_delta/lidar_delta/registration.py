@@ -55,63 +55,71 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
     and lands in the beam nearest to its new bearing; when several land in one beam the nearest wins
     (it would occlude the others). Beams that receive no point are +inf.
     """
-    cx, cy, dist = _previous_returns_moved(previous_ranges, increment, geometry)
-    # numpy's arctan2 (SIMD) rounds unlike libm's in ~7 % of inputs: it stays numpy's, so the bins do not move
-    bearing = np.arctan2(cy, cx)
-    return _bin_nearest(dist, bearing, geometry.angle_min, geometry.angle_increment, geometry.num_beams)
+    dist, bearing = _previous_returns_moved(previous_ranges, increment, geometry)
+    registered = np.empty(geometry.num_beams)
+    _bin_nearest(dist, bearing, geometry.angle_min, geometry.angle_increment, registered)
+    return registered
 
 
 def _previous_returns_moved(previous_ranges, increment, geometry: ScanGeometry):
-    r = np.ascontiguousarray(previous_ranges, dtype=np.float64).reshape(-1)
+    """The previous scan's finite returns moved into the current frame: their ranges and bearings."""
+    r = previous_ranges if type(previous_ranges) is np.ndarray else np.asarray(previous_ranges, dtype=np.float64)
+    if r.ndim != 1:
+        r = r.reshape(-1)
     if r.shape[0] != geometry.num_beams:  # the kernel indexes the beam table with it (no bounds checks)
         raise ValueError(f"scan has {r.shape[0]} ranges, the geometry {geometry.num_beams}")
     cos_b, sin_b = geometry.unit_vectors
-    dx, dy, dth = increment
-    dx, dy, dth = float(dx), float(dy), float(dth)
-    return _move_returns(r, cos_b, sin_b, dx, dy, math.cos(dth), math.sin(dth))
+    dx, dy, dth = (float(v) for v in increment)
+    points = np.empty((3, r.shape[0]))  # x, y and range of each moved return
+    n = _move_returns(r, cos_b, sin_b, dx, dy, math.cos(dth), math.sin(dth), points)
+    # numpy's arctan2 (SIMD) rounds unlike libm's in ~7 % of inputs: it stays numpy's, so the bins do not move
+    return points[2, :n], np.arctan2(points[1, :n], points[0, :n])
 
 
 @njit(cache=True)
-def _move_returns(r, cos_b, sin_b, dx, dy, c, s):
-    """The finite, positive returns as points in the current frame: p' = R(-dth) (p - t); their x, y, range."""
-    n = 0
-    for i in range(r.shape[0]):
-        n += 1 if (np.isfinite(r[i]) and r[i] > 0.0) else 0
-    cx, cy, dist = np.empty(n), np.empty(n), np.empty(n)
+def _move_returns(r, cos_b, sin_b, dx, dy, c, s, points):
+    """The finite, positive returns as points in the current frame, p' = R(-dth) (p - t), written to the first
+    columns of ``points`` (rows x, y, range, in beam order); returns how many. ``r`` may be float32: each range
+    is widened to float64 exactly before any arithmetic."""
     j = 0
     for i in range(r.shape[0]):
-        if np.isfinite(r[i]) and r[i] > 0.0:
-            qx, qy = r[i] * cos_b[i] - dx, r[i] * sin_b[i] - dy
-            cx[j], cy[j] = c * qx + s * qy, -s * qx + c * qy
-            dist[j] = math.hypot(cx[j], cy[j])
+        ri = np.float64(r[i])
+        if np.isfinite(ri) and ri > 0.0:
+            qx, qy = ri * cos_b[i] - dx, ri * sin_b[i] - dy
+            x, y = c * qx + s * qy, -s * qx + c * qy
+            points[0, j], points[1, j], points[2, j] = x, y, math.hypot(x, y)
             j += 1
-    return cx, cy, dist
+    return j
 
 
 @njit(cache=True)
-def _bin_nearest(dist, bearing, angle_min, angle_increment, num_beams):
-    """Per beam, the nearest of the points whose bearing rounds to it (+inf where none does)."""
-    registered = np.full(num_beams, np.inf)
+def _bin_nearest(dist, bearing, angle_min, angle_increment, registered):
+    """Per beam of ``registered``, the nearest of the points whose bearing rounds to it (+inf where none does)."""
+    num_beams = registered.shape[0]
+    registered[:] = np.inf
     for j in range(dist.shape[0]):
         b = int(np.rint((bearing[j] - angle_min) / angle_increment)) % num_beams
         if dist[j] < registered[b]:
             registered[b] = dist[j]
-    return registered
 
 
 def clip_ranges(ranges: np.ndarray, range_max: float) -> np.ndarray:
     """Ranges as the network sees them: no return (+inf) -> range_max, too close (-inf) or NaN -> 0."""
     r = np.asarray(ranges, dtype=np.float64)
-    return _clip_ranges(np.ascontiguousarray(r).reshape(-1), float(range_max)).reshape(r.shape)
+    out = np.empty(r.shape)
+    _clip_ranges(np.ascontiguousarray(r).reshape(-1), float(range_max), out.reshape(-1))
+    return out
 
 
 @njit(cache=True)
-def _clip_ranges(r, range_max):
-    out = np.empty_like(r)
+def _clip(x, range_max):
+    return 0.0 if (x != x or x < 0.0) else (range_max if x > range_max else x)
+
+
+@njit(cache=True)
+def _clip_ranges(r, range_max, out):
     for i in range(r.shape[0]):
-        x = r[i]
-        out[i] = 0.0 if (x != x or x < 0.0) else (range_max if x > range_max else x)
-    return out
+        out[i] = _clip(np.float64(r[i]), range_max)
 
 
 def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
@@ -122,23 +130,32 @@ def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, i
 
 def clipped_scan_and_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
                            geometry: ScanGeometry) -> tuple[np.ndarray, np.ndarray]:
-    """``(clip(current), scan_delta(...))``: the two halves of a delta observation, the current scan clipped once."""
-    cur = clip_ranges(current_ranges, geometry.range_max)
+    """``(clip(current), scan_delta(...))``: the two halves of a delta observation, the current scan clipped once.
+    Both are float64 in metres, whatever the float type of the scans (a LaserScan's float32 widens exactly)."""
+    cur = current_ranges if type(current_ranges) is np.ndarray else np.asarray(current_ranges, dtype=np.float64)
+    if cur.ndim != 1:
+        cur = cur.reshape(-1)
+    if cur.shape[0] != geometry.num_beams:
+        raise ValueError(f"scan has {cur.shape[0]} ranges, the geometry {geometry.num_beams}")
+    out = np.empty((2, cur.shape[0]))  # clipped scan, delta: one allocation for both
     if previous_ranges is None:
-        return cur, np.zeros_like(cur)
-    if cur.size != geometry.num_beams:
-        raise ValueError(f"scan has {cur.size} ranges, the geometry {geometry.num_beams}")
-    cx, cy, dist = _previous_returns_moved(previous_ranges, increment, geometry)
-    delta = _delta_to_nearest(cur.reshape(-1), dist, np.arctan2(cy, cx), geometry.angle_min,
-                              geometry.angle_increment, geometry.range_max)
-    return cur, delta.reshape(cur.shape)
+        _clip_ranges(cur, geometry.range_max, out[0])
+        out[1] = 0.0
+    else:
+        dist, bearing = _previous_returns_moved(previous_ranges, increment, geometry)
+        _clip_and_delta(cur, dist, bearing, geometry.angle_min, geometry.angle_increment, geometry.range_max, out)
+    return out[0], out[1]
 
 
 @njit(cache=True)
-def _delta_to_nearest(cur_clipped, dist, bearing, angle_min, angle_increment, range_max):
-    """``cur_clipped - clip(_bin_nearest(...))`` in one pass, the same operations as the three steps."""
-    registered = _bin_nearest(dist, bearing, angle_min, angle_increment, cur_clipped.shape[0])
-    return cur_clipped - _clip_ranges(registered, range_max)
+def _clip_and_delta(cur, dist, bearing, angle_min, angle_increment, range_max, out):
+    """``out[0] = clip(cur)``, ``out[1] = clip(cur) - clip(_bin_nearest(...))``: the three steps in one pass,
+    operation for operation."""
+    _bin_nearest(dist, bearing, angle_min, angle_increment, out[1])
+    for i in range(cur.shape[0]):
+        c = _clip(np.float64(cur[i]), range_max)
+        out[0, i] = c
+        out[1, i] = c - _clip(out[1, i], range_max)
 
 
 def warm_up(geometry: ScanGeometry) -> None:

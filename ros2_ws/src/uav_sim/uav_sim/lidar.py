@@ -102,7 +102,10 @@ def _cut_round_shapes(x, y, zc, radius, half_height, is_sphere, z, centres, radi
 
 def cast_analytic(origin_xy: np.ndarray, yaw: float, section, cfg: LidarConfig) -> np.ndarray:
     """Distance to the first primitive along every beam (inf where nothing is hit), vectorised over beams x shapes."""
-    return cast_analytic_batch(np.asarray(origin_xy, np.float64)[None, :2], [yaw], [section], cfg)[0]
+    ox, oy = (float(v) for v in origin_xy[:2])
+    best = np.empty(cfg.num_beams)
+    _cast_scan(ox, oy, float(yaw), _beam_angles(cfg), *_section_arrays(section), float(cfg.range_max), best)
+    return best
 
 
 def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: LidarConfig) -> np.ndarray:
@@ -114,19 +117,29 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
     yaws = np.asarray(yaws, f).reshape(-1)
     if not len(origins) == len(yaws) == len(sections):  # the kernel has no bounds checks
         raise ValueError(f"{len(origins)} origins, {len(yaws)} yaws and {len(sections)} sections: one each per scan")
-    if len(sections) == 1:
-        (circ_c, circ_r, box_c, box_h, box_yaw), = sections
-        circ_off, box_off = np.array((0, len(circ_r))), np.array((0, len(box_yaw)))
-    else:
-        circ_c, circ_r, box_c, box_h, box_yaw = (np.concatenate(parts) for parts in zip(*sections))
-        circ_off = np.cumsum([0] + [len(sec[1]) for sec in sections])
-        box_off = np.cumsum([0] + [len(sec[4]) for sec in sections])
+    packed = [_section_arrays(sec) for sec in sections]
+    circ_c, circ_r, box_c, box_h, box_yaw = (np.concatenate(parts) for parts in zip(*packed))
+    circ_off = np.cumsum([0] + [len(sec[1]) for sec in packed])
+    box_off = np.cumsum([0] + [len(sec[4]) for sec in packed])
     best = np.empty((len(origins), cfg.num_beams))
-    _cast_kernel(origins, yaws, _beam_angles(cfg),
-                 np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f), circ_off,
-                 np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f),
-                 box_off, float(cfg.range_max), best)
+    _cast_batch(origins, yaws, _beam_angles(cfg), circ_c, circ_r, circ_off, box_c, box_h, box_yaw, box_off,
+                float(cfg.range_max), best)
     return best
+
+
+def _section_arrays(section) -> tuple[np.ndarray, ...]:
+    """A section (circle centres and radii, box centres, half extents and yaws) as the kernels take it: float64,
+    centres and half extents (M, 2). The analytic lidar's own sections already are, and pass through as they are."""
+    circ_c, circ_r, box_c, box_h, box_yaw = section
+    if _is_f64(circ_c, 2) and _is_f64(circ_r, 1) and _is_f64(box_c, 2) and _is_f64(box_h, 2) and _is_f64(box_yaw, 1):
+        return circ_c, circ_r, box_c, box_h, box_yaw
+    f = np.float64
+    return (np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f).reshape(-1), np.asarray(box_c, f).reshape(-1, 2),
+            np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f).reshape(-1))
+
+
+def _is_f64(a, ndim: int) -> bool:
+    return type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == ndim and (ndim == 1 or a.shape[1] == 2)
 
 
 @functools.lru_cache(maxsize=8)
@@ -152,64 +165,83 @@ def _nan_max(a: float, b: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # x / 0 gives inf or nan, as in numpy
-def _cast_kernel(origins, yaws, beam_angles, circ_c, circ_r, circ_off, box_c, box_h, box_yaw, box_off, reach,
-                 best):
-    """Per scan k and beam n: the nearest hit ``t >= 0`` on the circles and oriented rectangles of scan k
-    (``best[k, n]``, inf when none). Shapes farther than ``reach`` from the origin are skipped: they can only be
-    hit beyond range_max, where the range model reports +inf anyway, and the cost is beams x shapes.
+def _cast_scan(ox0, oy0, yaw, beam_angles, circ_c, circ_r, box_c, box_h, box_yaw, reach, best):
+    """Per beam n: the nearest hit ``t >= 0`` on the circles and oriented rectangles (``best[n]``, inf when none).
+    Shapes farther than ``reach`` from the origin are skipped: they can only be hit beyond range_max, where the
+    range model reports +inf anyway, and the cost is beams x shapes.
 
     The arithmetic is the closed form, operation for operation as numpy evaluated it before this was compiled
     (cos and sin are libm's in both): ray-circle ``t = -b - sqrt(b^2 - c)``, and the slab test in each
     rectangle's frame."""
     num_beams = beam_angles.shape[0]
     dx_w, dy_w = np.empty(num_beams), np.empty(num_beams)
-    for k in range(origins.shape[0]):
-        ox0, oy0 = origins[k, 0], origins[k, 1]
+    for n in range(num_beams):
+        best[n] = math.inf
+        angle = beam_angles[n] + yaw
+        dx_w[n], dy_w[n] = math.cos(angle), math.sin(angle)
+    for j in range(circ_r.shape[0]):
+        fx, fy, r = ox0 - circ_c[j, 0], oy0 - circ_c[j, 1], circ_r[j]
+        if math.hypot(fx, fy) - r > reach:
+            continue
+        c = (fx * fx + fy * fy) - r * r
         for n in range(num_beams):
-            best[k, n] = math.inf
-            angle = beam_angles[n] + yaws[k]
-            dx_w[n], dy_w[n] = math.cos(angle), math.sin(angle)
-        for j in range(circ_off[k], circ_off[k + 1]):
-            fx, fy, r = ox0 - circ_c[j, 0], oy0 - circ_c[j, 1], circ_r[j]
-            if math.hypot(fx, fy) - r > reach:
-                continue
-            c = (fx * fx + fy * fy) - r * r
-            for n in range(num_beams):
-                b = dx_w[n] * fx + dy_w[n] * fy
-                disc = b * b - c
-                if disc >= 0.0:
-                    t = -b - math.sqrt(disc)
-                    if t >= 0.0 and t < best[k, n]:
-                        best[k, n] = t
-        for j in range(box_off[k], box_off[k + 1]):
-            cs, sn, hx, hy = math.cos(box_yaw[j]), math.sin(box_yaw[j]), box_h[j, 0], box_h[j, 1]
-            rx, ry = ox0 - box_c[j, 0], oy0 - box_c[j, 1]
-            ox, oy = cs * rx + sn * ry, -sn * rx + cs * ry  # the origin in the rectangle's frame
-            if math.hypot(max(abs(ox) - hx, 0.0), max(abs(oy) - hy, 0.0)) > reach:
-                continue
-            for n in range(num_beams):
-                dx = dx_w[n] * cs + dy_w[n] * sn
-                dy = -dx_w[n] * sn + dy_w[n] * cs
-                tx1, tx2 = (-hx - ox) / dx, (hx - ox) / dx
-                ty1, ty2 = (-hy - oy) / dy, (hy - oy) / dy
-                tmin = _nan_max(_nan_min(tx1, tx2), _nan_min(ty1, ty2))
-                tmax = _nan_min(_nan_max(tx1, tx2), _nan_max(ty1, ty2))
-                if tmax >= tmin and tmin >= 0.0 and tmin < best[k, n]:
-                    best[k, n] = tmin
+            b = dx_w[n] * fx + dy_w[n] * fy
+            disc = b * b - c
+            if disc >= 0.0:
+                t = -b - math.sqrt(disc)
+                if t >= 0.0 and t < best[n]:
+                    best[n] = t
+    for j in range(box_yaw.shape[0]):
+        cs, sn, hx, hy = math.cos(box_yaw[j]), math.sin(box_yaw[j]), box_h[j, 0], box_h[j, 1]
+        rx, ry = ox0 - box_c[j, 0], oy0 - box_c[j, 1]
+        ox, oy = cs * rx + sn * ry, -sn * rx + cs * ry  # the origin in the rectangle's frame
+        if math.hypot(max(abs(ox) - hx, 0.0), max(abs(oy) - hy, 0.0)) > reach:
+            continue
+        for n in range(num_beams):
+            dx = dx_w[n] * cs + dy_w[n] * sn
+            dy = -dx_w[n] * sn + dy_w[n] * cs
+            tx1, tx2 = (-hx - ox) / dx, (hx - ox) / dx
+            ty1, ty2 = (-hy - oy) / dy, (hy - oy) / dy
+            tmin = _nan_max(_nan_min(tx1, tx2), _nan_min(ty1, ty2))
+            tmax = _nan_min(_nan_max(tx1, tx2), _nan_max(ty1, ty2))
+            if tmax >= tmin and tmin >= 0.0 and tmin < best[n]:
+                best[n] = tmin
+
+
+@njit(cache=True, nogil=True)
+def _cast_batch(origins, yaws, beam_angles, circ_c, circ_r, circ_off, box_c, box_h, box_yaw, box_off, reach, best):
+    """``_cast_scan`` for scan k of a batch: its origin and yaw, and its shapes between the offsets k and k + 1."""
+    for k in range(origins.shape[0]):
+        c0, c1, b0, b1 = circ_off[k], circ_off[k + 1], box_off[k], box_off[k + 1]
+        _cast_scan(origins[k, 0], origins[k, 1], yaws[k], beam_angles, circ_c[c0:c1], circ_r[c0:c1],
+                   box_c[b0:b1], box_h[b0:b1], box_yaw[b0:b1], reach, best[k])
 
 
 def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Generator | None) -> np.ndarray:
     """Turn true distances into a LaserScan's ranges: noise, clipping and the REP 117 infinities."""
-    d = np.ascontiguousarray(distances, dtype=np.float64).reshape(-1)
+    d = np.asarray(distances, dtype=np.float64)
+    flat = d.reshape(-1)
     noisy = rng is not None and cfg.noise_std > 0.0
     # one draw per return, in beam order, from the env's generator (the same stream whatever computes the rest)
-    noise = rng.normal(0.0, cfg.noise_std, size=np.count_nonzero(d <= cfg.range_max)) if noisy else np.empty(0)
-    return _range_model(d, noise, noisy, cfg.range_min, cfg.range_max).reshape(np.shape(distances))
+    noise = rng.normal(0.0, cfg.noise_std, size=_count_returns(flat, cfg.range_max)) if noisy else _NO_NOISE
+    out = np.empty(d.shape, np.float32)
+    _range_model(flat, noise, noisy, cfg.range_min, cfg.range_max, out.reshape(-1))
+    return out
+
+
+_NO_NOISE = np.empty(0)
 
 
 @njit(cache=True)
-def _range_model(d, noise, noisy, range_min, range_max):
-    out = np.empty(d.shape[0], np.float32)
+def _count_returns(d, range_max):
+    n = 0
+    for i in range(d.shape[0]):
+        n += 1 if d[i] <= range_max else 0
+    return n
+
+
+@njit(cache=True)
+def _range_model(d, noise, noisy, range_min, range_max, out):
     j = 0
     for i in range(d.shape[0]):
         if not d[i] <= range_max:  # beyond range (or NaN): no return
@@ -220,7 +252,6 @@ def _range_model(d, noise, noisy, range_min, range_max):
             r = min(max(r + noise[j], range_min), range_max)
             j += 1
         out[i] = -np.inf if d[i] < range_min else r
-    return out
 
 
 class AnalyticLidar:

@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 ACTION_LAYOUTS = {"px4_4": 4, "paper5": 5}
 
@@ -53,9 +54,11 @@ def observation_space(layout: list[tuple[str, int]]):
 
 def heading_frame(vector_world: np.ndarray, yaw: float) -> np.ndarray:
     """Rotate a world ENU vector into the level frame that turns with the vehicle's yaw."""
-    return np.array(_heading_frame(*(float(v) for v in vector_world), yaw))
+    x, y, z = (float(v) for v in vector_world)
+    return np.array(_heading_frame(x, y, z, float(yaw)))
 
 
+@njit(cache=True)
 def _heading_frame(x: float, y: float, z: float, yaw: float) -> tuple[float, float, float]:
     c, s = math.cos(yaw), math.sin(yaw)
     return c * x + s * y, -s * x + c * y, z
@@ -66,23 +69,44 @@ def build_observation(*, lidar_clipped: np.ndarray, delta: np.ndarray | None, ra
                       position: np.ndarray, goal: np.ndarray, goal_scale: tuple[float, float, float],
                       limits: ActionLimits = ActionLimits()) -> np.ndarray:
     lidar = np.asarray(lidar_clipped, dtype=np.float64).reshape(-1)
-    delta = None if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
-    n, m = lidar.shape[0], 0 if delta is None else delta.shape[0]
-    out = np.empty(n + m + 9, np.float32)
-    np.divide(lidar, range_max, out=out[:n])  # in float64, then rounded to float32
-    if delta is not None:
-        np.divide(delta, range_max, out=out[n:n + m])
-    # the last nine as Python floats: numpy's per-call cost on 3-vectors was a tenth of an env step
-    vx, vy, vz = velocity_world
-    vel = _heading_frame(float(vx), float(vy), float(vz), yaw)
-    (gx, gy, gz), (px, py, pz) = goal, position
-    rel = _heading_frame(float(gx) - float(px), float(gy) - float(py), float(gz) - float(pz), yaw)
-    s, (kx, ky, kz) = limits.max_speed_xy, goal_scale
-    out[n + m:] = (min(max(vel[0] / s, -3.0), 3.0), min(max(vel[1] / s, -3.0), 3.0), min(max(vel[2] / s, -3.0), 3.0),
-                   roll / math.pi, pitch / math.pi, yaw / math.pi,
-                   min(max(rel[0] / float(kx), -1.0), 1.0), min(max(rel[1] / float(ky), -1.0), 1.0),
-                   min(max(rel[2] / float(kz), -1.0), 1.0))
+    delta = _NO_DELTA if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
+    vectors = [np.asarray(v, dtype=np.float64) for v in (velocity_world, position, goal, goal_scale)]
+    if any(v.shape != (3,) for v in vectors):  # the kernel has no bounds checks
+        raise ValueError(f"velocity, position, goal and goal_scale must have 3 values each, got shapes "
+                         f"{[v.shape for v in vectors]}")
+    out = np.empty(lidar.shape[0] + delta.shape[0] + 9, np.float32)
+    _fill_observation(lidar, delta, float(range_max), *vectors, float(roll), float(pitch), float(yaw),
+                      float(limits.max_speed_xy), out)
     return out
+
+
+_NO_DELTA = np.empty(0)
+
+
+@njit(cache=True)
+def _clamp(x: float, lo: float, hi: float) -> float:
+    y = lo if lo > x else x  # min(max(x, lo), hi), NaN passing through as it does there
+    return hi if hi < y else y
+
+
+@njit(cache=True)
+def _fill_observation(lidar, delta, range_max, velocity, position, goal, goal_scale, roll, pitch, yaw,
+                      max_speed_xy, out):
+    """The layout above into ``out`` (float32), each value computed in float64 and rounded once. One compiled
+    call: as numpy and Python floats this was 7-8 us of an env step, most of it per-call overhead."""
+    n, m = lidar.shape[0], delta.shape[0]
+    for i in range(n):
+        out[i] = lidar[i] / range_max
+    for i in range(m):
+        out[n + i] = delta[i] / range_max
+    vx, vy, vz = _heading_frame(velocity[0], velocity[1], velocity[2], yaw)
+    gx, gy, gz = _heading_frame(goal[0] - position[0], goal[1] - position[1], goal[2] - position[2], yaw)
+    k = n + m
+    out[k], out[k + 1], out[k + 2] = (_clamp(vx / max_speed_xy, -3.0, 3.0), _clamp(vy / max_speed_xy, -3.0, 3.0),
+                                      _clamp(vz / max_speed_xy, -3.0, 3.0))
+    out[k + 3], out[k + 4], out[k + 5] = roll / math.pi, pitch / math.pi, yaw / math.pi
+    out[k + 6], out[k + 7], out[k + 8] = (_clamp(gx / goal_scale[0], -1.0, 1.0), _clamp(gy / goal_scale[1], -1.0, 1.0),
+                                          _clamp(gz / goal_scale[2], -1.0, 1.0))
 
 
 def action_to_velocity_command(action: np.ndarray, yaw: float, layout: str = "px4_4",
