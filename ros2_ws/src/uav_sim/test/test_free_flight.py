@@ -86,3 +86,32 @@ def test_shape_distance_is_exact_for_boxes_and_cylinders_and_a_lower_bound_for_s
         assert d <= np.linalg.norm(np.subtract(q, (0.0, 0.0, 1.5))) - 0.3 + 1e-12
     assert ShapeArrays([ball]).min_distance((1.0, 0.0, 1.5)) == pytest.approx(0.7)
     assert ShapeArrays([]).min_distance((0.0, 0.0, 0.0)) == np.inf
+
+
+@pytest.mark.parametrize("world", ["corridor", "tunnel"])
+def test_bodies_kept_across_resets_fly_a_fresh_simulations_trajectory(world, monkeypatch):
+    """A reset keeps the static bodies the next world shares (simulator.FRESH_SIMULATION_EVERY): short episodes of
+    full-speed dashes, with contacts, fly bit for bit what a resetSimulation before every world flies."""
+    import uav_sim.simulator as simulator
+
+    rng = np.random.default_rng(5)
+    actions = np.repeat(rng.uniform(-1, 1, (60, 4)), 20, axis=0).astype(np.float32)
+
+    def trace(fresh_every):
+        monkeypatch.setattr(simulator, "FRESH_SIMULATION_EVERY", fresh_every)
+        env = UavNavEnv(world=world, seed=2, max_episode_steps=100)
+        rows, contacts = [env.reset()[0].tobytes()], 0
+        for a in actions:
+            obs, r, term, trunc, info = env.step(a)
+            contacts += info["in_contact"]
+            rows.append((obs.tobytes(), r, info["collisions"], info["position"].tobytes(), info["layout"]))
+            if term or trunc:
+                rows.append(env.reset()[0].tobytes())
+        env.close()
+        return rows, contacts
+
+    kept, kept_contacts = trace(simulator.FRESH_SIMULATION_EVERY)
+    fresh, _ = trace(1)
+    assert kept_contacts > 5  # the contact path, where pybullet's bodies matter, is exercised
+    assert sum(isinstance(row, bytes) for row in kept) > 10  # and many resets
+    assert kept == fresh

@@ -212,14 +212,25 @@ def controller_substep(att: np.ndarray, g: ControllerGains, sp: SetpointArgs, x:
     return nvx, nvy, nvz, att[YAW_RATE]
 
 
+# The two entry points from Python below take the gains and the setpoint as plain tuples (a ControllerGains, a
+# SetpointArgs, unnamed) and name them again inside: numba types a NamedTuple argument in Python on every call,
+# about 2 us, and a plain tuple in C.
+
+@njit(cache=True)
+def substep_from_tuples(att, gains, sp, x, y, z, vx, vy, vz, yaw, dt):
+    """``controller_substep`` called from Python (the simulator's pybullet path)."""
+    return controller_substep(att, ControllerGains(*gains), SetpointArgs(*sp), x, y, z, vx, vy, vz, yaw, dt)
+
+
 @njit(cache=True)
 def integrate_free_flight(att, gains, sp, x, y, z, vx, vy, vz, yaw, h, substeps):
     """A control step's sub-steps as pybullet integrates a force-free body whose velocity is set (x += v h), for
     the simulator's free-flight path; returns the end state and the distance flown. It lives here, beside
     controller_substep, because numba's cache only notices edits to the file of the function it caches."""
+    g, s = ControllerGains(*gains), SetpointArgs(*sp)
     travelled = 0.0
     for _ in range(substeps):
-        vx, vy, vz, yaw_rate = controller_substep(att, gains, sp, x, y, z, vx, vy, vz, yaw, h)
+        vx, vy, vz, yaw_rate = controller_substep(att, g, s, x, y, z, vx, vy, vz, yaw, h)
         x, y, z = x + vx * h, y + vy * h, z + vz * h
         yaw = wrap_angle(yaw + yaw_rate * h)
         travelled += math.sqrt(vx * vx + vy * vy + vz * vz) * h
@@ -234,7 +245,7 @@ class VelocityController:
         self.p = params
         self.att = np.zeros(6)
         """ROLL, PITCH, YAW_RATE, ACCEL_Z, ROLL_RATE, PITCH_RATE."""
-        self._gains: tuple[float, ControllerGains] | None = None  # (dt, the gains for it)
+        self._gains: tuple[float, ControllerGains, tuple] | None = None  # (dt, the gains for it, as a plain tuple)
 
     def reset(self) -> None:
         self.att[:] = 0.0
@@ -254,19 +265,25 @@ class VelocityController:
         """The sub-step's constants for this dt (cached: dt is the same every sub-step)."""
         if self._gains is None or self._gains[0] != dt:
             p = self.p
-            self._gains = (dt, ControllerGains(
+            gains = ControllerGains(
                 p.max_speed_xy, p.max_speed_up, p.max_speed_down, p.max_accel_xy, p.max_accel_z, p.max_tilt,
                 p.max_yaw_rate, p.velocity_gain, p.position_gain, p.yaw_gain, p.drag, p.altitude_min,
                 p.altitude_max, 1.0 - math.exp(-dt / p.attitude_time_constant),
-                1.0 - math.exp(-dt / p.yaw_rate_time_constant)))
+                1.0 - math.exp(-dt / p.yaw_rate_time_constant))
+            self._gains = (dt, gains, tuple(gains))
         return self._gains[1]
+
+    def gains_tuple(self, dt: float) -> tuple:
+        """``gains(dt)`` as a plain tuple, for the compiled entry points."""
+        self.gains(dt)
+        return self._gains[2]
 
     def substep(self, sp: FlightSetpoint | SetpointArgs, pos, vel, yaw: float,
                 dt: float) -> tuple[tuple[float, float, float], float]:
         """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate. ``sp`` may
         come converted already (``setpoint_args``), once for the sub-steps of a control step."""
         args = sp if isinstance(sp, SetpointArgs) else setpoint_args(sp)
-        nvx, nvy, nvz, yaw_rate = controller_substep(self.att, self.gains(dt), args, float(pos[0]),
+        nvx, nvy, nvz, yaw_rate = substep_from_tuples(self.att, self.gains_tuple(dt), tuple(args), float(pos[0]),
                                                      float(pos[1]), float(pos[2]), float(vel[0]), float(vel[1]),
                                                      float(vel[2]), float(yaw), float(dt))
         return (nvx, nvy, nvz), yaw_rate

@@ -7,6 +7,7 @@ It knows nothing of rewards, observations or ROS.
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field
 
@@ -21,6 +22,10 @@ from .world import Box, Cylinder, ShapeArrays, Sphere, WorldConfig, WorldSpec, g
 CASTERS = ("analytic", "pybullet")
 GOAL_RADIUS = 0.5
 VEHICLE_COLLISION_GROUP = 4
+FRESH_SIMULATION_EVERY = 100
+"""Worlds between two ``resetSimulation`` calls. In between, a reset keeps the static bodies the new world shares
+with the last one; pybullet cannot free a collision shape once a body used it, so the shapes of removed bodies
+pile up (13 per corridor world) until the next fresh simulation."""
 FREE_FLIGHT_CLEARANCE = 0.1
 """m of gap beyond the collision radius that a free-flight step keeps from every shape: five times Bullet's
 contact-breaking threshold (0.02 m), so no contact point can exist in such a step. It was 0.2 m until the eighth
@@ -88,6 +93,11 @@ class Simulator:
         self.dt = 1.0 / self.cfg.control_hz
         self.vehicle_id = -1
         self.mover_ids: list[int] = []
+        self._static_bodies: dict | None = None
+        """Static shape -> its pybullet bodies, kept from world to world."""
+        self._episode_bodies: list[int] = []
+        """The movers' and the vehicle's bodies, made anew for every world."""
+        self._worlds = 0
         self.collisions = 0
         self.path_length = 0.0
         self._steps_since_contact = 10**9
@@ -106,22 +116,16 @@ class Simulator:
         """Draw a new world from ``rng`` and place the vehicle at the start, level and still."""
         self.spec = generate_world(self.cfg.world, rng)
         c = self.client
-        p.resetSimulation(physicsClientId=c)
-        p.setGravity(0, 0, 0, physicsClientId=c)  # the flight controller holds altitude; see flight_controller
-        p.setPhysicsEngineParameter(fixedTimeStep=1.0 / (self.substeps * self.cfg.control_hz),
-                                    numSubSteps=1, physicsClientId=c)
-        for shape in self.spec.static:
-            self._add_body(shape)
-        self.mover_ids = [self._add_body(m.shape_at(0.0)) for m in self.spec.movers]
+        self._worlds += 1
+        if self._static_bodies is None or self._worlds % FRESH_SIMULATION_EVERY == 0:
+            p.resetSimulation(physicsClientId=c)
+            p.setGravity(0, 0, 0, physicsClientId=c)  # the flight controller holds altitude; see flight_controller
+            p.setPhysicsEngineParameter(fixedTimeStep=1.0 / (self.substeps * self.cfg.control_hz),
+                                        numSubSteps=1, physicsClientId=c)
+            self._static_bodies, self._episode_bodies = {}, []
+        self._rebuild_bodies()
         self.analytic.set_static(list(self.spec.static))
         self.analytic.set_movers(self.spec.movers)
-        col = p.createCollisionShape(p.GEOM_SPHERE, radius=self.cfg.vehicle.collision_radius, physicsClientId=c)
-        self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.spec.start, physicsClientId=c)
-        p.changeDynamics(self.vehicle_id, -1, lateralFriction=0.0, restitution=0.2, linearDamping=0.0,
-                         angularDamping=0.0, physicsClientId=c)
-        # Bullet puts static bodies in group 2 and dynamic ones in group 1; the vehicle gets a group of its
-        # own (4) so the reference LiDAR's rays (mask 1|2) never see the vehicle's own body
-        p.setCollisionFilterGroupMask(self.vehicle_id, -1, VEHICLE_COLLISION_GROUP, 1 | 2, physicsClientId=c)
         self.pybullet_lidar = PybulletLidar(self.cfg.lidar, c, exclude_body=self.vehicle_id)
         self.controller.reset()
         self.state = VehicleState(position=np.array(self.spec.start, dtype=np.float64), velocity=np.zeros(3),
@@ -136,7 +140,38 @@ class Simulator:
         self._bodies_synced = True
         return self.spec
 
+    def _rebuild_bodies(self) -> None:
+        """pybullet's bodies for the new world. A static body the last world had too (the corridor's walls, the
+        tunnel) stays, and the rest goes: creating a body costs 0.1-0.3 ms, and a fresh ``resetSimulation`` 1.5 ms,
+        a tenth of an episode's free-flight time. The vehicle is made anew after the world, as in a fresh
+        simulation, so no contact of the last episode survives in pybullet (its contacts go with its body)."""
+        c = self.client
+        for body in self._episode_bodies:
+            p.removeBody(body, physicsClientId=c)
+        kept, wanted = self._static_bodies, collections.Counter(self.spec.static)
+        for shape in list(kept):
+            while len(kept[shape]) > wanted[shape]:
+                p.removeBody(kept[shape].pop(), physicsClientId=c)
+            if not kept[shape]:
+                del kept[shape]
+        have = collections.Counter({shape: len(bodies) for shape, bodies in kept.items()})
+        for shape in self.spec.static:
+            if have[shape] > 0:
+                have[shape] -= 1
+            else:
+                kept.setdefault(shape, []).append(self._add_body(shape))
+        self.mover_ids = [self._add_body(m.shape_at(0.0)) for m in self.spec.movers]
+        col = p.createCollisionShape(p.GEOM_SPHERE, radius=self.cfg.vehicle.collision_radius, physicsClientId=c)
+        self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.spec.start, physicsClientId=c)
+        self._episode_bodies = self.mover_ids + [self.vehicle_id]
+        p.changeDynamics(self.vehicle_id, -1, lateralFriction=0.0, restitution=0.2, linearDamping=0.0,
+                         angularDamping=0.0, physicsClientId=c)
+        # Bullet puts static bodies in group 2 and dynamic ones in group 1; the vehicle gets a group of its
+        # own (4) so the reference LiDAR's rays (mask 1|2) never see the vehicle's own body
+        p.setCollisionFilterGroupMask(self.vehicle_id, -1, VEHICLE_COLLISION_GROUP, 1 | 2, physicsClientId=c)
+
     def _add_body(self, shape) -> int:
+        """A static pybullet body for the shape."""
         c = self.client
         if isinstance(shape, Box):
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=shape.half_extents, physicsClientId=c)
@@ -186,7 +221,7 @@ class Simulator:
         saved = ctl.snapshot()
         start = self.state.position.tolist()
         x, y, z, vx, vy, vz, yaw, travelled = integrate_free_flight(
-            ctl.att, ctl.gains(h), setpoint_args(setpoint), *start, *self.state.velocity.tolist(),
+            ctl.att, ctl.gains_tuple(h), tuple(setpoint_args(setpoint)), *start, *self.state.velocity.tolist(),
             float(self.state.yaw), h, self.substeps)
         # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
         # a mover's jump to it no longer than its speed times dt. So a clearance known at the start, less both,
