@@ -724,10 +724,13 @@ class Px4Commander:
         """PX4's velocity limits: horizontal speed to MPC_XY_VEL_MAX (direction kept), vertical to the up/down
         limits. Plain floats: this runs twice per control tick."""
         p = self.params
-        hn = float(np.hypot(x, y))
-        if hn > p.MPC_XY_VEL_MAX > 0:
-            k = p.MPC_XY_VEL_MAX / hn
-            x, y = x * k, y * k
+        limit = p.MPC_XY_VEL_MAX
+        # hypot only near or above the limit: below 0.999 of it (squared), it cannot round to above the limit
+        if limit > 0 and not x * x + y * y < 0.998 * limit * limit:
+            hn = float(np.hypot(x, y))
+            if hn > limit:
+                k = limit / hn
+                x, y = x * k, y * k
         return x, y, min(max(z, -p.MPC_Z_VEL_MAX_DN), p.MPC_Z_VEL_MAX_UP)
 
     def _goto_velocity(self, target: np.ndarray, pos: np.ndarray, xy_speed: float) -> np.ndarray:
