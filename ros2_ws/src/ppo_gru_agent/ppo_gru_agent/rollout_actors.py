@@ -65,7 +65,7 @@ class RolloutActor:
     def stop_guide(self) -> None:
         self.envs.stop_guide()
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def collect(self, req: RolloutRequest) -> dict:
         """One rollout of ``req.steps`` steps in every env of this actor (numpy arrays, see ROLLOUT_KEYS), the
         state to go on from, the value of the next observation (the GAE tail), the finished episodes' statistics
@@ -74,45 +74,47 @@ class RolloutActor:
         model, norm, envs = self.model, req.normalizer, self.envs
         if req.weights is not None:
             model.load_state_dict({k: torch.from_numpy(v) for k, v in req.weights.items()})
-        T, n = req.steps, envs.num_envs
+        T, n, dim = req.steps, envs.num_envs, self.raw_obs.shape[1]
         labelled = envs.guide_actions is not None
-        raw_seen = np.empty((T, n, self.raw_obs.shape[1]), np.float32)
-        out = {"obs": torch.zeros(T, n, self.raw_obs.shape[1]), "starts": torch.zeros(T, n),
-               "states": torch.zeros(T, n, model.state_size), "actions": torch.zeros(T, n, model.cfg.action_dim),
-               "logprobs": torch.zeros(T, n), "values": np.zeros((T, n)), "rewards": np.zeros((T, n)),
-               "dones": np.zeros((T, n))}
+        # numpy buffers, written with numpy's assignment (a torch tensor's costs several times more per step);
+        # the torch tensors of a step are views of numpy arrays or their own outputs
+        raw_seen = np.empty((T, n, dim), np.float32)
+        out = {"obs": np.zeros((T, n, dim), np.float32), "starts": np.zeros((T, n), np.float32),
+               "states": np.zeros((T, n, model.state_size), np.float32),
+               "actions": np.zeros((T, n, model.cfg.action_dim), np.float32), "logprobs": np.zeros((T, n), np.float32),
+               "values": np.zeros((T, n)), "rewards": np.zeros((T, n)), "dones": np.zeros((T, n))}
         if labelled:
-            out["guide"] = torch.zeros(T, n, model.cfg.action_dim)
+            out["guide"] = np.zeros((T, n, model.cfg.action_dim), np.float32)
         episodes: list[dict] = []
         for t in range(T):
-            obs = torch.as_tensor(norm(self.raw_obs))
-            raw_seen[t] = self.raw_obs
-            out["obs"][t], out["starts"][t], out["states"][t] = obs, self.start, self.state
+            obs_np = norm(self.raw_obs)
+            raw_seen[t], out["obs"][t] = self.raw_obs, obs_np
+            out["starts"][t], out["states"][t] = self.start.numpy(), self.state.numpy()
             if labelled:
-                out["guide"][t] = torch.as_tensor(envs.guide_actions)
-            mean, value, new_state = model.step(obs, self.state, self.start)
+                out["guide"][t] = envs.guide_actions
+            mean, value, new_state = model.step(torch.from_numpy(obs_np), self.state, self.start)
             dist = model.distribution(mean)
             action = dist.sample(self.generator)
-            out["actions"][t], out["logprobs"][t] = action, dist.log_prob(action).sum(-1)
+            out["actions"][t], out["logprobs"][t] = action.numpy(), dist.log_prob(action).sum(-1).numpy()
             out["values"][t] = value.numpy()
             raw_obs, reward, terminated, truncated, final = envs.step(action.clamp(-1.0, 1.0).numpy())
             reward = reward * req.reward_scale
             # time-limit truncation: bootstrap V(final obs) with the state the episode had reached
             boot = [i for i in final if truncated[i] and not terminated[i]]
             if boot:
-                f_obs = torch.as_tensor(norm(np.stack([final[i][0] for i in boot])))
+                f_obs = torch.from_numpy(norm(np.stack([final[i][0] for i in boot])))
                 _, f_val, _ = model.step(f_obs, new_state[boot])
                 reward[boot] += req.gamma * f_val.numpy()
             done = np.logical_or(terminated, truncated)
             out["rewards"][t], out["dones"][t] = reward, done
             episodes += [stats for _, stats in final.values()]
             self.raw_obs, self.state = raw_obs, new_state
-            self.start = torch.as_tensor(done, dtype=torch.float32)
-        next_obs = torch.as_tensor(norm(self.raw_obs))
+            self.start = torch.from_numpy(done.astype(np.float32))
+        next_obs = torch.from_numpy(norm(self.raw_obs))
         _, last_value, _ = model.step(next_obs, self.state, self.start)
         seen = raw_seen.reshape(-1, raw_seen.shape[2]).astype(np.float64)
-        result = {k: (v.numpy() if torch.is_tensor(v) else v) for k, v in out.items()}
-        result.update(next_obs=next_obs.numpy(), state=self.state.numpy(), next_start=self.start.numpy(),
+        result = dict(out)
+        result.update(next_obs=next_obs.numpy(), state=self.state.numpy().copy(), next_start=self.start.numpy().copy(),
                       last_value=last_value.numpy(), episodes=episodes,
                       obs_moments=(seen.mean(0), seen.var(0), seen.shape[0]), seconds=time.perf_counter() - t0)
         return result
