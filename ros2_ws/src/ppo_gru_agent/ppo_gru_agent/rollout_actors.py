@@ -14,6 +14,7 @@ with. ``num_workers=0`` runs one actor in the learner's process, with the learne
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.connection
 import time
 import traceback
 from dataclasses import dataclass, replace
@@ -209,9 +210,16 @@ class RolloutActors:
         return msg
 
     def _all(self, cmd: str, data_per_actor: list) -> list:
+        """Send each actor its command, then take the answers in the order they are ready (an actor that finishes
+        its rollout first hands over its buffers while the others still run), returned in actor order."""
         for r, d in zip(self._remotes, data_per_actor):
             r.send((cmd, d))
-        return [self._recv(r) for r in self._remotes]
+        answers, waiting = {}, list(self._remotes)
+        while waiting:
+            for r in mp.connection.wait(waiting):
+                answers[id(r)] = self._recv(r)
+                waiting.remove(r)
+        return [answers[id(r)] for r in self._remotes]
 
     def set_model(self, model: RecurrentActorCritic, model_cfg: ModelConfig) -> None:
         """The local actor acts with ``model`` itself; each process gets a model of the same shape, whose
