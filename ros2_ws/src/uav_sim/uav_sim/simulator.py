@@ -25,7 +25,8 @@ VEHICLE_COLLISION_GROUP = 4
 FRESH_SIMULATION_EVERY = 100
 """Worlds between two ``resetSimulation`` calls. In between, a reset keeps the static bodies the new world shares
 with the last one; pybullet cannot free a collision shape once a body used it, so the shapes of removed bodies
-pile up (14 per corridor world: its obstacles, movers and vehicle) until the next fresh simulation."""
+pile up (14 per corridor world: its obstacles, movers and vehicle) until the next fresh simulation. Measured:
+a process grows by 4.4 MB over the first 100 worlds and no further over the next 300."""
 FREE_FLIGHT_CLEARANCE = 0.1
 """m of gap beyond the collision radius that a free-flight step keeps from every shape: five times Bullet's
 contact-breaking threshold (0.02 m), so no contact point can exist in such a step. It was 0.2 m until the eighth
