@@ -77,12 +77,24 @@ def test_bridge_node_offboard_handshake():
         st.start()
         time.sleep(0.5)
         assert arming.wait_for_service(timeout_sec=5.0) and set_mode.wait_for_service(timeout_sec=5.0)
-        r = set_mode.call_async(SetMode.Request(custom_mode="OFFBOARD"))
-        assert wait_for(lambda: r.done(), 5.0) and r.result().mode_sent
-        assert wait_for(lambda: got["state"].mode == "OFFBOARD", 3.0)
-        r = arming.call_async(CommandBool.Request(value=True))
-        assert wait_for(lambda: r.done(), 6.0)
-        assert r.result().success and r.result().result == 0
+
+        def offboard_then_arm():
+            r = set_mode.call_async(SetMode.Request(custom_mode="OFFBOARD"))
+            assert wait_for(lambda: r.done(), 5.0) and r.result().mode_sent
+            assert wait_for(lambda: got["state"].mode == "OFFBOARD", 3.0)
+            r = arming.call_async(CommandBool.Request(value=True))
+            assert wait_for(lambda: r.done(), 6.0)
+            return r.result()
+
+        res = offboard_then_arm()
+        if not res.success:
+            # PX4 denies arming when the offboard stream has paused for more than COM_OF_LOSS_T, and on a loaded
+            # machine this test's own 50 ms stream thread can stall that long (once in about 16 CI runs). A client
+            # retries then (the policy node's OffboardHandshake does), so the test retries once, for that reason only
+            said = [text for _, text in list(sitl.commander.statustext)]
+            assert said and "no offboard signal" in said[-1], f"arming denied: {res.result}, FCU said {said[-3:]}"
+            res = offboard_then_arm()
+        assert res.success and res.result == 0
         assert wait_for(lambda: got["state"].armed, 3.0)
         assert wait_for(lambda: got["odom"] is not None, 3.0)
         x0 = got["odom"].pose.pose.position.x
