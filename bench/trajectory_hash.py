@@ -6,9 +6,9 @@ the rewards. Run it before and after a change: the same first hash means the tra
 
     ./deltanav env python bench/trajectory_hash.py
 
-On this project's 2-core dev machine the trajectory hash has been 432d2ae0280e73a8 since the seventh session. It
-is not a test: numpy's SIMD functions (arctan2 in the registration) round by the CPU's instruction set, so another
-machine may print another hash for the same code.
+On this project's 2-core dev machine the trajectory hash was 432d2ae0280e73a8 through the eighth and ninth
+sessions. It is not a test: numpy's SIMD functions (arctan2 in the registration) round by the CPU's instruction
+set, so another machine may print another hash for the same code.
 """
 from __future__ import annotations
 

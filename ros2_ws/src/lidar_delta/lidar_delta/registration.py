@@ -61,13 +61,19 @@ def register_previous_scan(previous_ranges: np.ndarray, increment: np.ndarray, g
     return registered
 
 
+def _beam_ranges(ranges, geometry: ScanGeometry) -> np.ndarray:
+    """A scan as the kernels take it: one range per beam of the geometry, flat, its float type kept (the kernels
+    widen each range to float64 exactly)."""
+    r = ranges if type(ranges) is np.ndarray else np.asarray(ranges, dtype=np.float64)
+    r = r.reshape(-1)
+    if r.shape[0] != geometry.num_beams:  # the kernels index the beam table with it (no bounds checks)
+        raise ValueError(f"scan has {r.shape[0]} ranges, the geometry {geometry.num_beams}")
+    return r
+
+
 def _previous_returns_moved(previous_ranges, increment, geometry: ScanGeometry):
     """The previous scan's finite returns moved into the current frame: their ranges and bearings."""
-    r = previous_ranges if type(previous_ranges) is np.ndarray else np.asarray(previous_ranges, dtype=np.float64)
-    if r.ndim != 1:
-        r = r.reshape(-1)
-    if r.shape[0] != geometry.num_beams:  # the kernel indexes the beam table with it (no bounds checks)
-        raise ValueError(f"scan has {r.shape[0]} ranges, the geometry {geometry.num_beams}")
+    r = _beam_ranges(previous_ranges, geometry)
     cos_b, sin_b = geometry.unit_vectors
     dx, dy, dth = (float(v) for v in increment)
     points = np.empty((3, r.shape[0]))  # x, y and range of each moved return
@@ -132,11 +138,7 @@ def clipped_scan_and_delta(current_ranges: np.ndarray, previous_ranges: np.ndarr
                            geometry: ScanGeometry) -> tuple[np.ndarray, np.ndarray]:
     """``(clip(current), scan_delta(...))``: the two halves of a delta observation, the current scan clipped once.
     Both are float64 in metres, whatever the float type of the scans (a LaserScan's float32 widens exactly)."""
-    cur = current_ranges if type(current_ranges) is np.ndarray else np.asarray(current_ranges, dtype=np.float64)
-    if cur.ndim != 1:
-        cur = cur.reshape(-1)
-    if cur.shape[0] != geometry.num_beams:
-        raise ValueError(f"scan has {cur.shape[0]} ranges, the geometry {geometry.num_beams}")
+    cur = _beam_ranges(current_ranges, geometry)
     out = np.empty((2, cur.shape[0]))  # clipped scan, delta: one allocation for both
     if previous_ranges is None:
         _clip_ranges(cur, geometry.range_max, out[0])

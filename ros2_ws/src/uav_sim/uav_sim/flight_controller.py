@@ -245,7 +245,7 @@ class VelocityController:
         self.p = params
         self.att = np.zeros(6)
         """ROLL, PITCH, YAW_RATE, ACCEL_Z, ROLL_RATE, PITCH_RATE."""
-        self._gains: tuple[float, ControllerGains, tuple] | None = None  # (dt, the gains for it, as a plain tuple)
+        self._gains: tuple[float, tuple] | None = None  # (dt, the gains for it)
 
     def reset(self) -> None:
         self.att[:] = 0.0
@@ -261,29 +261,24 @@ class VelocityController:
     def restore(self, state: np.ndarray) -> None:
         self.att[:] = state
 
-    def gains(self, dt: float) -> ControllerGains:
-        """The sub-step's constants for this dt (cached: dt is the same every sub-step)."""
+    def gains(self, dt: float) -> tuple:
+        """The sub-step's constants for this dt, a ControllerGains as a plain tuple, the form the compiled entry
+        points take (cached: dt is the same every sub-step)."""
         if self._gains is None or self._gains[0] != dt:
             p = self.p
-            gains = ControllerGains(
+            self._gains = (dt, tuple(ControllerGains(
                 p.max_speed_xy, p.max_speed_up, p.max_speed_down, p.max_accel_xy, p.max_accel_z, p.max_tilt,
                 p.max_yaw_rate, p.velocity_gain, p.position_gain, p.yaw_gain, p.drag, p.altitude_min,
                 p.altitude_max, 1.0 - math.exp(-dt / p.attitude_time_constant),
-                1.0 - math.exp(-dt / p.yaw_rate_time_constant))
-            self._gains = (dt, gains, tuple(gains))
+                1.0 - math.exp(-dt / p.yaw_rate_time_constant))))
         return self._gains[1]
-
-    def gains_tuple(self, dt: float) -> tuple:
-        """``gains(dt)`` as a plain tuple, for the compiled entry points."""
-        self.gains(dt)
-        return self._gains[2]
 
     def substep(self, sp: FlightSetpoint | SetpointArgs, pos, vel, yaw: float,
                 dt: float) -> tuple[tuple[float, float, float], float]:
         """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate. ``sp`` may
         come converted already (``setpoint_args``), once for the sub-steps of a control step."""
         args = sp if isinstance(sp, SetpointArgs) else setpoint_args(sp)
-        nvx, nvy, nvz, yaw_rate = substep_from_tuples(self.att, self.gains_tuple(dt), tuple(args), float(pos[0]),
+        nvx, nvy, nvz, yaw_rate = substep_from_tuples(self.att, self.gains(dt), tuple(args), float(pos[0]),
                                                      float(pos[1]), float(pos[2]), float(vel[0]), float(vel[1]),
                                                      float(vel[2]), float(yaw), float(dt))
         return (nvx, nvy, nvz), yaw_rate

@@ -134,8 +134,8 @@ def _section_arrays(section) -> tuple[np.ndarray, ...]:
     if _is_f64(circ_c, 2) and _is_f64(circ_r, 1) and _is_f64(box_c, 2) and _is_f64(box_h, 2) and _is_f64(box_yaw, 1):
         return circ_c, circ_r, box_c, box_h, box_yaw
     f = np.float64
-    return (np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f).reshape(-1), np.asarray(box_c, f).reshape(-1, 2),
-            np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f).reshape(-1))
+    return (np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f).reshape(-1),
+            np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f).reshape(-1))
 
 
 def _is_f64(a, ndim: int) -> bool:

@@ -725,7 +725,8 @@ class Px4Commander:
         limits. Plain floats: this runs twice per control tick."""
         p = self.params
         limit = p.MPC_XY_VEL_MAX
-        # hypot only near or above the limit: below 0.999 of it (squared), it cannot round to above the limit
+        # hypot only near or above the limit: below 0.998 of its square (0.999 of the speed), it cannot round to
+        # above the limit
         if limit > 0 and not x * x + y * y < 0.998 * limit * limit:
             hn = float(np.hypot(x, y))
             if hn > limit:

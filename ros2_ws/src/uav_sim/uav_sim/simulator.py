@@ -222,7 +222,7 @@ class Simulator:
         saved = ctl.snapshot()
         start = self.state.position.tolist()
         x, y, z, vx, vy, vz, yaw, travelled = integrate_free_flight(
-            ctl.att, ctl.gains_tuple(h), tuple(setpoint_args(setpoint)), *start, *self.state.velocity.tolist(),
+            ctl.att, ctl.gains(h), tuple(setpoint_args(setpoint)), *start, *self.state.velocity.tolist(),
             float(self.state.yaw), h, self.substeps)
         # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
         # a mover's jump to it no longer than its speed times dt. So a clearance known at the start, less both,
