@@ -29,6 +29,8 @@ from typing import Literal
 import torch
 from torch import nn
 
+from .gru import gru_sequence
+
 RnnType = Literal["gru", "lstm"]
 
 
@@ -153,21 +155,27 @@ class RecurrentActorCritic(nn.Module):
         ``episode_starts [T, B]`` (1 where a new episode begins at that step: the state is zeroed there,
         also in the middle of the sequence). Returns ``(mean [T, B, A], value [T, B], final_state [B, S])``.
 
-        The encoder runs on all ``T*B`` rows at once; the RNN runs cuDNN-style over the maximal segments
-        that contain no episode start for any sequence of the batch, so the per-step Python loop only
-        happens at the (rare) steps where some sequence starts a new episode."""
+        The encoder and the GRU's input projection run on all ``T*B`` rows at once. The GRU's recurrence is
+        :func:`ppo_gru_agent.gru.gru_sequence`, which zeroes the state step by step. The LSTM runs ATen's kernel
+        over the maximal segments that contain no episode start for any sequence of the batch."""
         T, B = obs.shape[:2]
-        x = self.encoder(obs.reshape(T * B, -1)).reshape(T, B, -1)
+        x = self.encoder(obs.reshape(T * B, -1))
         starts = episode_starts.to(x.dtype)
-        cut = torch.nonzero(starts.any(dim=1)).flatten().tolist()
-        bounds = sorted(set([0] + cut + [T]))
-        outs = []
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            state = state * (1.0 - starts[a]).unsqueeze(-1)
-            out, new = self.rnn(x[a:b], self._split(state))
-            state = self._join(new)
-            outs.append(out)
-        core = torch.cat(outs, dim=0)
+        rnn = self.rnn
+        if self.cfg.rnn_type == "gru":
+            gi = nn.functional.linear(x, rnn.weight_ih_l0, rnn.bias_ih_l0).reshape(T, B, -1)
+            core, state = gru_sequence(gi, state, rnn.weight_hh_l0, rnn.bias_hh_l0, 1.0 - starts)
+        else:
+            x = x.reshape(T, B, -1)
+            cut = torch.nonzero(starts.any(dim=1)).flatten().tolist()
+            bounds = sorted(set([0] + cut + [T]))
+            outs = []
+            for a, b in zip(bounds[:-1], bounds[1:]):
+                state = state * (1.0 - starts[a]).unsqueeze(-1)
+                out, new = rnn(x[a:b], self._split(state))
+                state = self._join(new)
+                outs.append(out)
+            core = torch.cat(outs, dim=0)
         return self.actor_mean(core), self.critic(core).squeeze(-1), state
 
     def distribution(self, mean: torch.Tensor) -> "DiagGaussian":

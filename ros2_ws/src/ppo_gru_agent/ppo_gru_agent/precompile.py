@@ -1,7 +1,7 @@
 """Compile deltanav's numba kernels once, or load them from numba's cache, before node processes start.
 
 Each kernel (the LiDAR cast and range model, the scan registration, the flight controller, follow-the-gap's
-free distance) is compiled on its first call and cached beside its module. In a fresh checkout every process
+free distance, the GRU's backward step) is compiled on its first call and cached beside its module. In a fresh checkout every process
 would otherwise compile them itself, about 3 s on one core, several at once when a test or a profile starts a
 node graph. ``./deltanav test``, ``up``, ``demo`` and ``bench`` run this first (well under a second once cached).
 """
@@ -18,7 +18,10 @@ def precompile() -> float:
     from uav_sim.env import UavNavEnv
     from uav_sim.setpoints import FlightSetpoint
 
+    import torch
+
     from .baseline import FollowTheGapPolicy
+    from .gru import gru_sequence
 
     env = UavNavEnv(seed=0)
     try:
@@ -32,6 +35,8 @@ def precompile() -> float:
                                    env.sim.state.velocity, 0.0, 1.0 / 120)
     finally:
         env.close()
+    gi = torch.zeros(2, 1, 6, requires_grad=True)  # the PPO update's backward, float32 as in training
+    gru_sequence(gi, torch.zeros(1, 2), torch.zeros(6, 2), torch.zeros(6), torch.ones(2, 1))[0].sum().backward()
     return time.perf_counter() - t0
 
 
