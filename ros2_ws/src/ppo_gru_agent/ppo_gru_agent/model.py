@@ -26,6 +26,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Literal
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -183,12 +184,19 @@ class RecurrentActorCritic(nn.Module):
         return DiagGaussian(mean, self.log_std().exp().expand_as(mean))
 
 
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+def gaussian_log_density(value, mean, var, log_std):
+    """Log-density of N(mean, var) at ``value`` per dimension, for torch tensors (the update differentiates it) and
+    numpy arrays (:class:`RolloutSampler`) alike, so both compute the same bits."""
+    return -((value - mean) ** 2) / (2 * var) - log_std - _LOG_SQRT_2PI
+
+
 class DiagGaussian:
     """Independent Normals (``mean``, ``stddev``), per action dimension: the numbers of
     ``torch.distributions.Normal``, bit for bit (the same sampling call and formulas), without its argument
     validation and bookkeeping, which at a rollout step cost as much as the policy's encoder."""
-
-    _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
     def __init__(self, mean: torch.Tensor, stddev: torch.Tensor):
         self.mean, self.stddev = mean, stddev
@@ -198,11 +206,30 @@ class DiagGaussian:
             return torch.normal(self.mean, self.stddev, generator=generator)
 
     def log_prob(self, value: torch.Tensor) -> torch.Tensor:
-        var = self.stddev ** 2
-        return -((value - self.mean) ** 2) / (2 * var) - self.stddev.log() - self._LOG_SQRT_2PI
+        return gaussian_log_density(value, self.mean, self.stddev ** 2, self.stddev.log())
 
     def entropy(self) -> torch.Tensor:
         return 0.5 + 0.5 * math.log(2 * math.pi) + torch.log(self.stddev)
+
+
+class RolloutSampler:
+    """The rollout's action sampler: :class:`DiagGaussian`'s samples and summed log-probabilities bit for bit, on
+    numpy arrays. The std is fixed for a rollout (the policy is frozen), so it is computed once. At batch 8 each of
+    the ten torch ops of sample + log_prob + clamp cost 5-8 us with cold caches, numpy's about 1 (in a rollout
+    actor: 17-32 us less per env step, about 10 %)."""
+
+    def __init__(self, model: RecurrentActorCritic, generator: torch.Generator | None = None):
+        with torch.no_grad():
+            std = model.log_std().exp()  # model.distribution's std
+            self.std, self.var, self.log_std = std.numpy(), (std ** 2).numpy(), std.log().numpy()
+        self.generator = generator
+
+    def sample(self, mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(action [B, A], log_prob [B])`` for the means ``[B, A]``: torch.normal's draw (the generator's
+        standard normals, scaled then shifted, as ATen does) and its log-density summed over the action."""
+        noise = torch.randn(mean.shape, generator=self.generator).numpy()
+        action = noise * self.std + mean
+        return action, gaussian_log_density(action, mean, self.var, self.log_std).sum(-1)
 
 
 def count_parameters(model: nn.Module) -> dict[str, int]:

@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from .model import ModelConfig, RecurrentActorCritic
+from .model import ModelConfig, RecurrentActorCritic, RolloutSampler
 from .normalizer import RunningNormalizer
 from .vec_env import EnvGroup
 
@@ -87,6 +87,7 @@ class RolloutActor:
         if labelled:
             out["guide"] = np.zeros((T, n, model.cfg.action_dim), np.float32)
         episodes: list[dict] = []
+        sampler = RolloutSampler(model, self.generator)
         for t in range(T):
             obs_np = norm(self.raw_obs)
             raw_seen[t], out["obs"][t] = self.raw_obs, obs_np
@@ -94,11 +95,9 @@ class RolloutActor:
             if labelled:
                 out["guide"][t] = envs.guide_actions
             mean, value, new_state = model.step(torch.from_numpy(obs_np), self.state, self.start)
-            dist = model.distribution(mean)
-            action = dist.sample(self.generator)
-            out["actions"][t], out["logprobs"][t] = action.numpy(), dist.log_prob(action).sum(-1).numpy()
-            out["values"][t] = value.numpy()
-            raw_obs, reward, terminated, truncated, final = envs.step(action.clamp(-1.0, 1.0).numpy())
+            action, out["logprobs"][t] = sampler.sample(mean.numpy())
+            out["actions"][t], out["values"][t] = action, value.numpy()
+            raw_obs, reward, terminated, truncated, final = envs.step(np.clip(action, -1.0, 1.0))
             reward = reward * req.reward_scale
             # time-limit truncation: bootstrap V(final obs) with the state the episode had reached
             boot = [i for i in final if truncated[i] and not terminated[i]]

@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 
@@ -88,3 +89,26 @@ def test_diag_gaussian_is_torch_normal_bit_for_bit():
     g2 = torch.autograd.grad((ref.log_prob(x).sum() + ref.entropy().sum()), (mean, log_std))
     for u, v in zip(g1, g2):
         assert torch.equal(u, v)
+
+
+@pytest.mark.parametrize("batch,action_dim", [(8, 4), (3, 4), (1, 4), (5, 1)])
+def test_rollout_sampler_is_diag_gaussian_bit_for_bit(batch, action_dim):
+    """The rollout actors' numpy sampler draws the actions DiagGaussian.sample draws from the same generator state
+    and gives the log-probabilities DiagGaussian.log_prob(...).sum(-1) gives (below and above 16 draws, where
+    ATen's normal sampler switches path)."""
+    from ppo_gru_agent.model import RolloutSampler
+
+    torch.manual_seed(3)
+    m = RecurrentActorCritic(ModelConfig(obs_dim=5, action_dim=action_dim, mlp_hidden=(8,), rnn_hidden=4))
+    with torch.no_grad():
+        m.actor_logstd.copy_(torch.linspace(-2.9, -0.1, action_dim))
+    ours = RolloutSampler(m, torch.Generator().manual_seed(11))
+    reference = torch.Generator().manual_seed(11)
+    for _ in range(5):
+        mean = torch.randn(batch, action_dim) * 2
+        action, log_prob = ours.sample(mean.numpy())
+        dist = m.distribution(mean)
+        want = dist.sample(reference)
+        assert action.dtype == np.float32 and log_prob.dtype == np.float32
+        np.testing.assert_array_equal(action, want.numpy())
+        np.testing.assert_array_equal(log_prob, dist.log_prob(want).sum(-1).detach().numpy())
