@@ -245,8 +245,11 @@ def load_optimizer_state(optimizer: torch.optim.Optimizer, tensors: dict[str, to
         if k.startswith("optim."):
             _, pid, name = k.split(".", 2)
             state.setdefault(int(pid), {})[name] = v.reshape(()) if name == "step" else v.clone()
+    # hyper-parameters and state from the checkpoint; how the step runs (fused, foreach) stays this optimiser's
+    groups = [{**saved, **{k: own[k] for k in ("fused", "foreach") if k in own}}
+              for saved, own in zip(meta["optim_param_groups"], optimizer.param_groups)]
     try:
-        optimizer.load_state_dict({"state": state, "param_groups": meta["optim_param_groups"]})
+        optimizer.load_state_dict({"state": state, "param_groups": groups})
     except Exception as e:
         raise CheckpointError(f"optimiser state does not match: {e}") from None
 

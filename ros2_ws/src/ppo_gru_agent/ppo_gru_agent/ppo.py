@@ -173,7 +173,8 @@ class RecurrentPPO:
             model_cfg = ModelConfig(**{**model_cfg.__dict__, "obs_dim": obs_dim, "action_dim": act_dim})
         self.model_cfg = model_cfg
         self.model = RecurrentActorCritic(model_cfg)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps)
+        # fused: one kernel per parameter instead of a dozen foreach ops (the same update to rounding, half the time)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps, fused=True)
         self.obs_norm = RunningNormalizer(obs_dim, cfg.obs_clip, cfg.obs_std_floor, cfg.norm_obs)
         self.global_step = 0
         self.num_updates = 0
