@@ -2,8 +2,10 @@
 
 Each actor owns a group of envs and a copy of the policy. For a rollout it gets the learner's weights and
 observation normaliser, steps its envs ``rollout_steps`` times, sampling from the policy with both frozen, and
-returns that rollout's buffers for its envs. The learner waits for every actor, then updates. Nothing crosses a
-process boundary per step, so W actor processes keep W cores busy for the whole rollout. When the learner
+writes that rollout into its envs' columns of the learner's buffers (shared memory, allocated once); only the
+episode statistics and the final states go back through the pipe. The learner waits for every actor, then
+updates. Nothing crosses a process boundary per step, so W actor processes keep W cores busy for the whole
+rollout. When the learner
 chose every step's actions itself, each step waited for the slower of two workers and then for the learner,
 and both cores were 62 % busy (session 8 notes).
 
@@ -22,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 import torch
+import torch.multiprocessing  # noqa: F401  (registers the pickling of shared-memory tensors, see _shared_buffers)
 
 from .model import ModelConfig, RecurrentActorCritic, RolloutSampler
 from .normalizer import RunningNormalizer
@@ -29,6 +32,15 @@ from .vec_env import EnvGroup
 
 ROLLOUT_KEYS = ("obs", "starts", "states", "actions", "logprobs", "values", "rewards", "dones", "guide")
 """The ``[T, n, ...]`` buffers of a rollout, per env (axis 1); ``guide`` only while a guide labels."""
+
+
+def rollout_buffer_specs(steps: int, num_envs: int, obs_dim: int, state_size: int,
+                         action_dim: int) -> dict[str, tuple[tuple[int, ...], type]]:
+    """Shape and dtype of each rollout buffer (ROLLOUT_KEYS)."""
+    T, n, f32, f64 = steps, num_envs, np.float32, np.float64
+    return {"obs": ((T, n, obs_dim), f32), "starts": ((T, n), f32), "states": ((T, n, state_size), f32),
+            "actions": ((T, n, action_dim), f32), "logprobs": ((T, n), f32), "values": ((T, n), f64),
+            "rewards": ((T, n), f64), "dones": ((T, n), f64), "guide": ((T, n, action_dim), f32)}
 
 
 @dataclass
@@ -53,6 +65,8 @@ class RolloutActor:
         self.envs = EnvGroup(env_fns, seeds, guide_fn)
         self.generator = torch.Generator().manual_seed(int(sample_seed))
         self.model: RecurrentActorCritic | None = None
+        self.buffers: dict[str, np.ndarray] | None = None
+        """The learner's shared rollout buffers for this actor's envs (see :meth:`RolloutActors.collect`)."""
 
     def set_model(self, model: RecurrentActorCritic) -> None:
         self.model = model
@@ -78,14 +92,16 @@ class RolloutActor:
         T, n, dim = req.steps, envs.num_envs, self.raw_obs.shape[1]
         labelled = envs.guide_actions is not None
         # numpy buffers, written with numpy's assignment (a torch tensor's costs several times more per step);
-        # the torch tensors of a step are views of numpy arrays or their own outputs
+        # the torch tensors of a step are views of numpy arrays or their own outputs. Every step writes every
+        # buffer, so shared ones are not cleared.
         raw_seen = np.empty((T, n, dim), np.float32)
-        out = {"obs": np.zeros((T, n, dim), np.float32), "starts": np.zeros((T, n), np.float32),
-               "states": np.zeros((T, n, model.state_size), np.float32),
-               "actions": np.zeros((T, n, model.cfg.action_dim), np.float32), "logprobs": np.zeros((T, n), np.float32),
-               "values": np.zeros((T, n)), "rewards": np.zeros((T, n)), "dones": np.zeros((T, n))}
-        if labelled:
-            out["guide"] = np.zeros((T, n, model.cfg.action_dim), np.float32)
+        if self.buffers is not None and self.buffers["obs"].shape[0] == T:
+            out = dict(self.buffers)
+        else:
+            specs = rollout_buffer_specs(T, n, dim, model.state_size, model.cfg.action_dim)
+            out = {k: np.zeros(shape, dtype) for k, (shape, dtype) in specs.items()}
+        if not labelled:
+            del out["guide"]
         episodes: list[dict] = []
         sampler = RolloutSampler(model, self.generator)
         for t in range(T):
@@ -140,8 +156,13 @@ def _actor_process(remote, env_fns: list[Callable], seeds: list[int], sample_see
             elif cmd == "reset":
                 actor.reset(data)
                 remote.send(None)
+            elif cmd == "buffers":
+                actor.buffers = {k: v.numpy() for k, v in data.items()}
+                remote.send(None)
             elif cmd == "collect":
-                remote.send(actor.collect(data))
+                result = actor.collect(data)
+                shared = actor.buffers is not None and actor.buffers["obs"].shape[0] == data.steps
+                remote.send({k: v for k, v in result.items() if not (shared and k in ROLLOUT_KEYS)})
             elif cmd == "stop_guide":
                 actor.stop_guide()
                 remote.send(None)
@@ -181,6 +202,7 @@ class RolloutActors:
             self.observation_layout = e.observation_layout
             return
         self._local = None
+        self._shared: dict[str, np.ndarray] | None = None
         ctx = mp.get_context("spawn")
         self._remotes, self._procs = [], []
         for (a, b), stream in zip(self.slices, streams):
@@ -242,15 +264,32 @@ class RolloutActors:
             self._all("stop_guide", [None] * len(self._remotes))
         self.labelling = False
 
+    def _shared_buffers(self, steps: int, model: RecurrentActorCritic) -> dict[str, np.ndarray]:
+        """The rollout buffers (``[T, N, ...]``, all envs) in shared memory, made on the first rollout of ``steps``
+        steps; each actor process writes its envs' columns. Sending each actor's 12 MB back through its pipe and
+        joining them cost the learner 25-35 ms per rollout (16 envs x 512 steps)."""
+        if self._shared is None or self._shared["obs"].shape[0] != steps:
+            obs_dim = int(np.prod(self.observation_space.shape))
+            specs = rollout_buffer_specs(steps, self.num_envs, obs_dim, model.state_size, model.cfg.action_dim)
+            dtypes = {np.float32: torch.float32, np.float64: torch.float64}
+            tensors = {k: torch.zeros(shape, dtype=dtypes[dtype]).share_memory_()
+                       for k, (shape, dtype) in specs.items()}
+            self._all("buffers", [{k: t[:, a:b] for k, t in tensors.items()} for a, b in self.slices])
+            self._shared = {k: t.numpy() for k, t in tensors.items()}  # each view keeps its tensor alive
+        return self._shared
+
     def collect(self, req: RolloutRequest, model: RecurrentActorCritic) -> dict:
         """One rollout of every env: the actors' results joined along the env axis; ``obs_moments`` is the
-        list of each actor's, ``actor_seconds`` each actor's time."""
+        list of each actor's, ``actor_seconds`` each actor's time. With actor processes the rollout's buffers
+        (ROLLOUT_KEYS) are shared memory that the next rollout overwrites."""
         if self._local is not None:
             parts = [self._local.collect(req)]
+            joined = {k: parts[0][k] for k in ROLLOUT_KEYS if k in parts[0]}
         else:
+            shared = self._shared_buffers(req.steps, model)
             weights = {k: v.detach().numpy() for k, v in model.state_dict().items()}
             parts = self._all("collect", [replace(req, weights=weights)] * len(self._remotes))
-        joined = {k: np.concatenate([p[k] for p in parts], axis=1) for k in ROLLOUT_KEYS if k in parts[0]}
+            joined = {k: v for k, v in shared.items() if k != "guide" or self.labelling}
         for k in ("next_obs", "state", "next_start", "last_value"):
             joined[k] = np.concatenate([p[k] for p in parts], axis=0)
         joined["episodes"] = [e for p in parts for e in p["episodes"]]

@@ -1,5 +1,6 @@
 """Rollout actors in worker processes collect exactly what the same actors collect in this process: the
-weights and the normaliser reach them with every rollout, and their envs and recurrent states carry over."""
+weights and the normaliser reach them with every rollout, their envs and recurrent states carry over, and their
+buffers reach the learner through shared memory."""
 import functools
 
 import numpy as np
@@ -36,6 +37,7 @@ def test_actor_processes_match_in_process_actors():
         for _ in range(2):  # the second rollout goes on from the first one's envs and states
             got = remote.collect(req, model)
             parts = [actor.collect(req) for actor in local]
+            assert all(np.shares_memory(got[k], remote._shared[k]) for k in ROLLOUT_KEYS if k in got)
             for k in ROLLOUT_KEYS:
                 if k in parts[0]:
                     np.testing.assert_array_equal(got[k], np.concatenate([p[k] for p in parts], axis=1), err_msg=k)
