@@ -146,7 +146,7 @@ def bench_env(quick: bool) -> dict:
 
 ENV_STEP_FILES = ("env.py", "simulator.py", "lidar.py", "registration.py", "observation.py", "flight_controller.py",
                   "reward.py", "vehicle.py", "world.py", "px4_commander.py", "~")
-PPO_UPDATE_FILES = ("ppo.py", "model.py", "adam.py", "optimizer.py", "clip_grad.py", "rnn.py", "linear.py",
+PPO_UPDATE_FILES = ("ppo.py", "model.py", "gru.py", "adam.py", "optimizer.py", "clip_grad.py", "rnn.py", "linear.py",
                     "activation.py", "_tensor.py", "__init__.py", "~")
 
 
@@ -244,12 +244,46 @@ def bench_train(quick: bool) -> dict:
     bare_after = _bare_env_rate(16, 5.0 if quick else 15.0)
     bare_mean = 0.5 * (bare + bare_after)
     update_s, update_profile = _profile_update(quick)
+    gru_ms = _gru_recurrence_ms(quick)
     return {"bare_env_steps_per_s_one_core": bare_mean, "train_steps_per_s_two_workers": train["steps_per_s"],
             "ppo_update_share_of_time": train["update_share"],
             "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
             "ppo_update_seconds_profiled": update_s,
+            "gru_sequence_fwd_bwd_ms_one_core": gru_ms,
+            "ratio_gru_sequence_vs_aten": gru_ms["ours"] / gru_ms["aten"],
             "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"},
             "profile_update": update_profile}
+
+
+def _gru_recurrence_ms(quick: bool) -> dict[str, float]:
+    """Forward + backward of one minibatch's GRU (32 steps x 64 sequences, 128 -> 128, input projection
+    included) on one thread: ATen's ``nn.GRU`` and the update's ``gru_sequence``, median of alternating calls."""
+    import torch
+
+    from ppo_gru_agent.gru import gru_sequence
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    gru = torch.nn.GRU(128, 128)
+    x = torch.randn(32, 64, 128, requires_grad=True)
+    h0, keep = torch.zeros(64, 128), torch.ones(32, 64)
+
+    def aten():
+        out, _ = gru(x, h0[None])
+        out.sum().backward()
+
+    def ours():
+        gi = torch.nn.functional.linear(x, gru.weight_ih_l0, gru.bias_ih_l0)
+        out, _ = gru_sequence(gi, h0, gru.weight_hh_l0, gru.bias_hh_l0, keep)
+        out.sum().backward()
+
+    times: dict[str, list[float]] = {"aten": [], "ours": []}
+    for i in range(30 if quick else 120):
+        for name, fn in (("aten", aten), ("ours", ours)):
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return {k: float(np.median(v[5:]) * 1e3) for k, v in times.items()}
 
 
 def _profile_update(quick: bool) -> tuple[float, list[dict]]:

@@ -17,6 +17,7 @@ RUNS = {  # label: (eval csv, progress csv, wall time already spent before this 
     "sixth session, s9 (s8 + shorter guide, KL limit, lr to 0; validated narrowed)": ("s9_eval.csv", "s9_progress.csv", 0.0),
     "seventh session, s10 (s8's recipe, seed 10, compiled env; validated narrowed)": ("s10_eval.csv", "s10_progress.csv", 0.0),
     "eighth session, s8b (s8's recipe and seed, rollout actors; validated narrowed)": ("s8b_eval.csv", "s8b_progress.csv", 0.0),
+    "tenth session, s8c (s8's recipe and seed, our GRU backward, fused Adam; validated narrowed)": ("s8c_eval.csv", "s8c_progress.csv", 0.0),
 }
 
 

@@ -9,12 +9,13 @@ PyTorch's GRU equations (``nn.GRU``'s weights, gates in the order r, z, n)::
 
 with the state zeroed before every step where an episode starts (``keep = 0``). This is the recurrence the PPO
 update trains through. On CPU, ATen runs a GRU sequence as a dozen small ops per step, and autograd records each
-of them: at the update's shape (32 steps x 64 sequences, 128 units) its forward and backward took 18 ms on one
-core, input projection included, where this module takes 11 ms plus the same projection's 2. Here autograd sees
-one node per sequence. The forward runs per step one GEMM (``h W_hh^T``) and five vectorised torch ops; the
-backward runs per step one compiled kernel and one GEMM (``dgh W_hh``), and the recurrent weights' gradient is a
-single GEMM over all steps. That took the PPO update from 0.455 to 0.413 s on 2 threads (8,192 samples, 16
-minibatches; session 10's notes).
+of them. Here autograd sees one node per sequence: the forward runs per step one GEMM (``h W_hh^T``) and five
+vectorised torch ops, the backward per step one compiled kernel and one GEMM (``dgh W_hh``), and the recurrent
+weights' gradient is a single GEMM over all steps. Measured (session 10, alternating calls): on one minibatch's
+recurrence alone (32 steps x 64 sequences, 128 units, input projection included) 17.9 -> 15.9 ms on one thread
+with no episode start, about equal with four, 16.0 -> 15.1 ms on two threads; the whole PPO update on a real
+rollout on two threads 0.42-0.45 -> 0.37-0.41 s (medians of 6, run in both orders). Why the update gains more
+than the recurrence alone was not isolated.
 
 The rollout's single steps keep ATen's ``torch.gru_cell`` (:meth:`RecurrentActorCritic.step`): at batch 8 it is
 faster than this module's five ops. Both compute PyTorch's equations in float32; ``test/test_gru.py`` holds this
