@@ -39,6 +39,10 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
         try:
             ok = spin_until(node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD" and seen["state"][-1].armed, 60)
             assert ok, "no OFFBOARD+armed state:\n" + g.log("policy")[-2000:] + g.log("bridge")[-2000:]
+            # the bridge reports armed from the FCU's heartbeat; the sim's first armed step (and event) can come
+            # up to a tick later
+            got_event = spin_until(node, lambda: seen["events"], 5.0)
+            assert got_event, "no sim/episode event after arming:\n" + g.log("sim")[-2000:]
             d0 = seen["events"][-1].distance_to_goal
             seen["scan"].clear()
             spin_until(node, lambda: False, 8.0)
