@@ -278,7 +278,7 @@ def _gru_recurrence_ms(quick: bool) -> dict[str, float]:
         out.sum().backward()
 
     times: dict[str, list[float]] = {"aten": [], "ours": []}
-    for i in range(30 if quick else 120):
+    for _ in range(30 if quick else 120):
         for name, fn in (("aten", aten), ("ours", ours)):
             t0 = time.perf_counter()
             fn()

@@ -214,9 +214,9 @@ class DiagGaussian:
 
 class RolloutSampler:
     """The rollout's action sampler: :class:`DiagGaussian`'s samples and summed log-probabilities bit for bit, on
-    numpy arrays. The std is fixed for a rollout (the policy is frozen), so it is computed once. At batch 8 each of
-    the ten torch ops of sample + log_prob + clamp cost 5-8 us with cold caches, numpy's about 1 (in a rollout
-    actor: 17-32 us less per env step, about 10 %)."""
+    numpy arrays. The std is fixed for a rollout (the policy is frozen), so it is computed once. At batch 8 the ten
+    torch ops of sample + log_prob + clamp cost 5-8 us each with cold caches, numpy's about 1: one rollout actor
+    went from 214 to 199 us per env step (median of 8 alternating rollouts)."""
 
     def __init__(self, model: RecurrentActorCritic, generator: torch.Generator | None = None):
         with torch.no_grad():
