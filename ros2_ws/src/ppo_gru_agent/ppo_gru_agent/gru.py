@@ -13,7 +13,7 @@ of them. Here autograd sees one node per sequence: the forward runs per step one
 vectorised torch ops, the backward per step one compiled kernel and one GEMM (``dgh W_hh``), and the recurrent
 weights' gradient is a single GEMM over all steps. Measured (session 10, alternating calls): on one minibatch's
 recurrence alone (32 steps x 64 sequences, 128 units, input projection included) 17.9 -> 15.9 ms on one thread
-with no episode start, about equal with four, 16.0 -> 15.1 ms on two threads; the whole PPO update on a real
+with no episode start; with four, about equal on one thread and 16.0 -> 15.1 ms on two; the whole PPO update on a real
 rollout on two threads 0.42-0.45 -> 0.37-0.41 s (medians of 6, run in both orders). Why the update gains more
 than the recurrence alone was not isolated.
 
@@ -29,7 +29,7 @@ import torch
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True)
 def _step_back(d_out, keep_next, dh_used_next, h_used, gh, r_all, z_all, n_all, dgi, dgh, dh_used):
     """One step back. The gradient at this step's h' is its output's plus the next step's gradient at its starting
     state (zeroed where that step reset the state). Fills the gradients at gi and gh (``[B, 3H]``) and the part of
@@ -87,7 +87,7 @@ class _GRUSequence(torch.autograd.Function):
         dgi = torch.empty(T, B, 3 * H, dtype=dtype)
         dgh = torch.empty(T, B, 3 * H, dtype=dtype)
         dh_used = torch.zeros(T + 1, B, H, dtype=dtype)
-        keep_next = torch.ones(T + 1, B, dtype=dtype)
+        keep_next = torch.ones(T, B, dtype=dtype)  # step t + 1's keep (the last step has no next: dh_used[T] is 0)
         keep_next[:T - 1] = keep[1:]
         if d_last is not None:  # h_T is out[T - 1]: its gradient joins that step's output gradient
             d_out = d_out.clone()

@@ -6,8 +6,9 @@ Algorithm per update (paper Algorithm 1 + the standard PPO implementation detail
    actors (:mod:`ppo_gru_agent.rollout_actors`: worker processes that each run the policy beside their envs,
    with the observation normaliser frozen for the rollout and updated after it). For each step we store the
    normalised observation, the episode-start flag, the recurrent state *before* the step, the action (unclipped
-   Gaussian sample), its log-prob and the value. Rewards are multiplied by ``reward_scale``. At a time-limit truncation the value of the final observation (computed
-   with the recurrent state the episode had reached) is bootstrapped into the reward: r += gamma * V(s_T).
+   Gaussian sample), its log-prob and the value. Rewards are multiplied by ``reward_scale``. At a time-limit
+   truncation the value of the final observation (computed with the recurrent state the episode had reached) is
+   bootstrapped into the reward: r += gamma * V(s_T).
 2. ``compute_gae``: GAE(gamma, lambda) over the rollout, with the value of the next observation as the tail.
 3. ``update``: the rollout is cut into ``seq_len``-step chunks per env (truncated BPTT); each chunk starts
    from the recurrent state stored at its first step, and the state is zeroed where an episode starts inside

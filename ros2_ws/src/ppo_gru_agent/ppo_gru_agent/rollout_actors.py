@@ -70,6 +70,12 @@ class RolloutActor:
     def set_model(self, model: RecurrentActorCritic) -> None:
         self.model = model
 
+    def shared_buffers_for(self, steps: int) -> dict[str, np.ndarray] | None:
+        """The learner's shared buffers when they fit a rollout of ``steps`` steps, else None."""
+        if self.buffers is not None and self.buffers["obs"].shape[0] == steps:
+            return self.buffers
+        return None
+
     def reset(self, seeds: list[int]) -> None:
         """Start new episodes in every env (the recurrent state starts from zero)."""
         self.raw_obs = self.envs.reset(seeds)
@@ -94,8 +100,9 @@ class RolloutActor:
         # the torch tensors of a step are views of numpy arrays or their own outputs. Every step writes every
         # buffer, so shared ones are not cleared.
         raw_seen = np.empty((T, n, dim), np.float32)
-        if self.buffers is not None and self.buffers["obs"].shape[0] == T:
-            out = dict(self.buffers)
+        shared = self.shared_buffers_for(T)
+        if shared is not None:
+            out = dict(shared)
         else:
             specs = rollout_buffer_specs(T, n, dim, model.state_size, model.cfg.action_dim)
             out = {k: np.zeros(shape, dtype) for k, (shape, dtype) in specs.items()}
@@ -160,7 +167,7 @@ def _actor_process(remote, env_fns: list[Callable], seeds: list[int], sample_see
                 remote.send(None)
             elif cmd == "collect":
                 result = actor.collect(data)
-                shared = actor.buffers is not None and actor.buffers["obs"].shape[0] == data.steps
+                shared = actor.shared_buffers_for(data.steps) is not None  # then the learner has them already
                 remote.send({k: v for k, v in result.items() if not (shared and k in ROLLOUT_KEYS)})
             elif cmd == "stop_guide":
                 actor.stop_guide()
