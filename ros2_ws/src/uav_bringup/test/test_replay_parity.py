@@ -345,28 +345,37 @@ def test_replay_into_policy_node_reproduces_setpoints(flight, replayed):
 @pytest.mark.slow
 def test_replay_into_learned_gru_policy_reproduces_setpoints(flight, replayed):
     got, logs = replayed
-    # A recurrent policy's answer depends on every earlier input: if the live node or the replayed one missed
-    # an input the bag holds (best effort under load), their memories differ from there on. agent/step (reliable)
-    # says which inputs each node acted on; compare up to the first such loss, and say so.
+    # A recurrent policy's answer depends on every earlier input it acted on: if only one of the live and the
+    # replayed node acted on an input the bag holds (the other missed it, best effort under load), their memories
+    # differ from there on. agent/step (reliable) says which inputs each node acted on. An input neither acted on
+    # (held for want of odometry) leaves both memories as they were.
     inputs = sorted(stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/scan_delta'))
-    live = {stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/learned/step')}
-    lo, hi = min(live), max(live)
-    lost = [s for s in inputs if lo < s < hi and (s not in live or s not in got['learned_step'])]
-    # and the observations each node built (agent/step holds them): equal unless an odometry message was lost
-    # to one of them; the memory differs from the first unequal one on
-    differ_obs, n = observation_mismatches(flight[0], '/learned/step', got['learned_step'])
+    live_steps = {stamp_ns(m.header.stamp): m for m in read_bag(flight[0], '/learned/step')}
+    replayed_steps = got['learned_step']
+    lo, hi = min(live_steps), max(live_steps)
+    lost = [s for s in inputs if lo < s < hi and (s in live_steps) != (s in replayed_steps)]
+    # and the observations both built (agent/step holds them): equal unless an odometry message was lost to one
+    # of them; the memories differ from the first unequal one on
+    differ_obs, n = observation_mismatches(flight[0], '/learned/step', replayed_steps)
     assert n > 50 and len(differ_obs) <= 0.1 * n, f'{len(differ_obs)} of {n} observations differ'
     lost = sorted(lost + differ_obs)
-    live_steps = {stamp_ns(m.header.stamp): m for m in read_bag(flight[0], '/learned/step')}
+    # Each node resets its memory at its first flying scan, so what happened before that cannot differ after it
     first_flying = min((t for t, m in live_steps.items() if m.active), default=None)
-    if lost and first_flying is not None and lost[0] <= first_flying:
-        # the two nodes started flying (and reset their memory) at different scans: the mavros/state of that
-        # instant reached one of them after the scan. From there their memories differ, so there is nothing
-        # to compare in this flight; the stateless policy test above still compares every setpoint.
-        pytest.skip(f'learned: the live and the replayed node started flying at different scans ({lost[0]})')
+    assert first_flying is not None, 'the live learned node never flew'
+    replayed_first = min((t for t, m in replayed_steps.items() if m.active), default=None)
+    if replayed_first != first_flying:
+        # the mavros/state that took effect then reached one of them only after that scan: their memories were
+        # reset at different scans, so there is nothing to compare in this flight; the stateless policy test
+        # above still compares every setpoint.
+        pytest.skip(f'learned: the live and the replayed node started flying at different scans '
+                    f'({first_flying}, {replayed_first})')
+    # (and before it every setpoint is a hold, whatever the memory)
+    lost = [s for s in lost if s >= first_flying]
+    if lost and lost[0] == first_flying:
+        pytest.skip(f'learned: the first flying scan ({first_flying}) was lost by, or different in, one node')
     if lost:
         sys.stderr.write(f'learned: {len(lost)} input(s) lost by, or different in, the live or the replayed node '
-                         f'(first at {lost[0]}): comparing the setpoints before it\n')
+                         f'after the first flying scan (first at {lost[0]}): comparing the setpoints before it\n')
     _check_setpoints(answers(flight[0], '/learned/cmd_vel'), got['learned'], 'learned', logs,
                      upto=lost[0] if lost else None)
 
