@@ -28,6 +28,7 @@ treat a silent ``mavros/state`` (MAVROS publishes on every FCU heartbeat) as a l
 from __future__ import annotations
 
 import math
+import sys
 import threading
 from dataclasses import replace
 
@@ -283,7 +284,15 @@ class BridgeNode(Node):
         return resp
 
 
+GIL_SWITCH_INTERVAL_S = 1e-4
+"""CPython's thread switch interval in this process (default 5 ms). The MAVLink reader thread and the executor
+thread take turns on the GIL, and a thread woken by a datagram or a ROS message can wait a whole interval for the
+other to yield it. Lockstep topic training with one sim (``./deltanav bench`` topics, N = 1, 2 idle cores):
+47 env steps/s and 16.5 ms of bridge CPU per step at 5 ms, 89 at 0.5 ms, 117 and 4.4 ms at 0.1 ms."""
+
+
 def main(args=None):
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     rclpy.init(args=args)
     node = BridgeNode()
     # The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs ~2 ms

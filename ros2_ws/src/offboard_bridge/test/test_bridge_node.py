@@ -2,6 +2,7 @@
 SITL stand-in (state, set_mode, arming, cmd_vel, odom)."""
 
 import socket
+import sys
 import threading
 import time
 
@@ -19,7 +20,7 @@ from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 
-from offboard_bridge.bridge_node import STATE_QOS, BridgeNode  # noqa: E402
+from offboard_bridge.bridge_node import GIL_SWITCH_INTERVAL_S, STATE_QOS, BridgeNode  # noqa: E402
 
 
 def free_udp_port():
@@ -37,7 +38,17 @@ def wait_for(pred, timeout):
     return pred()
 
 
-def test_bridge_node_offboard_handshake():
+@pytest.fixture
+def bridge_switch_interval():
+    """The switch interval bridge_node's main sets: this process hosts the SITL, the bridge and the client, and
+    their threads take turns on the GIL (with CPython's 5 ms the odometry lagged the SITL by seconds here)."""
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    yield
+    sys.setswitchinterval(old)
+
+
+def test_bridge_node_offboard_handshake(bridge_switch_interval):
     port = free_udp_port()
     sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
     ctx = rclpy.Context()
