@@ -363,6 +363,8 @@ def test_replay_into_learned_gru_policy_reproduces_setpoints(flight, replayed):
     first_flying = min((t for t, m in live_steps.items() if m.active), default=None)
     assert first_flying is not None, 'the live learned node never flew'
     replayed_first = min((t for t, m in replayed_steps.items() if m.active), default=None)
+    assert replayed_first is not None, \
+        'the replayed learned node never flew:\n' + (logs / 'learned.log').read_text()[-2000:]
     if replayed_first != first_flying:
         # the mavros/state that took effect then reached one of them only after that scan: their memories were
         # reset at different scans, so there is nothing to compare in this flight; the stateless policy test
