@@ -162,7 +162,9 @@ def check_scans(msgs, *, exact_rate=True):
     assert stamps == sorted(stamps)
     span = (stamps[-1] - stamps[0]) / 1e9
     expected = RATE * span + 1
-    assert abs(len(scans) - expected) <= max(1.0, 0.02 * expected), (len(scans), span)
+    # these are receive times: under load the first or the last scan can arrive up to a period late (64 scans
+    # over 3.085 s once in CI: 1.3 periods short), so one period of slack at each end; contiguity is checked above
+    assert abs(len(scans) - expected) <= max(2.0, 0.02 * expected), (len(scans), span)
     return seq
 
 
