@@ -3,7 +3,8 @@
 Each kernel (the LiDAR cast and range model, the scan registration, the flight controller, follow-the-gap's
 free distance, the GRU's backward step) is compiled on its first call and cached beside its module. In a fresh
 checkout every process would otherwise compile them itself, about 3 s on one core, several at once when a test
-or a profile starts a node graph. ``./deltanav test``, ``up``, ``demo`` and ``bench`` run this first (well under a second once cached).
+or a profile starts a node graph. ``./deltanav test``, ``up``, ``demo`` and ``bench`` run this first (well under
+a second once cached).
 """
 from __future__ import annotations
 
