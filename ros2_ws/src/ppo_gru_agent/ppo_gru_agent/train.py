@@ -5,7 +5,7 @@
 
 Outputs in ``--out``: ``last.safetensors`` (training checkpoint with optimiser state, rewritten atomically
 after every update, so a kill loses at most the update in progress), ``best.safetensors`` (best periodic
-deterministic evaluation on held-out seeds >= 1_000_000, by success rate then mean return), ``progress.csv``
+deterministic evaluation on held-out seeds from ``--eval-seed``, by success rate then mean return), ``progress.csv``
 (one row per update), ``eval.csv``, ``tb/`` (TensorBoard), ``summary.json``.
 
 Training runs whole updates (``num_envs * rollout_steps`` steps each), so the final step count is
@@ -39,6 +39,9 @@ from .model import ModelConfig, count_parameters
 from .ppo import PPOConfig, RecurrentPPO
 from .vec_env import EpisodeTracker, make_env
 
+OBSERVATION_ENV_KWARGS = ("action_layout", "delta_registration")
+"""Env kwargs given with --env-arg that a checkpoint carries into evaluation (its ``policy_env_kwargs``)."""
+
 EVAL_SEED_BASE = 1_000_000
 """Held-out evaluation seeds start here; training episodes never use seeds >= this."""
 
@@ -70,7 +73,10 @@ class TrainConfig:
     eval_every: int = 100_000
     """Deterministic evaluation every this many env steps (0: only at the end)."""
     eval_episodes: int = 10
-    """Episodes per evaluation, on seeds 1_000_000, 1_000_001, ..."""
+    """Episodes per evaluation, on seeds eval_seed, eval_seed + 1, ..."""
+    eval_seed: int = EVAL_SEED_BASE
+    """First seed of the periodic evaluation (the validation set that picks best.safetensors); >= 1_000_000,
+    which training episodes never use."""
     tensorboard: bool = True
     """Write TensorBoard event files under <out>/tb."""
     progress: bool = True
@@ -174,13 +180,16 @@ def main(argv: list[str] | None = None) -> int:
         if tcfg.resume:
             print(f"train: --resume: no {last_path}, starting fresh")
         ppo_cfg = PPOConfig(**ppo_given)
+    if tcfg.eval_seed < EVAL_SEED_BASE:
+        raise SystemExit(f"--eval-seed must be >= {EVAL_SEED_BASE} (training episodes use the seeds below it)")
     if tcfg.variant not in VARIANTS:
         raise SystemExit(f"--variant must be one of {sorted(VARIANTS)}")
     rnn_type, variant_env = VARIANTS[tcfg.variant]
     deltanav = tcfg.env_id.startswith("deltanav/")
     policy_env_kwargs = dict(variant_env) if deltanav else {}
-    if "action_layout" in env_args:
-        policy_env_kwargs["action_layout"] = env_args["action_layout"]
+    for key in OBSERVATION_ENV_KWARGS:  # they shape what the policy sees, so evaluation must build the same
+        if key in env_args:
+            policy_env_kwargs[key] = env_args[key]
     env_kwargs = {**(variant_env if deltanav else {}), **env_args}
     try:  # a read-only or full output folder: say so now, not at the first checkpoint after minutes of work
         check_output_dir(out)
@@ -283,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         # held-out evaluation always flies the full world, whatever curriculum the training envs follow
         eval_kwargs = {k: v for k, v in env_kwargs.items()
                        if k not in ("curriculum_steps", "goal_radius_start", "goal_curriculum_steps")}
-        ev = evaluate(pol, tcfg.env_id, eval_kwargs, tcfg.eval_episodes)
+        ev = evaluate(pol, tcfg.env_id, eval_kwargs, tcfg.eval_episodes, tcfg.eval_seed)
         agent.model.train()
         return ev
 

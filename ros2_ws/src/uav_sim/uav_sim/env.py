@@ -43,7 +43,7 @@ class UavNavEnv(gym.Env):
                  action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
                  reward: dict[str, float] | None = None, curriculum_steps: int = 0, obstacle_fraction: float = 1.0,
                  goal_radius_start: float = 0.5, goal_curriculum_steps: int = 0, corridor_narrowing: float = 0.0,
-                 render_mode: str | None = None):
+                 delta_registration: bool = True, render_mode: str | None = None):
         if action_layout not in ACTION_LAYOUTS:
             raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
         if world not in DEFAULT_NOISE:
@@ -64,6 +64,11 @@ class UavNavEnv(gym.Env):
         self.vehicle = OffboardVehicle(self.sim)
         self.reward_fn = RewardFunction(RewardConfig(**(reward or {})))
         self.delta_lidar = bool(delta_lidar)
+        if not isinstance(delta_registration, (bool, np.bool_)):
+            raise ValueError(f"delta_registration must be True or False, got {delta_registration!r}")
+        self.delta_registration = bool(delta_registration)
+        """False: Delta-LiDAR is the raw difference of consecutive scans, the previous scan not moved into the
+        current ego frame (the registration ablation). True (default): the paper's SE(2) registration."""
         self.action_layout = action_layout
         self.max_episode_steps = int(max_episode_steps)
         self.limits = ActionLimits()
@@ -153,7 +158,8 @@ class UavNavEnv(gym.Env):
         x, y, _ = st.position.tolist()
         pose = (x, y, st.yaw)
         if self.delta_lidar:
-            inc = ego_motion(self._prev_pose, pose) if self._prev_ranges is not None else (0.0, 0.0, 0.0)
+            registered = self._prev_ranges is not None and self.delta_registration
+            inc = ego_motion(self._prev_pose, pose) if registered else (0.0, 0.0, 0.0)
             lidar, delta = clipped_scan_and_delta(ranges, self._prev_ranges, inc, self.geometry)
         else:
             lidar, delta = clip_ranges(ranges, self.geometry.range_max), None
