@@ -182,7 +182,7 @@ def bench_inference(quick: bool) -> dict:
         with torch.inference_mode():
             for i in range(300 if quick else 2000):
                 t0 = time.perf_counter()
-                out_step = model.step(obs, state)
+                model.step(obs, state)
                 times.append(time.perf_counter() - t0)
         times = np.array(times[50:]) * 1e3
         out[name] = {"median_ms": float(np.median(times)), "p99_ms": float(np.percentile(times, 99)),

@@ -3,10 +3,8 @@ scan_delta): each is dropped and counted or read by the documented rule, logged 
 kind, and the node goes on publishing correct output. The rules are in lidar_delta/stream.py."""
 
 import math
-import time
 
 import numpy as np
-import pytest
 
 from graph_helpers import Graph, spin_until
 from reliability_helpers import count_lines, note

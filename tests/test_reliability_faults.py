@@ -66,7 +66,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
     try:
         assert spin_until(node, flying, 90), "never OFFBOARD+armed:\n" + text()[-3000:]
         spin_until(node, lambda: False, 2.0)
-        d0 = events[-1].distance_to_goal
+        assert events, "no episode event before the kill"
         v_before = max(speed(m) for _, m in odom[-20:])
         assert v_before > 0.3, "not flying before the kill"
 

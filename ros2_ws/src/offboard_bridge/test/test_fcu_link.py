@@ -4,7 +4,6 @@ kinematic PX4 SITL stand-in of uav_sim."""
 import socket
 import time
 
-import numpy as np
 import pytest
 
 from offboard_bridge.fcu_link import FcuLink, parse_fcu_url, px4_custom_mode, px4_mode_name

@@ -39,7 +39,7 @@ start; a tail shorter than ``seq_len`` is not trained on (less than ``seq_len`` 
 from __future__ import annotations
 
 import collections
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np

@@ -1,6 +1,5 @@
 """End to end on the real env (skipped when uav_sim / its dependencies are not importable)."""
 import json
-import os
 
 import pytest
 

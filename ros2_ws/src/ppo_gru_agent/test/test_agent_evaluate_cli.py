@@ -2,7 +2,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 import ppo_gru_agent.evaluate as ev
 from ppo_gru_agent.checkpoint import CheckpointError, LearnedPolicy, save_checkpoint

@@ -1,6 +1,5 @@
 """Topic rollouts (no ROS): streams of AgentStep / EpisodeEvent -> exact recurrent-PPO sequences."""
 import numpy as np
-import pytest
 import torch
 
 from ppo_gru_agent.checkpoint import LearnedPolicy

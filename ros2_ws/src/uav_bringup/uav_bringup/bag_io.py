@@ -38,7 +38,6 @@ marked ``recording``. ``ros2 bag reindex <bag>`` of a full ROS 2 install rebuild
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import re
 import socket

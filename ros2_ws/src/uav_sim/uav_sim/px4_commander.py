@@ -42,7 +42,7 @@ import logging
 import math
 import time as _time
 from collections import deque
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 

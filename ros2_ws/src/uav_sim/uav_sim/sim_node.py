@@ -34,7 +34,6 @@ from builtin_interfaces.msg import Time
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
 from .env import DEFAULT_NOISE
-from .flight_controller import QuadrotorParams
 from .lidar import LidarConfig
 from .px4_commander import Px4Params
 from .sim_runner import RunnerConfig, SimRunner

@@ -11,7 +11,7 @@ Frames: ENU world, x along the corridor, y to the left, z up; metres and seconds
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
