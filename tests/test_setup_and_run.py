@@ -183,3 +183,42 @@ def test_package_xml_is_valid(pkg_dir):
         cfg = (pkg_dir / 'setup.cfg').read_text()
         assert f'script_dir=$base/lib/{pkg_dir.name}' in cfg.replace(' ', '')
         assert f'install_scripts=$base/lib/{pkg_dir.name}' in cfg.replace(' ', '')
+
+
+COMMANDS = ['setup', 'run', 'test', 'demo', 'up', 'bench', 'env', 'help']
+
+
+def test_setup_help_is_instant_and_leaves_the_venv_alone(tmp_path):
+    env = clean_env()
+    env['DELTANAV_VENV'] = str(tmp_path / 'venv')  # would be created by a setup
+    stamp = ROOT / '.setup-stamp'
+    before = stamp.stat().st_mtime_ns if stamp.exists() else None
+    for args in (['setup', '--help'], ['setup', '-h'], ['help', 'setup']):
+        t0 = time.monotonic()
+        res = deltanav(*args, env=env, timeout=30)
+        elapsed = time.monotonic() - t0
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.startswith('usage: ./deltanav setup'), res.stdout
+        assert elapsed < 1.0, f'{args} took {elapsed:.2f} s'
+    assert not (tmp_path / 'venv').exists()
+    assert (stamp.stat().st_mtime_ns if stamp.exists() else None) == before
+
+
+@pytest.mark.parametrize('cmd', COMMANDS)
+def test_every_command_has_help_without_setup(cmd, tmp_path):
+    env = clean_env()
+    env['DELTANAV_VENV'] = str(tmp_path / 'venv')  # no environment: setup would have to build one
+    for args in ([cmd, '--help'], ['help', cmd]):
+        res = deltanav(*args, env=env, timeout=30)
+        assert res.returncode == 0, res.stderr
+        assert 'usage: ./deltanav' in res.stdout, res.stdout
+        assert '[deltanav]' not in res.stderr, res.stderr  # no setup progress
+    assert not (tmp_path / 'venv').exists()
+
+
+@pytest.mark.parametrize('cmd', ['demo', 'up', 'bench'])
+def test_wrapped_cli_help_in_a_built_environment(cmd):
+    res = deltanav(cmd, '--help', env=clean_env(), timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert 'usage:' in res.stdout and '--help' in res.stdout, res.stdout
+    assert 'setup' not in res.stderr, res.stderr
