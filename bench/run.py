@@ -139,8 +139,8 @@ def bench_env(quick: bool) -> dict:
     out["ratio_env_batched_vs_bare_raycast"] = out["env_steps_per_s_batched_8_envs"] / ceiling
     out["ratio_batched_vs_one_by_one"] = (out["env_steps_per_s_batched_8_envs"]
                                           / out["env_steps_per_s_same_8_envs_one_by_one"])
-    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 0.6 (issue 2), >= 4 (issue 8)",
-                      "ratio_env_batched_vs_bare_raycast": ">= 4 (issue 8)"}
+    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 4",
+                      "ratio_env_batched_vs_bare_raycast": ">= 4"}
     return out
 
 
@@ -251,7 +251,7 @@ def bench_train(quick: bool) -> dict:
             "ppo_update_seconds_profiled": update_s,
             "gru_sequence_fwd_bwd_ms_one_core": gru_ms,
             "ratio_gru_sequence_vs_aten": gru_ms["ours"] / gru_ms["aten"],
-            "targets": {"ratio_train_vs_bare_env": ">= 0.70 (issue 3), >= 0.85 (issue 8)"},
+            "targets": {"ratio_train_vs_bare_env": ">= 0.85"},
             "profile_update": update_profile}
 
 
@@ -573,7 +573,7 @@ def bench_topics(quick: bool) -> dict:
             out[f"ratio_topics_n{n}_vs_in_process"] = r["trained_steps_per_s"] / inproc["steps_per_s"]
             out[f"ratio_topics_env_n{n}_vs_in_process"] = r["env_steps_per_s"] / inproc["steps_per_s"]
     out["serialisation"] = _serialisation_costs(500 if quick else 2000)
-    out["targets"] = {"ratio_topics_n2_vs_in_process": ">= 0.25 (issue 5), or an analysis why not"}
+    out["targets"] = {"ratio_topics_n2_vs_in_process": ">= 0.25, or an analysis why not"}
     return out
 
 
