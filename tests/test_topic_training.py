@@ -44,7 +44,7 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
         "trainer.learning_rate=0.001"]
     csv_path, log_dir = out / "progress.csv", tmp_path / "logs"
     sup = Supervisor("train", options={"sims": 2, "seed": 40, "layout": 0}, overrides=overrides,
-                     restart="on-failure", max_restarts=2, log_dir=str(log_dir), echo=False)
+                     restart="on-failure", max_restarts=2, stop_on_exit=True, log_dir=str(log_dir), echo=False)
     sup.start()
     try:
         child = {c.label: c for c in sup.children}

@@ -62,14 +62,14 @@ def fly_graph(policy_spec: str, world: str, seed: int, clock: str, out: Path, ti
                               lambda m: path.append((m.pose.pose.position.x, m.pose.pose.position.y,
                                                      m.pose.pose.position.z)), qos_profile_sensor_data)
     sup = Supervisor("fly", options=options, overrides=["sim.max_episodes=1"], log_dir=str(out / "logs"),
-                     echo_nodes=False)
+                     echo_nodes=False, stop_on_exit=True)
     t0 = time.monotonic()
     sup.start()
     try:
         last_report = 0.0
         while time.monotonic() - t0 < timeout:
             rclpy.spin_once(probe, timeout_sec=0.05)
-            if not sup.running:
+            if not sup.running():
                 raise RuntimeError(f"the graph stopped: {sup.reason} (logs in {out / 'logs'})")
             if events and time.monotonic() - last_report > 2.0:
                 e = events[-1]

@@ -11,7 +11,8 @@ Arguments (default):
   record:=false                                                                                                                                                         also start the recorder (uav_bringup record)
   record_output:=''                                                                                                                                                     recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)
   record_topics:=scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom mavros/setpoint_velocity/cmd_vel agent/step /clock  what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)
-  respawn:=false                                                                                                                                                        restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
+  respawn:=false                                                                                                                                                        restart nodes that exit (like `up --restart always`)
+  stop_on_exit:=false                                                                                                                                                   end the launch when a node exits (like `up --stop-on-exit`; false: the others keep running)
   overrides:=''                                                                                                                                                         parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults:
@@ -49,10 +50,12 @@ def _nodes(context, *args, **kwargs):
     values = {a[0]: LaunchConfiguration(a[0]).perform(context) for a in ARGUMENTS}
     overrides = LaunchConfiguration('overrides').perform(context)
     respawn = _true(LaunchConfiguration('respawn').perform(context))
+    stop_on_exit = _true(LaunchConfiguration('stop_on_exit').perform(context))
     actions = []
     for spec in profiles.build_from_launch(PROFILE, values, overrides).nodes:
-        extra = {'respawn': True, 'respawn_delay': 2.0} if respawn else {'on_exit': Shutdown()}
-        if spec.ends_run and respawn:
+        # a node that exits leaves the others running (the sim's failsafe acts), unless asked otherwise
+        extra = {'respawn': True, 'respawn_delay': 2.0} if respawn and not spec.ends_run else {}
+        if spec.ends_run or (stop_on_exit and not respawn):
             extra = {'on_exit': Shutdown()}
         actions.append(Node(
             package=spec.package,
@@ -75,6 +78,9 @@ def generate_launch_description():
     ]
     declared += [
         DeclareLaunchArgument('respawn', default_value='false', description='restart nodes that exit',
+                              choices=['true', 'false']),
+        DeclareLaunchArgument('stop_on_exit', default_value='false',
+                              description='end the launch when a node exits (default: the others keep running)',
                               choices=['true', 'false']),
         DeclareLaunchArgument('overrides', default_value='', description="parameter overrides 'NODE.param=value ...'"),
     ]

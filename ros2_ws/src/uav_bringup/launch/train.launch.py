@@ -5,17 +5,18 @@ Profile `train`: N sims in lockstep (namespaces uavK), a bridge (+delta) + polic
 The same node set as `./deltanav up train` (both come from uav_bringup.profiles).
 
 Arguments (default):
-  sims:=2             number of sims started here
-  sim_offset:=0       index of the first sim here (namespaces uav<offset>...; spread over machines)
-  total_sims:=0       sims the trainer listens to, over all machines (0 = sim_offset + sims)
-  trainer:=true       start the trainer here
-  variant:=gru_delta  model variant (delta nodes only for gru_delta) (gru_delta|gru|lstm)
-  world:=corridor     sim world (corridor|tunnel)
-  layout:=-1          obstacle layout (0-5; -1: a random one per episode, from the seed)
-  seed:=0             sim seed (train: vehicle k gets seed+k)
-  clock:=lockstep     lockstep (as fast as the chain allows) or realtime (realtime|lockstep)
-  respawn:=false      restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)
-  overrides:=''       parameter overrides 'NODE.param=value ...' (like `up --set`)
+  sims:=2              number of sims started here
+  sim_offset:=0        index of the first sim here (namespaces uav<offset>...; spread over machines)
+  total_sims:=0        sims the trainer listens to, over all machines (0 = sim_offset + sims)
+  trainer:=true        start the trainer here
+  variant:=gru_delta   model variant (delta nodes only for gru_delta) (gru_delta|gru|lstm)
+  world:=corridor      sim world (corridor|tunnel)
+  layout:=-1           obstacle layout (0-5; -1: a random one per episode, from the seed)
+  seed:=0              sim seed (train: vehicle k gets seed+k)
+  clock:=lockstep      lockstep (as fast as the chain allows) or realtime (realtime|lockstep)
+  respawn:=false       restart nodes that exit (like `up --restart always`)
+  stop_on_exit:=false  end the launch when a node exits (like `up --stop-on-exit`; false: the others keep running)
+  overrides:=''        parameter overrides 'NODE.param=value ...' (like `up --set`)
 
 Nodes with the defaults:
   /uav0/sim: uav_sim sim_node
@@ -76,10 +77,12 @@ def _nodes(context, *args, **kwargs):
     values = {a[0]: LaunchConfiguration(a[0]).perform(context) for a in ARGUMENTS}
     overrides = LaunchConfiguration('overrides').perform(context)
     respawn = _true(LaunchConfiguration('respawn').perform(context))
+    stop_on_exit = _true(LaunchConfiguration('stop_on_exit').perform(context))
     actions = []
     for spec in profiles.build_from_launch(PROFILE, values, overrides).nodes:
-        extra = {'respawn': True, 'respawn_delay': 2.0} if respawn else {'on_exit': Shutdown()}
-        if spec.ends_run and respawn:
+        # a node that exits leaves the others running (the sim's failsafe acts), unless asked otherwise
+        extra = {'respawn': True, 'respawn_delay': 2.0} if respawn and not spec.ends_run else {}
+        if spec.ends_run or (stop_on_exit and not respawn):
             extra = {'on_exit': Shutdown()}
         actions.append(Node(
             package=spec.package,
@@ -102,6 +105,9 @@ def generate_launch_description():
     ]
     declared += [
         DeclareLaunchArgument('respawn', default_value='false', description='restart nodes that exit',
+                              choices=['true', 'false']),
+        DeclareLaunchArgument('stop_on_exit', default_value='false',
+                              description='end the launch when a node exits (default: the others keep running)',
                               choices=['true', 'false']),
         DeclareLaunchArgument('overrides', default_value='', description="parameter overrides 'NODE.param=value ...'"),
     ]

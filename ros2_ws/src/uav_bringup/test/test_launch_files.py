@@ -113,8 +113,10 @@ def run_launch(name, **arguments):
     return declared, nodes
 
 
-def as_node(spec, respawn=False):
-    extra = {'respawn': True, 'respawn_delay': 2.0} if respawn and not spec.ends_run else {'on_exit': Shutdown}
+def as_node(spec, respawn=False, stop_on_exit=False):
+    extra = {'respawn': True, 'respawn_delay': 2.0} if respawn and not spec.ends_run else {}
+    if spec.ends_run or (stop_on_exit and not respawn):
+        extra = {'on_exit': Shutdown}
     return dict(package=spec.package, executable=spec.executable, name=spec.name,
                 namespace=spec.namespace or None, parameters=[spec.parameters], remappings=list(spec.remappings),
                 arguments=spec.arguments, output='screen', **extra)
@@ -136,6 +138,8 @@ CASES = [
     ('train', {'sims': '3', 'sim_offset': '1', 'total_sims': '6', 'variant': 'lstm', 'respawn': 'true'}, {}),
     ('replay', {'bag': 'runs/a/bag', 'replay_args': '--rate 2 --loop'}, {}),
     ('fly', {'overrides': 'sim.lidar_noise_std=0.03 policy.policy=gru'}, {}),
+    ('fly', {'stop_on_exit': 'true'}, {}),
+    ('replay', {'bag': 'runs/a/bag', 'respawn': 'true'}, {}),
 ]
 
 
@@ -143,8 +147,8 @@ CASES = [
 def test_launch_file_builds_the_profile_nodes(fake_launch, name, arguments, _):
     declared, nodes = run_launch(name, **arguments)
     pdef = profiles.profile_def(name)
-    # one launch argument per profile option (same default), plus respawn and overrides
-    assert [d.name for d in declared] == [o.name for o in pdef.options] + ['respawn', 'overrides']
+    # one launch argument per profile option (same default), plus respawn, stop_on_exit and overrides
+    assert [d.name for d in declared] == [o.name for o in pdef.options] + ['respawn', 'stop_on_exit', 'overrides']
     for d, opt in zip(declared, pdef.options):
         assert d.kwargs['default_value'] == opt.launch_default()
         assert d.kwargs['description'] == opt.help
@@ -152,9 +156,12 @@ def test_launch_file_builds_the_profile_nodes(fake_launch, name, arguments, _):
             assert d.kwargs['choices'] == [str(c) for c in opt.choices]
     args = dict(arguments)
     respawn = args.pop('respawn', 'false') == 'true'
+    stop_on_exit = args.pop('stop_on_exit', 'false') == 'true'
     overrides = args.pop('overrides', '').split()
     expected = profiles.build(name, args, overrides)
-    assert [normalized(n) for n in nodes] == [as_node(s, respawn) for s in expected.nodes]
+    assert [normalized(n) for n in nodes] == [as_node(s, respawn, stop_on_exit) for s in expected.nodes]
+    if name == 'fly' and not stop_on_exit:  # a node that exits leaves the sim running, as under `up`
+        assert all('on_exit' not in n.kwargs for n in nodes)
     assert len({(n.kwargs['namespace'], n.kwargs['name']) for n in nodes}) == len(nodes)
 
 

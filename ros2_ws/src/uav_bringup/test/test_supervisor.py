@@ -102,14 +102,54 @@ def test_failing_node_gives_up_after_max_restarts(standins, tmp_path):
     console = io.StringIO()
     prof = build('mavlink', overrides=['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3'])
     sup = supervisor(standins, prof, tmp_path, restart='on-failure', max_restarts=2, backoff=(0.1, 0.1),
-                     console=console)
+                     stop_on_exit=True, console=console)
     sup.start()
     code = sup.wait(10)
     assert code == 1
     assert sup.restarts()['delta'] == 2
     out = console.getvalue()
     assert out.count('node delta (lidar_delta delta_node') == 3 and 'exited with code 3' in out
-    assert 'giving up on delta' in out
+    assert 'giving up on delta' in out and '--stop-on-exit' in sup.reason
+    assert not standins.wait_dead(standins.all_pids())
+
+
+def test_a_dead_node_leaves_the_others_running_and_is_reported(standins, tmp_path):
+    console = io.StringIO()
+    sup = supervisor(standins, build('fly'), tmp_path, console=console)
+    sup.start()
+    try:
+        infos = {d['label']: d for d in standins.wait_for(4)}
+        os.kill(infos['policy']['pid'], signal.SIGKILL)
+        deadline = time.monotonic() + 5
+        while 'policy' not in sup.down() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert sup.down() == {'policy': -9}
+        assert sup.wait(1.0) is None  # the run goes on
+        assert all(standins.alive(infos[k]['pid']) for k in ('sim', 'bridge', 'delta'))
+        assert standins.infos('policy') == [infos['policy']]  # restart never: not started again
+    finally:
+        code = sup.stop()
+    assert code == 1  # a node had failed
+    out = console.getvalue()
+    assert 'node policy (ppo_gru_agent policy_node' in out and 'killed by SIGKILL (exit code -9)' in out
+    assert 'policy is DOWN (was killed by SIGKILL (exit code -9); restart policy never); ' \
+           'still running: sim, bridge, delta' in out
+    assert 'down before the stop: policy (was killed by SIGKILL (exit code -9))' in out
+    assert not standins.wait_dead(standins.all_pids())
+
+
+def test_giving_up_leaves_the_node_down_and_the_run_ends_when_every_node_is(standins, tmp_path):
+    console = io.StringIO()
+    prof = build('mavlink', overrides=['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3',
+                                       'bridge.standin_exit_after=2.0', 'policy.standin_exit_after=2.0'])
+    sup = supervisor(standins, prof, tmp_path, restart='on-failure', max_restarts=1, backoff=(0.1, 0.1),
+                     console=console)
+    sup.start()
+    code = sup.wait(10)
+    assert code == 1 and sup.reason == 'every node is down'
+    assert sup.down() == {'bridge': 0, 'delta': 3, 'policy': 0}
+    out = console.getvalue()
+    assert 'giving up on delta' in out and 'delta is DOWN (exited with code 3; kept failing)' in out
     assert not standins.wait_dead(standins.all_pids())
 
 
@@ -159,8 +199,8 @@ def run_cli(standins, tmp_path, *args):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def test_cli_kill9_with_restart_never_stops_all_and_exits_nonzero(standins, tmp_path):
-    proc = run_cli(standins, tmp_path, 'fly', '--restart', 'never')
+def test_cli_kill9_with_stop_on_exit_stops_all_and_exits_nonzero(standins, tmp_path):
+    proc = run_cli(standins, tmp_path, 'fly', '--restart', 'never', '--stop-on-exit')
     try:
         infos = standins.wait_for(4)
         os.kill(next(d for d in infos if d['label'] == 'bridge')['pid'], signal.SIGKILL)

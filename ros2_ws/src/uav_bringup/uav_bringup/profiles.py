@@ -529,10 +529,12 @@ def _nodes(context, *args, **kwargs):
     values = {{a[0]: LaunchConfiguration(a[0]).perform(context) for a in ARGUMENTS}}
     overrides = LaunchConfiguration('overrides').perform(context)
     respawn = _true(LaunchConfiguration('respawn').perform(context))
+    stop_on_exit = _true(LaunchConfiguration('stop_on_exit').perform(context))
     actions = []
     for spec in profiles.build_from_launch(PROFILE, values, overrides).nodes:
-        extra = {{'respawn': True, 'respawn_delay': 2.0}} if respawn else {{'on_exit': Shutdown()}}
-        if spec.ends_run and respawn:
+        # a node that exits leaves the others running (the sim's failsafe acts), unless asked otherwise
+        extra = {{'respawn': True, 'respawn_delay': 2.0}} if respawn and not spec.ends_run else {{}}
+        if spec.ends_run or (stop_on_exit and not respawn):
             extra = {{'on_exit': Shutdown()}}
         actions.append(Node(
             package=spec.package,
@@ -556,6 +558,9 @@ def generate_launch_description():
     declared += [
         DeclareLaunchArgument('respawn', default_value='false', description='restart nodes that exit',
                               choices=['true', 'false']),
+        DeclareLaunchArgument('stop_on_exit', default_value='false',
+                              description='end the launch when a node exits (default: the others keep running)',
+                              choices=['true', 'false']),
         DeclareLaunchArgument('overrides', default_value='', description="parameter overrides 'NODE.param=value ...'"),
     ]
     return LaunchDescription(declared + [OpaqueFunction(function=_nodes)])
@@ -571,7 +576,9 @@ def launch_file_text(name: str) -> str:
     pdef = profile_def(name)
     rows = [(o.name + ':=' + (o.launch_default() or repr('')),
              o.help + (f' ({"|".join(map(str, o.choices))})' if o.choices else '')) for o in pdef.options]
-    rows += [('respawn:=false', 'restart nodes that exit (false: one exiting ends the launch, like `up --restart never`)'),
+    rows += [('respawn:=false', 'restart nodes that exit (like `up --restart always`)'),
+             ('stop_on_exit:=false', 'end the launch when a node exits (like `up --stop-on-exit`; false: the others '
+                                     'keep running)'),
              ("overrides:=''", "parameter overrides 'NODE.param=value ...' (like `up --set`)")]
     width = max(len(a) for a, _ in rows)
     args_doc = '\n'.join(f'  {a.ljust(width)}  {h}' for a, h in rows)

@@ -16,11 +16,17 @@ file per node (``runs/<name>/logs/<ns>.<node>.log``) and, prefixed with the node
 
 * Ctrl-C / SIGTERM: SIGINT to the nodes in reverse start order (each gets a moment before the next),
   then SIGTERM, then SIGKILL for whatever is left; a second Ctrl-C skips to SIGKILL. Exit status 0.
-* A node that exits: a message names it, its exit status (or signal) and its log (with its last lines);
-  then ``--restart never`` (default) stops everything and exits 1; ``on-failure`` restarts it when its
-  status is not 0, ``always`` in any case, with a backoff (0.5 s doubling up to 10 s), at most
-  ``--max-restarts`` times per node, then gives up (stop all, exit 1). A node marked ``ends_run`` in
-  the profile (trainer, replay) exiting 0 ends the run with status 0.
+* A node that exits: a message names it, its exit status (or signal) and its log (with its last lines).
+  ``--restart never`` (default) leaves it down; ``on-failure`` restarts it when its status is not 0,
+  ``always`` in any case, with a backoff (0.5 s doubling up to 10 s), at most ``--max-restarts`` times
+  per node, then gives up on it. A node left down never takes the others with it: the sim (the
+  autopilot) and the bridge keep running, so a dead policy meets PX4's offboard-loss failsafe as on a
+  real vehicle, and the report says which nodes are down and why. The run ends when every node is down
+  (status 1 if one failed). ``--stop-on-exit``: the first node that is left down stops everything,
+  exit 1 (for tests that want to fail fast). A node marked ``ends_run`` in the profile (trainer, replay)
+  ends the run when it exits: status 0 when it exited 0, else 1 once no restart is due.
+* Exit status of a stopped run (Ctrl-C, ``--duration``): 0, or 1 when a node that failed (non-zero
+  status, or a signal) was left down.
 * ``--duration SEC``: stop after SEC seconds (status 0 if nothing failed) for scripted runs.
 
 Library use (``./deltanav demo``, tests)::
@@ -144,6 +150,8 @@ class Child:
     restart_at: float | None = None
     reader: threading.Thread | None = None
     tail: collections.deque = field(default_factory=lambda: collections.deque(maxlen=8))
+    down: bool = False
+    """Exited and left so (no restart due): the supervisor runs on without it."""
 
     @property
     def label(self) -> str:
@@ -165,6 +173,7 @@ class Supervisor:
     :param profile: a profile name (built with ``options`` / ``overrides``), a built
         :class:`~uav_bringup.profiles.Profile`, or a list of :class:`~uav_bringup.profiles.NodeSpec`.
     :param restart: ``never`` | ``on-failure`` | ``always``.
+    :param stop_on_exit: stop every node as soon as one is left down (default: the others keep running).
     :param log_dir: one ``<ns>.<node>.log`` per node plus ``supervisor.log`` and ``nodes.json``
         (default ``runs/<profile>-<time>/logs``).
     :param echo: copy supervisor messages to ``console``; ``echo_nodes`` (default: ``echo``): also the
@@ -177,6 +186,7 @@ class Supervisor:
 
     def __init__(self, profile: str | Profile | list[NodeSpec], *, options: dict | None = None,
                  overrides: list[str] | None = None, restart: str = 'never', max_restarts: int = 5,
+                 stop_on_exit: bool = False,
                  log_dir: str | None = None, echo: bool = True, echo_nodes: bool | None = None, console: IO[str] | None = None,
                  prefixes: Iterable[str] | None = None, env: dict | None = None, cwd: str | None = None,
                  backoff: tuple[float, float] = (0.5, 10.0), sigint_timeout: float = 5.0,
@@ -192,6 +202,7 @@ class Supervisor:
         self.profile = profile
         self.restart = restart
         self.max_restarts = int(max_restarts)
+        self.stop_on_exit = bool(stop_on_exit)
         self.log_dir = os.path.abspath(log_dir or os.path.join('runs', default_run_name(profile.name), 'logs'))
         self.echo = echo
         self.echo_nodes = echo if echo_nodes is None else echo_nodes
@@ -263,9 +274,10 @@ class Supervisor:
         self._sup_log = open(os.path.join(self.log_dir, 'supervisor.log'), 'a', encoding='utf-8')
         with open(os.path.join(self.log_dir, 'nodes.json'), 'w', encoding='utf-8') as f:
             json.dump(dict(self.profile.to_dict(), commands={c.label: c.command for c in self.children},
-                           restart=self.restart, max_restarts=self.max_restarts), f, indent=2)
-        self.say(f'profile {self.profile.name}: {len(self.children)} node(s), restart={self.restart}, '
-                 f'logs in {self.log_dir}')
+                           restart=self.restart, max_restarts=self.max_restarts, stop_on_exit=self.stop_on_exit),
+                      f, indent=2)
+        self.say(f'profile {self.profile.name}: {len(self.children)} node(s), restart={self.restart}'
+                 f'{", stop on exit" if self.stop_on_exit else ""}, logs in {self.log_dir}')
         with self._lock:
             for child in self.children:
                 self._spawn(child)
@@ -335,6 +347,9 @@ class Supervisor:
                     fatal = self._on_exit(child, code)
                     if fatal:
                         break
+                if not fatal and self.children and all(c.down for c in self.children):
+                    failed = any(c.exit_codes[-1] != 0 for c in self.children)
+                    fatal = (1 if failed else 0, 'every node is down')
             if fatal:
                 self._shutdown(*fatal)
                 return
@@ -356,11 +371,11 @@ class Supervisor:
             return 0, f'{child.label} finished'
         wants = self.restart == 'always' or (self.restart == 'on-failure' and code != 0)
         if not wants:
-            return 1, f'{child.label} {describe_status(code)} (restart policy {self.restart})'
+            return self._leave_down(child, code, f'restart policy {self.restart}')
         if child.restarts >= self.max_restarts:
             self.say(f'giving up on {child.label}: restarted {child.restarts} time(s) already '
                      f'(--max-restarts {self.max_restarts})')
-            return 1, f'{child.label} kept failing'
+            return self._leave_down(child, code, 'kept failing')
         _killpg(child.proc.pid, signal.SIGKILL)  # stragglers of the dead process group
         child.restarts += 1
         delay = min(self.backoff[0] * 2 ** (child.restarts - 1), self.backoff[1])
@@ -369,6 +384,24 @@ class Supervisor:
         child.restart_at = time.monotonic() + delay
         self.say(f'restarting {child.label} in {delay:.1f} s (restart {child.restarts}/{self.max_restarts})')
         return None
+
+    def _leave_down(self, child: Child, code: int, why: str):
+        """No restart for this node: stop everything (``stop_on_exit``, or the node whose job was the
+        run's failed), or run on without it."""
+        _killpg(child.proc.pid, signal.SIGKILL)  # stragglers of the dead process group
+        child.down = True
+        if self.stop_on_exit or child.spec.ends_run:
+            flag = '--stop-on-exit' if self.stop_on_exit else 'the run ends with it'
+            return 1, f'{child.label} {describe_status(code)} ({why}; {flag})'
+        running = [c.label for c in self.children if not c.down]
+        self.say(f'{child.label} is DOWN ({describe_status(code)}; {why}); '
+                 + (f'still running: {", ".join(running)}' if running else 'no node is left running'))
+        return None
+
+    def down(self) -> dict[str, int]:
+        """The nodes left down so far and their last exit status (negative: killed by that signal)."""
+        with self._lock:
+            return {c.label: c.exit_codes[-1] for c in self.children if c.down}
 
     # ------------------------------------------------------------------------------------- stop
 
@@ -381,10 +414,10 @@ class Supervisor:
 
     def stop(self, reason: str = 'stop requested') -> int:
         """Stop every node (SIGINT in reverse start order, then SIGTERM, then SIGKILL); the exit status
-        (0 unless a node had failed before)."""
+        (0 unless a node had failed before: one left down after a failure, or the run had ended with 1)."""
         if not self._started:
             return 0
-        self._shutdown(0, reason)
+        self._shutdown(1 if any(code != 0 for code in self.down().values()) else 0, reason)
         return self.exit_code
 
     def escalate(self):
@@ -413,6 +446,9 @@ class Supervisor:
             self._terminate_all()
         finally:
             codes = ', '.join(f'{c.label}={c.proc.returncode}' for c in self.children if c.proc)
+            down = [f'{c.label} ({describe_status(c.exit_codes[-1])})' for c in self.children if c.down]
+            if down:
+                self.say(f'down before the stop: {", ".join(down)}')
             self.say(f'all nodes stopped ({codes}); exit status {self.exit_code}')
             with self._out_lock:
                 if self._sup_log:
@@ -472,7 +508,8 @@ class Supervisor:
 
 def _general_help() -> str:
     lines = ['usage: ./deltanav up PROFILE [profile options] [--restart {never,on-failure,always}]',
-             '           [--max-restarts N] [--log-dir DIR] [--duration SEC] [--set NODE.param=VALUE ...]',
+             '           [--max-restarts N] [--stop-on-exit] [--log-dir DIR] [--duration SEC]',
+             '           [--set NODE.param=VALUE ...]',
              '           [--dry-run]', '', 'profiles (./deltanav up PROFILE --help for their options):']
     lines += [f'  {p.name:8s} {p.help}' for p in PROFILES.values()]
     return '\n'.join(lines)
@@ -492,6 +529,8 @@ def make_parser(profile_name: str) -> argparse.ArgumentParser:
     so = ap.add_argument_group('supervisor')
     so.add_argument('--restart', choices=RESTART_POLICIES, default='never', help='what to do when a node exits')
     so.add_argument('--max-restarts', type=int, default=5, help='restarts per node before giving up')
+    so.add_argument('--stop-on-exit', action='store_true',
+                    help='stop every node when one is left down (default: the others, the sim included, keep running)')
     so.add_argument('--log-dir', default=None, help='per-node logs (default runs/<profile>-<time>/logs)')
     so.add_argument('--duration', type=float, default=None, help='stop after SEC seconds')
     so.add_argument('--set', action='append', default=[], metavar='NODE.param=VALUE', dest='overrides',
@@ -519,8 +558,8 @@ def main(argv: list[str] | None = None) -> int:
         options['record_output'] = os.path.join(os.path.dirname(os.path.abspath(log_dir)), 'bag')
     try:
         profile = build(name, options, args.overrides)
-        sup = Supervisor(profile, restart=args.restart, max_restarts=args.max_restarts, log_dir=log_dir,
-                         echo=True, echo_nodes=not args.quiet)
+        sup = Supervisor(profile, restart=args.restart, max_restarts=args.max_restarts,
+                         stop_on_exit=args.stop_on_exit, log_dir=log_dir, echo=True, echo_nodes=not args.quiet)
         if args.dry_run:
             for child in sup.resolve(strict=False):
                 print(f'{child.label}: {shlex.join(child.command)}')
