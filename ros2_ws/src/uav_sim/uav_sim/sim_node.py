@@ -17,11 +17,11 @@ Clock modes:
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import numpy as np
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import PublisherEventCallbacks
@@ -31,10 +31,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node
+from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
 from .env import DEFAULT_NOISE
 from .lidar import LidarConfig
+from .parameters import SIM_NODE
 from .px4_commander import Px4Params
 from .sim_runner import RunnerConfig, SimRunner
 from .simulator import SimConfig
@@ -57,41 +60,45 @@ def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> Quaternion:
 class SimNode(Node):
     def __init__(self):
         super().__init__("sim_node")
-        P = self.declare_parameter
-        world = P("world", "corridor").value
-        layout = P("layout", -1).value
-        noise = P("lidar_noise_std", -1.0).value
-        self.clock_mode = P("clock_mode", "realtime").value
-        self.lockstep_timeout = float(P("lockstep_timeout", 0.5).value)
-        self.max_episodes = int(P("max_episodes", 0).value)
-        P("frame_id", "base_scan")
-        if self.clock_mode not in ("realtime", "lockstep"):
-            raise ValueError(f"clock_mode must be 'realtime' or 'lockstep', got {self.clock_mode!r}")
-        local_port = int(P("mavlink_local_port", 0).value)
-        remote_port = int(P("mavlink_remote_port", 0).value)
+        v = declare_parameters(self, SIM_NODE)
+        world = v["world"]
+        self.clock_mode = v["clock_mode"]
+        self.lockstep_timeout = v["lockstep_timeout"]
+        self.max_episodes = v["max_episodes"]
+        self.frame_id = v["frame_id"]
+        self.stats_file = v["stats_file"]
+        noise = v["lidar_noise_std"]
         cfg = RunnerConfig(
             sim=SimConfig(
-                world=WorldConfig(world=world, layout=None if layout < 0 else int(layout),
-                                  num_dynamic_obstacles=None if P("num_dynamic_obstacles", -1).value < 0
-                                  else int(self.get_parameter("num_dynamic_obstacles").value),
-                                  obstacle_speed_scale=float(P("obstacle_speed_scale", 1.0).value),
+                world=WorldConfig(world=world, layout=None if v["layout"] < 0 else v["layout"],
+                                  num_dynamic_obstacles=None if v["num_dynamic_obstacles"] < 0
+                                  else v["num_dynamic_obstacles"],
+                                  obstacle_speed_scale=v["obstacle_speed_scale"],
                                   # < 1: only this share of the obstacles (a fixed curriculum stage; 0: empty corridor)
-                                  obstacle_fraction=float(P("obstacle_fraction", 1.0).value),
+                                  obstacle_fraction=v["obstacle_fraction"],
                                   # > 0: training-time randomisation of the corridor's width (WorldConfig)
-                                  corridor_narrowing=float(P("corridor_narrowing", 0.0).value)),
-                lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise < 0 else float(noise)),
-                caster=P("caster", "analytic").value),
+                                  corridor_narrowing=v["corridor_narrowing"]),
+                lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise is None else noise),
+                caster=v["caster"]),
             px4=Px4Params(),
-            seed=int(P("seed", 0).value),
-            max_episode_steps=int(P("max_episode_steps", 600).value),
-            mavlink_instance=int(P("mavlink_instance", 0).value),
-            mavlink_bind_host=P("mavlink_bind_host", "127.0.0.1").value,
-            mavlink_local_port=local_port or None,
-            mavlink_remote_port=remote_port or None,
+            seed=v["seed"],
+            max_episode_steps=v["max_episode_steps"],
+            mavlink_instance=v["mavlink_instance"],
+            mavlink_bind_host=v["mavlink_bind_host"],
+            mavlink_local_port=v["mavlink_local_port"] or None,
+            mavlink_remote_port=v["mavlink_remote_port"] or None,
         )
-        self.runner = SimRunner(cfg, logger=None)
+        with config_check(self):
+            cfg.validate()
+            if self.stats_file:
+                check_writable("stats_file", self.stats_file)
+            try:
+                self.runner = SimRunner(cfg, logger=None)
+            except OSError as e:
+                raise ValueError(f"mavlink_bind_host / mavlink_local_port: cannot bind {cfg.mavlink_bind_host}:"
+                                 f"{cfg.mavlink_local_port or 'default'}: {e.strerror or e}") from None
+        guard_parameters(self, SIM_NODE, self._apply_parameters)
         self._wall = rclpy.clock.Clock()
-        self.frame_id = self.get_parameter("frame_id").value
         # a reliable subscriber on a best-effort sensor topic receives nothing: say so instead of staying silent
         warn = PublisherEventCallbacks(incompatible_qos=self.on_incompatible_qos)
         self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data, event_callbacks=warn)
@@ -102,7 +109,6 @@ class SimNode(Node):
         self.goal_pub = self.create_publisher(PoseStamped, "sim/goal",
                                               QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_service(Trigger, "sim/reset", self.on_reset)
-        self.stats_file = P("stats_file", "").value
         self.latencies_ms: list[float] = []
         self._tick_stamp: Time | None = None
         self._scan_wall: float | None = None
@@ -128,6 +134,11 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
             f"-> {self.runner.endpoint.remote_address}")
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """Run-time changes of the parameters that are not read-only (their Param has checked them)."""
+        self.lockstep_timeout = changes.get("lockstep_timeout", self.lockstep_timeout)
+        self.max_episodes = changes.get("max_episodes", self.max_episodes)
 
     # ----------------------------------------------------------------------------------------- modes
     def realtime_tick(self) -> None:
@@ -306,23 +317,9 @@ class SimNode(Node):
         super().destroy_node()
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(SimNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

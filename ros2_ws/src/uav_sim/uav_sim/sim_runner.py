@@ -56,9 +56,26 @@ class RunnerConfig:
     """On a new episode the vehicle is moved to the new start (like a Gazebo world reset) while the autopilot keeps
     its arming state and mode, so an OFFBOARD client flies on; otherwise the commander reboots too."""
 
+    def validate(self) -> None:
+        """The checks of the env's own config (SimConfig), and the runner's: before any socket is bound."""
+        self.sim.validate()
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not (isinstance(self.max_episode_steps, int) and self.max_episode_steps > 0):
+            raise ValueError(f"max_episode_steps must be a positive integer, got {self.max_episode_steps!r}")
+        if not (isinstance(self.mavlink_instance, int) and self.mavlink_instance >= 0):
+            raise ValueError(f"mavlink_instance must be an integer >= 0, got {self.mavlink_instance!r}")
+        for name in ("mavlink_local_port", "mavlink_remote_port"):
+            port = getattr(self, name)
+            if port is not None and not (isinstance(port, int) and 0 < port <= 65535):
+                raise ValueError(f"{name} must be a UDP port in 1..65535 (or unset), got {port!r}")
+        if not self.mavlink_bind_host:
+            raise ValueError("mavlink_bind_host is empty")
+
 
 class SimRunner:
     def __init__(self, cfg: RunnerConfig, logger: logging.Logger | None = None):
+        cfg.validate()
         self.cfg = cfg
         self.sim = Simulator(cfg.sim)
         self.commander = Px4Commander(cfg.px4, initial_mode=NavMode.POSCTL, logger=logger)

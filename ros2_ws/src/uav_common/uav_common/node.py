@@ -1,0 +1,151 @@
+"""The rclpy side of :mod:`uav_common.parameters`, and the ``main()`` every deltanav node runs.
+
+* :func:`declare_parameters`: each :class:`~uav_common.parameters.Param` declared with a ``ParameterDescriptor``
+  (description, range or allowed values, read-only); a refused value raises :class:`ConfigError` before the node
+  opens a socket or creates a publisher of its own.
+* :func:`config_check`: the plain core's ``validate()`` inside it; its ``ValueError`` becomes a :class:`ConfigError`.
+* :func:`guard_parameters`: a set-parameters callback that checks a run-time change the same way and refuses it
+  with the reason, leaving the node as it was.
+* :func:`run_node`: init, spin, a clean stop on SIGINT / SIGTERM, exit code 2 and one log line on a
+  :class:`ConfigError`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from typing import Any, Callable, Iterable
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from .parameters import ConfigError, Param, by_name
+
+_INT64_MAX = 2**63 - 1
+_TYPES = {"double": Parameter.Type.DOUBLE, "integer": Parameter.Type.INTEGER, "bool": Parameter.Type.BOOL,
+          "string": Parameter.Type.STRING, "string_array": Parameter.Type.STRING_ARRAY}
+
+
+class NodeConfigError(ConfigError):
+    """A :class:`ConfigError` raised while a node was being built (``node`` is that half-built node)."""
+
+    def __init__(self, message: str, node: Node | None = None):
+        super().__init__(message)
+        self.node = node
+
+
+def descriptor(p: Param) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=p.description, read_only=p.read_only, type=_TYPES[p.type].value)
+    if p.choices or p.nonempty or p.default is None:
+        d.additional_constraints = p.allowed() + (f"; unset: {p.unset}" if p.default is None and p.unset else "")
+    if p.type == "double" and (p.min is not None or p.max is not None):
+        lo = float(p.min) if p.min is not None else -sys.float_info.max
+        hi = float(p.max) if p.max is not None else sys.float_info.max
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    elif p.type == "integer" and (p.min is not None or p.max is not None):
+        lo = int(p.min) if p.min is not None else -_INT64_MAX
+        hi = int(p.max) if p.max is not None else _INT64_MAX
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
+    return d
+
+
+def declare_parameters(node: Node, params: Iterable[Param]) -> dict[str, Any]:
+    """Declare ``params`` on ``node``; returns ``{name: value}``. A value given on the command line (or in a
+    parameter file) that ``Param.check`` refuses raises :class:`NodeConfigError`; an integer given for a double
+    parameter is taken as that number."""
+    overrides = getattr(node, "_parameter_overrides", {})
+    values = {}
+    for p in params:
+        given = overrides.get(p.name)
+        if given is not None and given.type_ != Parameter.Type.NOT_SET:
+            value = given.value
+            if isinstance(value, (bytes, bytearray)) or (isinstance(value, (list, tuple))
+                                                         and not all(isinstance(v, str) for v in value)):
+                value = list(value)
+            reason = p.check(value)
+            if reason:
+                raise NodeConfigError(reason, node)
+            if p.type == "double" and given.type_ == Parameter.Type.INTEGER:
+                overrides[p.name] = Parameter(p.name, value=float(value))
+        try:
+            if p.default is None:
+                declared = node.declare_parameter(p.name, _TYPES[p.type], descriptor(p))
+            else:
+                default = list(p.default) if isinstance(p.default, tuple) else p.default
+                declared = node.declare_parameter(p.name, default, descriptor(p))
+        except ParameterException as e:
+            raise NodeConfigError(f"{p.name}: {e} (expected {p.allowed()})", node) from None
+        values[p.name] = declared.value
+    return values
+
+
+@contextlib.contextmanager
+def config_check(node: Node):
+    """Around the node's core configuration: its ``ValueError`` is a configuration error of this node."""
+    try:
+        yield
+    except NodeConfigError:
+        raise
+    except (ValueError, OSError) as e:
+        raise NodeConfigError(str(e), node) from None
+
+
+def guard_parameters(node: Node, params: Iterable[Param], apply: Callable[[dict[str, Any]], None]) -> None:
+    """Run-time changes: each new value checked by its ``Param``, then ``apply({name: value})``, which validates
+    the changed core configuration and only then adopts it; a ``ValueError`` refuses the change with its message."""
+    known = by_name(list(params))
+
+    def on_set(parameters: list[Parameter]) -> SetParametersResult:
+        changes = {}
+        for q in parameters:
+            p = known.get(q.name)
+            if p is None:
+                continue
+            reason = p.check(q.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            changes[q.name] = q.value
+        if changes:
+            try:
+                apply(changes)
+            except ValueError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+
+
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
+             spin: Callable[[Node], int | None] | None = None) -> int:
+    """``rclpy.init``, build the node, spin it (``spin(node)``, default ``rclpy.spin``) until SIGINT / SIGTERM or
+    the spin returns, then destroy it and shut down. Returns the exit code: ``spin``'s, 0 on a signal, 2 on a
+    :class:`ConfigError` (logged in one line under the node's name)."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        code = int((spin or rclpy.spin)(node) or 0)
+    except ConfigError as e:
+        half_built = getattr(e, "node", None)
+        name = half_built.get_name() if half_built is not None else getattr(make_node, "__name__", "node")
+        rclpy.logging.get_logger(name).error(f"bad configuration: {e}")
+        if half_built is not None:
+            Node.destroy_node(half_built)
+        code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
