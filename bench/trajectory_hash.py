@@ -6,8 +6,8 @@ the rewards. Run it before and after a change: the same first hash means the tra
 
     ./deltanav env python bench/trajectory_hash.py
 
-On this project's 2-core dev machine the trajectory hash was 432d2ae0280e73a8 through the eighth and ninth
-sessions. It is not a test: numpy's SIMD functions (arctan2 in the registration) round by the CPU's instruction
+On the 2-core Intel Xeon (AVX-512) development machine the trajectory hash is 432d2ae0280e73a8. It is not a
+test: numpy's SIMD functions (arctan2 in the registration) round by the CPU's instruction
 set, so another machine may print another hash for the same code.
 """
 from __future__ import annotations

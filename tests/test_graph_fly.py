@@ -10,7 +10,7 @@ from graph_helpers import Graph, mavlink_args, spin_until
 pytestmark = pytest.mark.slow
 
 SHIPPED_POLICY_SEED = 3_000_005  # reached the goal in process (results/gru_delta_corridor.json) and in lockstep
-# (3,000,000, used until the sixth session's policy, is one of its five corridor failures there and here)
+# (3,000,000 is one of its five corridor failures there and here)
 
 
 def test_fly_graph_offboard_handshake_and_progress(tmp_path):
@@ -78,10 +78,9 @@ def shipped(name: str) -> bool:
 
 # (policy, episode seed, must reach the goal): the baseline, and the shipped PPO-GRU-Delta policy on a seed it
 # reached the goal on through this graph. A lockstep run is reproducible (the episode starts at the policy's
-# first flying answer, whatever the handshake took; three runs of seed 3,000,023 with the previous policy ended at
-# the same distance after the same number of steps; the fifth session's policy reached the goal on seed 3,000,000
-# in each of its three runs here, the sixth's on 3,000,005 in each of its two, and on 3,000,000 it stopped 1.04 m
-# short in the graph as in process), so the outcome can be asserted for one seed.
+# first flying answer, whatever the handshake took: repeated runs of one seed end at the same distance after the
+# same number of steps, and a seed's outcome in the graph is its outcome in process), so the outcome can be
+# asserted for one seed.
 LOCKSTEP_CASES = [("baseline", 2026, True), ("gru_delta", SHIPPED_POLICY_SEED, True)]
 
 

@@ -95,9 +95,8 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     # What 15k steps teach in an empty corridor is to fly towards the goal. Either sign counts: at least 1 m closer
     # on average, or a return at least 5 higher. The return alone failed once (a trained policy touched a wall in
     # at least 4 of 8 episodes, -200 each, while 9 m closer); the distance alone with a 2 m bar failed once too
-    # (27.1 -> 25.8 m, return -29 -> -15). Three runs in the ninth session: 9.3, 10.4 and 8.7 m closer, returns
-    # +117, +3 and +110. Not calibrated over many runs; the initial policy's 8 episodes there ended 25.9-27.4 m
-    # from the goal.
+    # (27.1 -> 25.8 m, return -29 -> -15). Three recorded runs: 9.3, 10.4 and 8.7 m closer, returns +117, +3 and
+    # +110. Not calibrated over many runs; the initial policy's 8 episodes there ended 25.9-27.4 m from the goal.
     dist = {n: r["avg_distance_to_goal_m"] for n, r in res.items()}
     ret = {n: r["avg_return"] for n, r in res.items()}
     print(f"learning signal: distance to goal {dist['initial']:.1f} -> {dist['last']:.1f} m, "

@@ -3,7 +3,7 @@
 Plain Python (no rclpy), so the node is a thin shell and the rules are unit-tested. The arithmetic itself is
 :func:`lidar_delta.registration.clipped_scan_and_delta`, the same function the gymnasium env uses.
 
-Defined behaviour for bad input (design.md section 7), each counted in ``counters``:
+Defined behaviour for bad input (docs/design.md section 7), each counted in ``counters``:
 - wrong beam count or angle fields: the scan is dropped;
 - NaN or negative ranges: those beams are read as "no return" (+inf), the scan is kept;
 - a stamp older than or equal to the previous scan's: dropped (out of order);

@@ -6,4 +6,4 @@ VARIANTS = {
     "gru": ("gru", {"delta_lidar": False}),
     "lstm": ("lstm", {"delta_lidar": False}),
 }
-"""The contract variant names of design.md section 5."""
+"""The contract variant names of docs/design.md section 5."""

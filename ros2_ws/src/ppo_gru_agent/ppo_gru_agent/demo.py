@@ -2,7 +2,7 @@
 
 It starts the ``fly`` profile (sim_node as PX4 SITL + Gazebo, the MAVROS-like bridge, delta_node, policy_node
 and the rosbag2 recorder) as supervised processes, watches ``sim/episode`` and ``sim/ground_truth/odom`` until
-the episode ends, and writes ``runs/<name>/``: ``metrics.json`` (design.md section 6 keys), ``trajectory.png``,
+the episode ends, and writes ``runs/<name>/``: ``metrics.json`` (docs/design.md section 6 keys), ``trajectory.png``,
 ``bag/`` (a rosbag2 mcap bag of the flight) and ``logs/`` (one log per node). ``--mode inprocess`` flies the same
 policy through the gymnasium env instead, without ROS. When no trained checkpoint is shipped, the demo says so and
 flies the follow-the-gap baseline.

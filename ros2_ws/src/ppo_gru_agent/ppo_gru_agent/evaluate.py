@@ -1,4 +1,4 @@
-"""``evaluate``: Table 2 metrics of a policy (design.md sections 1 and 6).
+"""``evaluate``: Table 2 metrics of a policy (docs/design.md sections 1 and 6).
 
     evaluate --policy gru_delta --world tunnel --episodes 50 --seed 0 --json out.json [--plot traj.png]
     evaluate --policy runs/train/gru_delta_s0/best.safetensors --world corridor --env-arg lidar_noise_std=0.03
@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (episode i uses seed+i)")
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
-                   help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval")
+                   help="env kwarg of docs/design.md section 4 (repeatable), value parsed with ast.literal_eval")
     p.add_argument("--json", dest="json_path", default=None, help="write the metrics here")
     p.add_argument("--plot", default=None, help="write a trajectory plot (PNG) here")
     return p

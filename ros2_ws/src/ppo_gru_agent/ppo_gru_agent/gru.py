@@ -11,11 +11,8 @@ with the state zeroed before every step where an episode starts (``keep = 0``). 
 update trains through. On CPU, ATen runs a GRU sequence as a dozen small ops per step, and autograd records each
 of them. Here autograd sees one node per sequence: the forward runs per step one GEMM (``h W_hh^T``) and five
 vectorised torch ops, the backward per step one compiled kernel and one GEMM (``dgh W_hh``), and the recurrent
-weights' gradient is a single GEMM over all steps. Measured (session 10, alternating calls): on one minibatch's
-recurrence alone (32 steps x 64 sequences, 128 units, input projection included) 17.9 -> 15.9 ms on one thread
-with no episode start; with four, about equal on one thread and 16.0 -> 15.1 ms on two; the whole PPO update on a real
-rollout on two threads 0.42-0.45 -> 0.37-0.41 s (medians of 6, run in both orders). Why the update gains more
-than the recurrence alone was not isolated.
+weights' gradient is a single GEMM over all steps. What it saves is in docs/performance.md (the update) and in
+``./deltanav bench``'s ``ratio_gru_sequence_vs_aten``.
 
 The rollout's single steps keep ATen's ``torch.gru_cell`` (:meth:`RecurrentActorCritic.step`): at batch 8 it is
 faster than this module's five ops. Both compute PyTorch's equations in float32; ``test/test_gru.py`` holds this

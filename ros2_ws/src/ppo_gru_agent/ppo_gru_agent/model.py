@@ -1,6 +1,6 @@
 """Recurrent actor-critic: shared MLP 256-128 (ReLU) -> GRU 128 / LSTM 128 -> Gaussian actor + value head.
 
-Paper section 2.7 / Table 1 (design.md section 5). Plain PyTorch, no ROS.
+Paper section 2.7 / Table 1 (docs/design.md section 5). Plain PyTorch, no ROS.
 
 Conventions used everywhere in ``ppo_gru_agent``:
 
@@ -10,13 +10,13 @@ Conventions used everywhere in ``ppo_gru_agent``:
   splits it back into ``h`` / ``c`` for deployment.
 * Actions: an *unsquashed* diagonal Gaussian. During training the sample is sent to the env clipped to
   [-1, 1], while PPO's log-probability is that of the *unclipped* sample (the clip is treated as part of the
-  environment, as CleanRL and SB3 do). The deterministic action is ``clip(mean, -1, 1)``. We chose this over
+  environment, as CleanRL and SB3 do). The deterministic action is ``clip(mean, -1, 1)``. This is preferred to
   tanh squashing because it keeps log-probabilities and entropy exact and simple, and a mean head initialised
   with gain 0.01 starts in the linear middle of the box anyway.
 * ``log_std`` is a learned, state-independent vector, clamped to ``[log_std_min, log_std_max]`` =
   ``[-3.0, 0.0]`` by default, i.e. std in [0.05, 1.0], and initialised to -0.5 (std 0.61). The upper bound
-  of 1.0 (half the action range) stops the std drift seen in the prototype (1.0 -> 1.55 under entropy
-  0.01, learning-notes.md), the lower bound keeps some exploration and finite log-probs. The optimiser
+  of 1.0 (half the action range) keeps the std from drifting up under the entropy bonus, the lower bound
+  keeps some exploration and finite log-probs. The optimiser
   step is followed by an in-place projection of the parameter into the range (``project_log_std``), so the
   parameter can never sit beyond the clamp where its gradient would be zero.
 """
@@ -215,8 +215,7 @@ class DiagGaussian:
 class RolloutSampler:
     """The rollout's action sampler: :class:`DiagGaussian`'s samples and summed log-probabilities bit for bit, on
     numpy arrays. The std is fixed for a rollout (the policy is frozen), so it is computed once. At batch 8 the ten
-    torch ops of sample + log_prob + clamp cost 5-8 us each with cold caches, numpy's about 1: one rollout actor
-    went from 214 to 199 us per env step (median of 8 alternating rollouts)."""
+    torch ops of sample + log_prob + clamp cost 5-8 us each with cold caches, numpy's about 1 (docs/performance.md)."""
 
     def __init__(self, model: RecurrentActorCritic, generator: torch.Generator | None = None):
         with torch.no_grad():

@@ -4,7 +4,7 @@ Plain Python (no rclpy), so ``policy_node`` stays a thin shell and these rules a
 observation is built by :func:`uav_sim.observation.build_observation`, the very function the gymnasium
 env uses, from what MAVROS (or our bridge) publishes.
 
-Defined behaviour for bad input (design.md section 7; ``policy_node`` logs each kind, rate-limited):
+Defined behaviour for bad input (docs/design.md section 7; ``policy_node`` logs each kind, rate-limited):
 
 - odometry with NaN/inf or a quaternion whose norm is off by more than 10 %: dropped
   (:meth:`VehicleOdometry.from_odometry_fields` returns None); the last good odometry is kept, and a scan

@@ -41,7 +41,7 @@ from .rollout_actors import RolloutActors, RolloutRequest
 
 @dataclass
 class PPOConfig:
-    """Hyper-parameters of recurrent PPO (defaults: paper Table 1 + learning-notes.md fixes)."""
+    """Hyper-parameters of recurrent PPO (defaults: paper Table 1 and the additions of docs/design.md section 5)."""
 
     total_steps: int = 3_000_000
     """Total environment steps to train for (paper: 1M-3M)."""

@@ -5,8 +5,8 @@ observation normaliser, steps its envs ``rollout_steps`` times, sampling from th
 writes that rollout into its envs' columns of the learner's buffers (shared memory, allocated once); only the
 episode statistics and the final states go back through the pipe. The learner waits for every actor, then
 updates. Nothing crosses a process boundary per step, so W actor processes keep W cores busy for the whole
-rollout. When the learner chose every step's actions itself, each step waited for the slower of two workers and
-then for the learner, and both cores were 62 % busy (session 8 notes).
+rollout (a learner that chose every step's actions itself would wait for the slowest worker at every step, and the
+workers for the learner).
 
 The normaliser is updated once per rollout, from every observation the policy acted on in it (the actors'
 moments are merged by the learner). Each step of the rollout is normalised with the statistics it started

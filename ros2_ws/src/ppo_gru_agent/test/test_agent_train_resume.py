@@ -18,7 +18,7 @@ def _steps(path):
 
 def test_train_then_resume_continues_counters(tmp_path):
     out = tmp_path / "run"
-    # first session: 4 updates of 256 steps, env workers in 2 subprocesses
+    # first run: 4 updates of 256 steps, env workers in 2 subprocesses
     assert train_main(COMMON + ["--total-steps", "1024", "--workers", "2", "--out", str(out)]) == 0
     _, meta1 = load_checkpoint(out / "last.safetensors")
     assert meta1["steps"] == 1024 and meta1["num_updates"] == 4
@@ -29,7 +29,7 @@ def test_train_then_resume_continues_counters(tmp_path):
     with open(out / "progress.csv", "a") as f:
         f.write("5,1280" + "," * 21 + "\n")
 
-    # second session: --resume to a larger budget (in-process envs), the step counter continues
+    # second run: --resume to a larger budget (in-process envs), the step counter continues
     assert train_main(["--out", str(out), "--resume", "--total-steps", "2048", "--workers", "0",
                        "--no-progress", "--no-tensorboard"]) == 0
     tensors, meta2 = load_checkpoint(out / "last.safetensors")

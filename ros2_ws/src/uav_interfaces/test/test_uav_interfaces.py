@@ -100,7 +100,7 @@ def test_services_roundtrip():
 
 
 def test_contract_fields():
-    """The fields design.md names for each interface (contract) are present with their types."""
+    """The fields docs/design.md section 3 names for each interface (contract) are present with their types."""
     from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
     expect = {

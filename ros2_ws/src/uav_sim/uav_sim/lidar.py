@@ -6,7 +6,7 @@ vehicle's height with beam 0 along the vehicle's heading: the LiDAR is modelled 
 roll/pitch-stabilised, so a tilt of the airframe does not sweep the beams into the floor.
 
 The analytic caster exists because pybullet's ``rayTestBatch`` caps one core near 1-2 k scans/s
-(learning-notes.md); a test holds it to pybullet's ranges beam by beam on every layout.
+(docs/performance.md); a test holds it to pybullet's ranges beam by beam on every layout.
 """
 
 from __future__ import annotations

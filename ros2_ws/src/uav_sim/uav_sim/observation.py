@@ -1,4 +1,4 @@
-"""The policy's observation and action conventions (design.md section 5), shared by the env and policy_node.
+"""The policy's observation and action conventions (docs/design.md section 5), shared by the env and policy_node.
 
 Observation (float32), in this order:
   lidar     (360)  ranges clipped to [0, range_max] (+inf -> range_max, -inf/NaN -> 0), divided by range_max
@@ -93,7 +93,7 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 def _fill_observation(lidar, delta, range_max, velocity, position, goal, goal_scale, roll, pitch, yaw,
                       max_speed_xy, out):
     """The layout above into ``out`` (float32), each value computed in float64 and rounded once. One compiled
-    call: as numpy and Python floats this was 7-8 us of an env step, most of it per-call overhead."""
+    call, because as numpy and Python floats most of the time would be per-call overhead."""
     n, m = lidar.shape[0], delta.shape[0]
     for i in range(n):
         out[i] = lidar[i] / range_max

@@ -29,9 +29,8 @@ pile up (14 per corridor world: its obstacles, movers and vehicle) until the nex
 a process grows by 4.4 MB over the first 100 worlds and no further over the next 300."""
 FREE_FLIGHT_CLEARANCE = 0.1
 """m of gap beyond the collision radius that a free-flight step keeps from every shape: five times Bullet's
-contact-breaking threshold (0.02 m), so no contact point can exist in such a step. It was 0.2 m until the eighth
-session; at 0.1 m the trajectories are bit for bit the same (a SHA-256 over 7,200 random-action steps) and about a
-third fewer steps need pybullet (8 % -> 5 % of a random flight's)."""
+contact-breaking threshold (0.02 m), so no contact point can exist in such a step. Trajectories do not depend on
+it (bench/trajectory_hash.py); a smaller margin sends fewer steps through pybullet (docs/performance.md)."""
 
 
 @dataclass

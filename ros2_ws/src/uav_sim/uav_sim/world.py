@@ -153,7 +153,7 @@ class ShapeArrays:
 
 @dataclass
 class WorldConfig:
-    """Parameters of world generation (design.md section 4)."""
+    """Parameters of world generation (docs/design.md section 4)."""
 
     world: str = "corridor"
     """'corridor' (training, paper section 2) or 'tunnel' (unseen generalisation test, paper 3.7)."""
@@ -231,9 +231,9 @@ CORRIDOR_HALF_WIDTH = 3.0
 START_WALL_MARGIN = 0.8
 """m: start and goal are drawn at least this far from a side wall, in every world."""
 GOAL_SCALE = (CORRIDOR_LENGTH, 2 * CORRIDOR_HALF_WIDTH, 3.0)
-"""m per unit of the observation's relative goal, per axis (each by its own range: learning-notes, dy/30 is
-invisible). The same in every world, so a policy reads the goal alike wherever it flies, in process and on board;
-the tunnel's own width here once made its lateral offsets look 1.5x larger than in training."""
+"""m per unit of the observation's relative goal, per axis (each by its own range: scaled by the length, dy/30
+is too small to steer by). The same in every world, so a policy reads the goal alike wherever it flies, in process
+and on board; a per-world scale would make the tunnel's lateral offsets look 1.5x larger than in training."""
 
 
 MAX_CORRIDOR_NARROWING = 1.5
