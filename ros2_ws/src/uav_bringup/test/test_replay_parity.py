@@ -1,4 +1,4 @@
-"""Replay parity (issue 6), with real processes.
+"""Replay parity (docs/bags.md), with real processes.
 
 A short flight of the real fly graph (sim, bridge, delta, the baseline policy flying, plus a learned GRU-delta
 policy listening on the side with its setpoints remapped away) is recorded with ``record``; then the bag's
