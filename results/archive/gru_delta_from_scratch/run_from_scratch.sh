@@ -1,7 +1,7 @@
 #!/bin/bash
 # From scratch, one stage: guided PPO with corridor narrowing and the tunnel's noise from the first step, 45 min
-# wall. Usage: run_from_scratch.sh SEED (the shipped policy is seed 8; seed 10 is the seventh session's repeat).
-cd "$(dirname "$0")/../.."  # the repository root (the runs were made from a clone, under runs/scratch/)
+# wall. Usage: run_from_scratch.sh SEED (the shipped policy is seed 8; seed 10 is a repeat).
+cd "$(dirname "$0")/../../.."  # the repository root
 SEED="${1:-8}"
 T0=$(date +%s)
 timeout --signal=TERM 2700 ./deltanav run ppo_gru_agent train --variant gru_delta --seed "$SEED" \

@@ -8,7 +8,7 @@ and 3.0 M. The rows of the shipped lineage are told apart by their learning rate
 own total) and, for evaluations, by the TensorBoard event file of each process. The other process's rows are kept
 separately as ``*_phase1_continued.csv``: it is a second, honest data point (phase 1 without the goal curriculum).
 
-    ./deltanav env python results/rebuild_gru_delta_history.py runs/train/gru_delta_s0 results/gru_delta_training
+    ./deltanav env python results/archive/rebuild_gru_delta_history.py runs/train/gru_delta_s0 results/archive/gru_delta_training
 """
 
 import csv

@@ -1,7 +1,7 @@
 #!/bin/bash
 # from scratch, one stage (second attempt): guided PPO with corridor narrowing and the tunnel's noise from the first
 # step, a shorter guide, KL-limited epochs and the learning rate annealed to 0 at 4.5 M steps; 45 min of wall time
-cd "$(dirname "$0")/../.."  # the repository root (the runs were made from a clone, under runs/scratch/)
+cd "$(dirname "$0")/../../.."  # the repository root
 T0=$(date +%s)
 timeout --signal=TERM 2700 ./deltanav run ppo_gru_agent train --variant gru_delta --seed 9 \
   --guide baseline --guide-coef 10 --guide-steps 1000000 --log-std-init -1.6 --ent-coef 0 --target-kl 0.03 \

@@ -1,6 +1,6 @@
 #!/bin/bash
 # from scratch: guided corridor (stage 1), then corridor narrowing (stage 2); wall time of both is the figure
-cd /work/main
+cd "$(dirname "$0")/../../.."  # the repository root
 T0=$(date +%s)
 ./deltanav run ppo_gru_agent train --variant gru_delta --seed 7 --guide baseline --guide-coef 10 --guide-steps 1250000 \
   --log-std-init -1.6 --ent-coef 0 --total-steps 1750000 --num-envs 16 --workers 2 --env-arg lidar_noise_std=0.03 \
