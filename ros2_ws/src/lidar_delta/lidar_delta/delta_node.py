@@ -6,20 +6,23 @@ each kind of problem gets its own warning, at most one per 5 s, with the counter
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
+import sys
 import time
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import Pose2D
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from rclpy.qos import QoSProfile
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node
 from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
+from .parameters import DELTA_NODE
 from .registration import ScanGeometry, warm_up
 from .stream import DeltaStream
 
@@ -31,13 +34,12 @@ def stamp_seconds(stamp) -> float:
 class DeltaNode(Node):
     def __init__(self):
         super().__init__("delta_node")
-        beams = self.declare_parameter("num_beams", 360).value
-        range_max = self.declare_parameter("range_max", 5.0).value
-        self.declare_parameter("max_pose_age", 0.1)
-        # wall-time wait of a scan for the odometry of its instant (then: nearest pose, timing-dependent)
-        max_wait = float(self.declare_parameter("max_wait", 0.05).value)
-        geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, range_max)
-        self.stream = DeltaStream(geometry, max_pose_age=self.get_parameter("max_pose_age").value, max_wait=max_wait)
+        v = declare_parameters(self, DELTA_NODE)
+        beams = v["num_beams"]
+        geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, v["range_max"])
+        with config_check(self):
+            # wall-time wait of a scan for the odometry of its instant (then: nearest pose, timing-dependent)
+            self.stream = DeltaStream(geometry, max_pose_age=v["max_pose_age"], max_wait=v["max_wait"])
         warm_up(geometry)  # the numba kernels, before the first scan arrives
         self._headers: dict[float, tuple] = {}
         self._warned: dict[str, float] = {}
@@ -49,8 +51,25 @@ class DeltaNode(Node):
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
         self.wall = rclpy.clock.Clock()
-        # the odometry wait is checked at half its length: a faster timer only adds wake-ups on the latency path
-        self.create_timer(max(max_wait / 2, 0.005), self.flush, clock=self.wall)
+        self._flush_timer = None
+        self._start_flush_timer()
+        guard_parameters(self, DELTA_NODE, self._apply_parameters)
+
+    def _start_flush_timer(self) -> None:
+        """The odometry wait is checked at half its length: a faster timer only adds wake-ups on the latency path."""
+        if self._flush_timer is not None:
+            self.destroy_timer(self._flush_timer)
+        self._flush_timer = self.create_timer(max(self.stream.max_wait / 2, 0.005), self.flush, clock=self.wall)
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """max_pose_age / max_wait at run time: the changed stream is validated before it is adopted."""
+        trial = dataclasses.replace(self.stream, geometry=self.stream.geometry, counters=self.stream.counters)
+        for name, value in changes.items():
+            setattr(trial, name, value)
+        trial.validate()
+        self.stream.max_pose_age, self.stream.max_wait = trial.max_pose_age, trial.max_wait
+        if "max_wait" in changes:
+            self._start_flush_timer()
 
     def on_odom(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -107,23 +126,17 @@ class DeltaNode(Node):
         self.pub.publish(out)
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = DeltaNode()
+def _spin(node: DeltaNode) -> None:
     try:
         rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
         # what became of every input, for whoever reads the log (the replay parity test does)
         node.get_logger().info(f"counters at exit: {node.stream.counters}")
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+
+def main(args=None) -> int:
+    return run_node(DeltaNode, args, spin=_spin)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -70,11 +70,26 @@ class DeltaStream:
         "pose_timeouts": 0, "episode_resets": 0})
 
     def __post_init__(self):
+        self.validate()
         self._pose_t: list[float] = []
         self._poses: list[np.ndarray] = []
         self._prev: tuple[float, np.ndarray, np.ndarray] | None = None  # (stamp, raw ranges, pose)
         self._pending: list[tuple[float, tuple]] = []  # (wall arrival, scan args)
         self._reset_from: float | None = None  # stamp of an episode reset not yet applied
+
+    def validate(self) -> None:
+        """The geometry and the time limits the stream works with (the node's parameters)."""
+        g = self.geometry
+        if not (isinstance(g.num_beams, int) and g.num_beams > 0):
+            raise ValueError(f"num_beams must be a positive integer, got {g.num_beams!r}")
+        if not (math.isfinite(g.range_max) and g.range_max > 0):
+            raise ValueError(f"range_max must be a finite number > 0, got {g.range_max!r}")
+        for name in ("max_pose_age", "clock_jump_back", "pose_buffer_s", "max_jump"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not (math.isfinite(self.max_wait) and self.max_wait >= 0):
+            raise ValueError(f"max_wait must be a finite number >= 0, got {self.max_wait!r}")
 
     # ------------------------------------------------------------------------------------------ input
     def add_pose(self, stamp: float, x: float, y: float, qx: float, qy: float, qz: float, qw: float) -> bool:

@@ -33,7 +33,6 @@ import threading
 from dataclasses import replace
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, SetMode
@@ -43,15 +42,12 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
+from uav_common.node import config_check, declare_parameters, run_node
 
 from . import frames
 from .fcu_link import (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FcuLink,
-                       FcuState)
-
-DEFAULT_FCU_URL = "udp://127.0.0.1:14540@127.0.0.1:14557"
-"""MAVROS' px4.launch default (``udp://:14540@127.0.0.1:14557``) but bound to loopback only; reaches PX4 SITL
-instance 0 and deltanav's sim endpoint alike. Give ``udp://:14540@...`` (all interfaces) to accept an FCU on
-another machine."""
+                       FcuState, parse_fcu_url)
+from .parameters import BRIDGE_NODE
 
 _FRAMES = {"LOCAL_NED": FRAME_LOCAL_NED, "LOCAL_OFFSET_NED": FRAME_LOCAL_OFFSET_NED, "BODY_NED": FRAME_BODY_NED,
            "BODY_OFFSET_NED": FRAME_BODY_OFFSET_NED}
@@ -90,25 +86,25 @@ def _finite(*values) -> bool:
 class BridgeNode(Node):
     def __init__(self, **kwargs):
         super().__init__("mavros", **kwargs)
-        fcu_url = self.declare_parameter("fcu_url", DEFAULT_FCU_URL).value
-        self.declare_parameter("gcs_url", "")  # accepted for MAVROS compatibility; no GCS bridge
-        system_id = self.declare_parameter("system_id", 1).value
-        component_id = self.declare_parameter("component_id", 240).value
-        tgt_sys = self.declare_parameter("target_system_id", 1).value
-        tgt_comp = self.declare_parameter("target_component_id", 1).value
-        conn_timeout = self.declare_parameter("conn_timeout", 10.0).value
-        ack_timeout = self.declare_parameter("command_ack_timeout", 5.0).value
-        hb_rate = self.declare_parameter("heartbeat_rate", 1.0).value
-        mav_frame = str(self.declare_parameter("setpoint_velocity.mav_frame", "LOCAL_NED").value).upper()
-        self.frame_id = self.declare_parameter("frame_id", "map").value
-        self.child_frame_id = self.declare_parameter("child_frame_id", "base_link").value
+        v = declare_parameters(self, BRIDGE_NODE)
+        fcu_url = v["fcu_url"]
+        tgt_sys, tgt_comp = v["target_system_id"], v["target_component_id"]
+        self.frame_id, self.child_frame_id = v["frame_id"], v["child_frame_id"]
         # MAVROS's time plugin: NONE stamps telemetry with the receive time; PASSTHROUGH uses the FCU's own
         # time_boot_ms as ROS time, which in lockstep (FCU time == /clock) pairs each pose with its scan exactly
-        self.timesync_mode = str(self.declare_parameter("time.timesync_mode", "NONE").value).upper()
-        if mav_frame not in _FRAMES:
-            self.get_logger().error(f"setpoint_velocity.mav_frame {mav_frame!r} unknown; using LOCAL_NED")
-            mav_frame = "LOCAL_NED"
-        self.vel_frame = _FRAMES[mav_frame]
+        self.timesync_mode = v["time.timesync_mode"]
+        self.vel_frame = _FRAMES[v["setpoint_velocity.mav_frame"]]
+        with config_check(self):
+            try:
+                parse_fcu_url(fcu_url)
+                self.link = FcuLink(fcu_url, system_id=v["system_id"], component_id=v["component_id"],
+                                    target_system_id=tgt_sys, target_component_id=tgt_comp,
+                                    conn_timeout=v["conn_timeout"], heartbeat_rate=v["heartbeat_rate"],
+                                    command_ack_timeout=v["command_ack_timeout"],
+                                    logger=_RosLogAdapter(self.get_logger()))
+            except (ValueError, OSError) as e:
+                reason = getattr(e, "strerror", None) or str(e)
+                raise ValueError(reason if fcu_url in reason else f"fcu_url {fcu_url!r}: {reason}") from None
         self.dropped_setpoints = 0
 
         self.pub_state = self.create_publisher(State, "mavros/state", STATE_QOS)
@@ -143,9 +139,6 @@ class BridgeNode(Node):
                                          (CommandTOL, "mavros/cmd/land", self.on_land)):
             self.command_node.create_service(srv_type, name, callback, callback_group=srv_group)
 
-        self.link = FcuLink(fcu_url, system_id=system_id, component_id=component_id, target_system_id=tgt_sys,
-                            target_component_id=tgt_comp, conn_timeout=conn_timeout, heartbeat_rate=hb_rate,
-                            command_ack_timeout=ack_timeout, logger=_RosLogAdapter(self.get_logger()))
         self.link.on_state.append(self.publish_state)
         self.link.on_extended_state.append(self.publish_extended_state)
         self.link.on_local_position.append(self.publish_local_position)
@@ -291,15 +284,12 @@ other to yield it. Lockstep topic training with one sim (``./deltanav bench`` to
 47 env steps/s and 16.5 ms of bridge CPU per step at 5 ms, 89 at 0.5 ms, 117 and 4.4 ms at 0.1 ms."""
 
 
-def main(args=None):
-    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-    rclpy.init(args=args)
-    node = BridgeNode()
-    # The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs ~2 ms
-    # more per setpoint here). The services block on COMMAND_ACK, so they get a multi-threaded executor of their
-    # own in another thread, and a slow or silent FCU never stalls the setpoint stream
-    # (tests/test_reliability_bridge.py). rclpy's experimental EventsExecutor was tried: its spin() busy-looped
-    # at 100 % CPU without dispatching and ignored SIGTERM (rclpy 7.1.6).
+def _spin(node: BridgeNode) -> None:
+    """The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs ~2 ms
+    more per setpoint here). The services block on COMMAND_ACK, so they get a multi-threaded executor of their
+    own in another thread, and a slow or silent FCU never stalls the setpoint stream
+    (tests/test_reliability_bridge.py). rclpy's experimental EventsExecutor busy-looped at 100 % CPU without
+    dispatching and ignored SIGTERM (rclpy 7.1.6)."""
     setpoints = SingleThreadedExecutor()
     setpoints.add_node(node)
     commands = MultiThreadedExecutor(num_threads=2)
@@ -308,17 +298,14 @@ def main(args=None):
     commands_thread.start()
     try:
         setpoints.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
         commands.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+
+def main(args=None) -> int:
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    return run_node(BridgeNode, args, spin=_spin)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

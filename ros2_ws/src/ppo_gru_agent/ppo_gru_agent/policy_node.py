@@ -26,10 +26,10 @@ at or after the ``sim/episode`` event that ended the episode.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from mavros_msgs.msg import State
 from mavros_msgs.srv import CommandBool, SetMode
@@ -39,11 +39,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node
 from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy
 from .evaluate import load_policy
 from .onboard import ObservationAssembler, OffboardHandshake, StampedHistory, StampGate, VehicleOdometry, Watchdog
+from .parameters import POLICY_NODE
 
 
 
@@ -54,24 +56,28 @@ def stamp_seconds(stamp) -> float:
 class PolicyNode(Node):
     def __init__(self):
         super().__init__("policy_node")
-        P = self.declare_parameter
-        spec = P("policy", "gru_delta").value
+        v = declare_parameters(self, POLICY_NODE)
+        spec = v["policy"]
         # the world the sim flies, as the profiles pass it: only reported, the observation is the same in every
         # world (one goal scale, uav_sim.world.GOAL_SCALE, as in the env)
-        world = P("world", "corridor").value
-        self.control_dt = float(P("control_period", 0.05).value)
-        self.max_odom_age = float(P("max_odom_age", 0.2).value)
-        deterministic = bool(P("deterministic", True).value)
-        self.handshake = OffboardHandshake(enabled=bool(P("offboard_handshake", True).value))
-        # "topic:<variant>": no weights until agent/policy brings them (a trainer's), hold meanwhile
-        self.policy = AwaitingWeights(spec[len("topic:"):]) if spec.startswith("topic:") else load_policy(spec)
+        world = v["world"]
+        self.control_dt = v["control_period"]
+        self.max_odom_age = v["max_odom_age"]
+        self.handshake = OffboardHandshake(enabled=v["offboard_handshake"])
+        with config_check(self):
+            try:
+                # "topic:<variant>": no weights until agent/policy brings them (a trainer's), hold meanwhile
+                self.policy = (AwaitingWeights(spec[len("topic:"):]) if spec.startswith("topic:")
+                               else load_policy(spec))
+            except (CheckpointError, OSError) as e:
+                raise ValueError(f"policy: {e}" if spec in str(e) else f"policy {spec!r}: {e}") from None
         if isinstance(self.policy, (LearnedPolicy, AwaitingWeights)):
-            self.policy.deterministic = deterministic
+            self.policy.deterministic = v["deterministic"]
             import torch
 
             # batch-1 inference gains nothing from more threads; on a loaded machine extra threads stall the
             # callbacks long enough for best-effort inputs to be dropped
-            torch.set_num_threads(max(1, int(P("torch_threads", 1).value)))
+            torch.set_num_threads(v["torch_threads"])
         self.delta_lidar = bool(getattr(self.policy, "env_kwargs", {}).get("delta_lidar", False))
         self.limits = ActionLimits()
         self.assembler = ObservationAssembler(self.delta_lidar)
@@ -80,7 +86,7 @@ class PolicyNode(Node):
         self.state = State()
         self.odoms = StampedHistory(maxlen=64)
         self.states = StampedHistory(maxlen=32)
-        self.state_watch = Watchdog(float(P("state_timeout", 3.0).value))  # on the wall clock
+        self.state_watch = Watchdog(v["state_timeout"])  # on the wall clock
         self.state_watch_node_clock = Watchdog(self.state_watch.timeout)  # on /clock under use_sim_time
         self.link_lost = False
         self.stamp_gate = StampGate()
@@ -112,13 +118,22 @@ class PolicyNode(Node):
         self.wall = rclpy.clock.Clock()
         self.pending: list[tuple] = []  # (wall arrival, stamp, ranges, delta), in arrival order
         self.max_pending = 20
-        self.max_wait = float(P("max_wait", 0.05).value)
+        self.max_wait = v["max_wait"]
         # the odometry wait is checked at half its length: a faster timer only adds wake-ups on the latency path
         self.create_timer(max(self.max_wait / 2, 0.005), self.flush, clock=self.wall)
         self.create_timer(0.5, self.check_link, clock=self.wall)
         self._last_cmd_time = -1.0
+        guard_parameters(self, POLICY_NODE, self._apply_parameters)
         self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "
                                f"({'scan_delta' if self.delta_lidar else 'scan'} input, world {world})")
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """Run-time changes of the parameters that are not read-only (their Param has checked them)."""
+        self.max_odom_age = changes.get("max_odom_age", self.max_odom_age)
+        if "state_timeout" in changes:
+            self.state_watch.timeout = self.state_watch_node_clock.timeout = changes["state_timeout"]
+        if "deterministic" in changes and hasattr(self.policy, "deterministic"):
+            self.policy.deterministic = changes["deterministic"]
 
     # -------------------------------------------------------------------------------------- inputs
     def on_state(self, msg: State) -> None:
@@ -297,23 +312,9 @@ class PolicyNode(Node):
             self.arming.call_async(CommandBool.Request(value=True))
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PolicyNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(PolicyNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

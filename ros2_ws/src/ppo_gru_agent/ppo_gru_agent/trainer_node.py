@@ -18,41 +18,47 @@ and every numeric / boolean field of :class:`ppo_gru_agent.ppo.PPOConfig` under 
 from __future__ import annotations
 
 import dataclasses
+import re
 import sys
 import time
 
 import numpy as np
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from uav_common.node import config_check, declare_parameters, run_node
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
 
 from .checkpoint import CheckpointError
-from .ppo import PPOConfig
+from .parameters import TRAINER_NODE, TRAINER_SKIP
+from .ppo_config import PPOConfig
 from .topic_rollouts import EventMsg, StepMsg
 from .topic_trainer import TopicTrainer
 
-SKIP = {"num_envs", "num_workers", "target_kl"}
+NAMESPACE = re.compile(r"^(/?[A-Za-z][A-Za-z0-9_]*)*/?$")
 
 
 class TrainerNode(Node):
     def __init__(self):
         super().__init__("trainer_node")
-        P = self.declare_parameter
-        namespaces = list(P("namespaces", [""]).value)
-        variant = P("variant", "gru_delta").value
-        seed = int(P("seed", 0).value)
-        out = P("out", "").value or f"runs/train_topics/{variant}_s{seed}"
-        resume = bool(P("resume", False).value)
-        lag = int(P("max_policy_lag", 0).value)
-        depth = int(P("queue_depth", 20000).value)
-        ppo = {}
-        for f in dataclasses.fields(PPOConfig):
-            if f.name not in SKIP:
-                ppo[f.name] = P(f.name, f.default).value
-        self.trainer = TopicTrainer(variant, seed, out, namespaces, ppo, resume=resume, max_policy_lag=lag,
-                                    log=self.get_logger().info)
+        v = declare_parameters(self, TRAINER_NODE)
+        namespaces, variant, seed = list(v["namespaces"]), v["variant"], v["seed"]
+        out = v["out"] or f"runs/train_topics/{variant}_s{seed}"
+        ppo = {f.name: v[f.name] for f in dataclasses.fields(PPOConfig) if f.name not in TRAINER_SKIP}
+        with config_check(self):
+            bad = [ns for ns in namespaces if not NAMESPACE.match(ns)]
+            if bad or not namespaces:
+                raise ValueError(f"namespaces {namespaces!r}: expected ROS namespaces such as '/uav0' ('' = this "
+                                 f"node's own){', not ' + repr(bad[0]) if bad else ''}")
+            PPOConfig(**{**ppo, "num_envs": max(1, len(namespaces)), "num_workers": 0}).validate()
+            try:
+                self.trainer = TopicTrainer(variant, seed, out, namespaces, ppo, resume=v["resume"],
+                                            max_policy_lag=v["max_policy_lag"], log=self.get_logger().info)
+            except CheckpointError as e:
+                raise ValueError(f"resume: {e}") from None
+            except OSError as e:
+                raise ValueError(f"out {out!r}: {e}") from None
+        depth = v["queue_depth"]
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.weights_pub = self.create_publisher(PolicyWeights, "agent/policy", latched)
         # reliable, deep: while an update runs the DDS readers keep the streams (nothing lost, nothing misaligned)
@@ -106,34 +112,25 @@ class TrainerNode(Node):
         return not self.trainer.done()
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    code = 0
+def _train(node: TrainerNode) -> int:
+    """Spin until the step budget is trained; the summary is written however the run ends."""
+    finished = False
     try:
-        node = TrainerNode()
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.02)
             if not node.tick():
                 node.get_logger().info(f"trainer: {node.trainer.agent.global_step} steps trained, done")
+                finished = True
                 break
-    except CheckpointError as e:
-        print(f"trainer_node: cannot resume: {e}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
-        if node is not None:
-            node.trainer.write_summary(interrupted=code == 0 and not node.trainer.done())
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        node.trainer.write_summary(interrupted=not finished and not node.trainer.done())
+    return 0
+
+
+def main(args=None) -> int:
+    return run_node(TrainerNode, args, spin=_train)
 
 
 if __name__ == "__main__":
