@@ -1,6 +1,9 @@
 """A PX4-SITL-like MAVLink v2 endpoint on UDP, driven by the sim loop (no threads, no ROS import).
 
-It looks to a MAVLink client like PX4 SITL instance N's offboard-API link:
+It looks to a MAVLink client like one of PX4 SITL instance N's links (``link=``): the offboard-API link
+(``"offboard"``, the default) or the ground-station link (``"gcs"``: binds ``18570+N`` and streams to
+``127.0.0.1:14550``, where QGroundControl listens, at PX4's normal-mode rates). Both answer the same commands,
+parameters and setpoints for the same commander, as PX4's links do. The offboard link:
 
 * binds ``bind_host:local_port`` (default ``127.0.0.1:14580+N``) and sends to ``remote_host:remote_port``
   (default ``127.0.0.1:14540+N``; 14549 for N > 9), which is PX4's ``px4-rc.mavlink`` port pair
@@ -53,6 +56,10 @@ PX4_OFFBOARD_LOCAL_PORT = 14580
 """PX4 SITL: udp_offboard_port_local = 14580 + instance (px4-rc.mavlink)."""
 PX4_OFFBOARD_REMOTE_PORT = 14540
 """PX4 SITL: udp_offboard_port_remote = 14540 + instance (14549 above instance 9)."""
+PX4_GCS_LOCAL_PORT = 18570
+"""PX4 SITL: udp_gcs_port_local = 18570 + instance (px4-rc.mavlink)."""
+PX4_GCS_REMOTE_PORT = 14550
+"""PX4 SITL: the ground-station link streams to 14550 for every instance (mavlink's default remote port)."""
 PX4_SITL_HOME = (47.397742, 8.545594, 488.0)
 """PX4 SITL's default home (lat deg, lon deg, alt m AMSL); maps to the ground under the spawn point."""
 
@@ -65,8 +72,28 @@ DEFAULT_RATES_HZ = {
     "SYS_STATUS": 5.0,
     "EXTENDED_SYS_STATE": 5.0,
     "HOME_POSITION": 0.5,
+    "BATTERY_STATUS": 0.5,
 }
 """Telemetry rates (Hz) close to PX4's onboard-mode link; change with SET_MESSAGE_INTERVAL or ``rates=``."""
+
+GCS_RATES_HZ = {
+    "HEARTBEAT": 1.0,
+    "ATTITUDE": 15.0,
+    "ATTITUDE_QUATERNION": 10.0,
+    "LOCAL_POSITION_NED": 1.0,
+    "GLOBAL_POSITION_INT": 5.0,
+    "SYS_STATUS": 1.0,
+    "EXTENDED_SYS_STATE": 1.0,
+    "HOME_POSITION": 0.5,
+    "BATTERY_STATUS": 0.5,
+}
+"""PX4's normal-mode rates (its ground-station link) for the messages the sim produces."""
+
+LINKS = {
+    "offboard": (PX4_OFFBOARD_LOCAL_PORT, DEFAULT_RATES_HZ),
+    "gcs": (PX4_GCS_LOCAL_PORT, GCS_RATES_HZ),
+}
+"""Link kind -> (base of the local port, default stream rates)."""
 
 _EARTH_RADIUS = 6378137.0
 _FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # reported as PX4 v1.14.0 (official)
@@ -78,6 +105,10 @@ _SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SEN
             | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
             | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
             | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY)
+_BATTERY_CELLS = 4
+_BATTERY_CELL_MV = 4050
+_BATTERY_REMAINING = 100  # %: the sim's battery never drains
+
 _CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                  | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                  | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE)
@@ -155,22 +186,30 @@ def _kernel_stamp(ancillary) -> float | None:
 class MavlinkEndpoint:
     """PX4-SITL-like MAVLink endpoint for one vehicle; see the module docstring.
 
-    :param commander: the vehicle's commander (shared with the sim loop).
+    :param commander: the vehicle's commander (shared with the sim loop and any other link).
     :param instance: PX4 SITL instance number; picks the default port pair.
+    :param link: ``"offboard"`` or ``"gcs"`` (see the module docstring): the default ports and rates.
     :param local_port / remote_port: override the ports (0 as local_port = any free port).
     """
 
-    def __init__(self, commander: Px4Commander, *, instance: int = 0, bind_host: str = "127.0.0.1",
+    def __init__(self, commander: Px4Commander, *, instance: int = 0, link: str = "offboard",
+                 bind_host: str = "127.0.0.1",
                  local_port: int | None = None, remote_host: str = "127.0.0.1", remote_port: int | None = None,
                  system_id: int = 1, component_id: int = 1, home_lla: tuple[float, float, float] = PX4_SITL_HOME,
                  rates: dict[str, float] | None = None, max_datagrams_per_poll: int = 200,
                  learn_peers: bool = True, max_peers: int = 8, peer_timeout: float = 10.0,
                  logger: logging.Logger | None = None):
+        if link not in LINKS:
+            raise ValueError(f"link must be one of {', '.join(LINKS)}, not {link!r}")
         self.commander = commander
         self.instance = int(instance)
+        self.link = link
+        local_base, link_rates = LINKS[link]
         if local_port is None:
-            local_port = PX4_OFFBOARD_LOCAL_PORT + self.instance
-        if remote_port is None:
+            local_port = local_base + self.instance
+        if remote_port is None and link == "gcs":
+            remote_port = PX4_GCS_REMOTE_PORT
+        elif remote_port is None:
             remote_port = PX4_OFFBOARD_REMOTE_PORT + self.instance if self.instance <= 9 else 14549
         self.system_id = int(system_id)
         self.component_id = int(component_id)
@@ -198,8 +237,8 @@ class MavlinkEndpoint:
         self._rx = mavlink2.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
         self._rx.robust_parsing = True
 
-        rates = dict(DEFAULT_RATES_HZ if rates is None else rates)
-        self._default_rates = dict(DEFAULT_RATES_HZ)
+        rates = dict(link_rates if rates is None else rates)
+        self._default_rates = dict(link_rates)
         self._interval: dict[str, float | None] = {
             name: (1.0 / hz if hz and hz > 0 else None) for name, hz in rates.items()}
         self._next_due: dict[str, float] = {}
@@ -207,6 +246,7 @@ class MavlinkEndpoint:
         self._now = 0.0
         self._state: VehicleState | None = None
         self.gcs_heartbeats: dict[tuple[int, int], float] = {}
+        self._statustext_seen = commander.statustext_count  # texts said before this link existed are not sent
         self.stats: dict[str, int] = {
             "datagrams": 0, "messages": 0, "bad_data": 0, "bad_crc": 0, "unknown": 0, "ignored": 0,
             "wrong_target": 0, "other_component": 0, "flood_dropped": 0, "commands": 0, "setpoints": 0,
@@ -218,8 +258,9 @@ class MavlinkEndpoint:
             "LOCAL_POSITION_NED": self._send_local_position, "GLOBAL_POSITION_INT": self._send_global_position,
             "SYS_STATUS": self._send_sys_status, "EXTENDED_SYS_STATE": self._send_extended_sys_state,
             "HOME_POSITION": self._send_home_position, "AUTOPILOT_VERSION": self._send_autopilot_version,
+            "BATTERY_STATUS": self._send_battery_status,
         }
-        self._logger.info("MAVLink endpoint (sys %d) on udp %s:%d -> %s", self.system_id, *self.local_address,
+        self._logger.info("MAVLink %s link (sys %d) on udp %s:%d -> %s", link, self.system_id, *self.local_address,
                           self.remote_address)
 
     # ------------------------------------------------------------------ public
@@ -605,9 +646,13 @@ class MavlinkEndpoint:
                 self._next_due[name] = (due if on_time else now) + interval
 
     def _send_statustext(self) -> None:
-        q = self.commander.statustext
-        while q:
-            sev, text = q.popleft()
+        """The commander's texts this link has not sent yet: every link sends each one, as PX4's do."""
+        c = self.commander
+        new = c.statustext_count - self._statustext_seen
+        self._statustext_seen = c.statustext_count
+        if new <= 0:
+            return
+        for sev, text in list(c.statustext)[-new:]:
             self._tx.statustext_send(sev, text.encode("ascii", "replace")[:50])
 
     def _send_heartbeat(self) -> None:
@@ -662,7 +707,14 @@ class MavlinkEndpoint:
                                     self._time_since_boot(1e6))
 
     def _send_sys_status(self) -> None:
-        self._tx.sys_status_send(_SENSORS, _SENSORS, _SENSORS, 100, 16200, -1, 100, 0, 0, 0, 0, 0, 0)
+        self._tx.sys_status_send(_SENSORS, _SENSORS, _SENSORS, 100, _BATTERY_CELLS * _BATTERY_CELL_MV, -1,
+                                 _BATTERY_REMAINING, 0, 0, 0, 0, 0, 0)
+
+    def _send_battery_status(self) -> None:
+        cells = [_BATTERY_CELL_MV] * _BATTERY_CELLS + [0xFFFF] * (10 - _BATTERY_CELLS)
+        self._tx.battery_status_send(0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO,
+                                     0x7FFF, cells, -1, -1, -1, _BATTERY_REMAINING,
+                                     charge_state=mavlink2.MAV_BATTERY_CHARGE_STATE_OK)
 
     def _send_extended_sys_state(self) -> None:
         self._tx.extended_sys_state_send(mavlink2.MAV_VTOL_STATE_UNDEFINED, self.commander.landed_state)
@@ -672,5 +724,5 @@ class MavlinkEndpoint:
                                         0, 0, 1 + self.instance)
 
 
-__all__ = ["MavlinkEndpoint", "DEFAULT_RATES_HZ", "PX4_OFFBOARD_LOCAL_PORT", "PX4_OFFBOARD_REMOTE_PORT",
-           "PX4_SITL_HOME"]
+__all__ = ["MavlinkEndpoint", "DEFAULT_RATES_HZ", "GCS_RATES_HZ", "LINKS", "PX4_GCS_LOCAL_PORT",
+           "PX4_GCS_REMOTE_PORT", "PX4_OFFBOARD_LOCAL_PORT", "PX4_OFFBOARD_REMOTE_PORT", "PX4_SITL_HOME"]

@@ -41,6 +41,12 @@ SIM_NODE = (
     Param("mavlink_instance", 0, "PX4 SITL instance number: picks the default MAVLink ports",
           min=0, max=MAX_MAVLINK_INSTANCE),
     Param("mavlink_bind_host", "127.0.0.1", "address the MAVLink endpoint binds", nonempty=True),
+    Param("mavlink_gcs", True, "PX4 SITL's ground-station link beside the offboard one (18570 + mavlink_instance "
+          "-> 14550, where QGroundControl listens); false: none"),
+    Param("mavlink_gcs_local_port", 0, "UDP port the ground-station link binds; 0: 18570 + mavlink_instance",
+          min=0, max=65535),
+    Param("mavlink_gcs_remote_host", "127.0.0.1", "address the ground-station link streams to", nonempty=True),
+    Param("mavlink_gcs_remote_port", 0, "UDP port the ground-station link streams to; 0: 14550", min=0, max=65535),
     Param("stats_file", "", "write latency and MAVLink statistics as JSON here at exit; '': none"),
 )
 

@@ -409,7 +409,9 @@ class Px4Commander:
             "auto_disarm_land": 0, "clock_backwards": 0,
         }
         self.statustext: deque[tuple[int, str]] = deque(maxlen=32)
-        """(MAV_SEVERITY, text) for the endpoint to send as STATUSTEXT."""
+        """The latest (MAV_SEVERITY, text), for the MAVLink links to send as STATUSTEXT."""
+        self.statustext_count = 0
+        """Texts said so far: each link sends those past the count it has seen."""
         self._home_fixed = home is not None
         self.home = None if home is None else np.asarray(home, dtype=float).reshape(3).copy()
         self.reset()
@@ -627,6 +629,7 @@ class Px4Commander:
 
     def _say(self, severity: int, text: str) -> None:
         self.statustext.append((severity, text))
+        self.statustext_count += 1
         level = logging.WARNING if severity <= MAV_SEVERITY_WARNING else logging.INFO
         self._rlog(level, "say:" + text, "%s", text)
 

@@ -87,6 +87,10 @@ class SimNode(Node):
             mavlink_bind_host=v["mavlink_bind_host"],
             mavlink_local_port=v["mavlink_local_port"] or None,
             mavlink_remote_port=v["mavlink_remote_port"] or None,
+            gcs_link=v["mavlink_gcs"],
+            gcs_local_port=v["mavlink_gcs_local_port"] or None,
+            gcs_remote_host=v["mavlink_gcs_remote_host"],
+            gcs_remote_port=v["mavlink_gcs_remote_port"] or None,
         )
         with config_check(self):
             cfg.validate()
@@ -95,8 +99,8 @@ class SimNode(Node):
             try:
                 self.runner = SimRunner(cfg, logger=None)
             except OSError as e:
-                raise ValueError(f"mavlink_bind_host / mavlink_local_port: cannot bind {cfg.mavlink_bind_host}:"
-                                 f"{cfg.mavlink_local_port or 'default'}: {e.strerror or e}") from None
+                raise ValueError(f"mavlink_bind_host / mavlink_local_port / mavlink_gcs_local_port: "
+                                 f"{e.strerror or e}") from None
         guard_parameters(self, SIM_NODE, self._apply_parameters)
         self._wall = rclpy.clock.Clock()
         # a reliable subscriber on a best-effort sensor topic receives nothing: say so instead of staying silent
@@ -131,9 +135,11 @@ class SimNode(Node):
             # next tick uses it, and the latency needs no faster poll (kernel receive stamps). At 2 ms the poll
             # cost the sim a tenth of a core, which the rest of the graph then waited for on 2 cores
             self.create_timer(0.01, self.realtime_poll, clock=rclpy.clock.Clock())
+        gcs = self.runner.gcs
         self.get_logger().info(
             f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
-            f"-> {self.runner.endpoint.remote_address}")
+            f"-> {self.runner.endpoint.remote_address}, ground station "
+            + (f"{gcs.local_address} -> {gcs.remote_address}" if gcs else "off"))
 
     def _apply_parameters(self, changes: dict) -> None:
         """Run-time changes of the parameters that are not read-only (their Param has checked them)."""

@@ -1,4 +1,7 @@
-"""The simulator as PX4 SITL runs it: world + vehicle + commander + MAVLink endpoint, one tick per scan.
+"""The simulator as PX4 SITL runs it: world + vehicle + commander + MAVLink links, one tick per scan.
+
+The links are PX4 SITL's: the offboard-API link (``endpoint``: 14580+i <-> 14540+i, for MAVROS / the bridge /
+MAVSDK) and, unless turned off, the ground-station link (``gcs``: 18570+i -> 14550, for QGroundControl).
 
 Plain Python, no rclpy: ``sim_node`` is a thin shell that publishes what :meth:`SimRunner.tick` returns.
 The gymnasium env drives the same Simulator, commander and reward in-process (:mod:`uav_sim.vehicle`);
@@ -12,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .mavlink_endpoint import DEFAULT_RATES_HZ, MavlinkEndpoint
+from .mavlink_endpoint import (
+    DEFAULT_RATES_HZ, PX4_GCS_LOCAL_PORT, PX4_GCS_REMOTE_PORT, PX4_OFFBOARD_LOCAL_PORT, MavlinkEndpoint,
+)
 from .px4_commander import NavMode, Px4Commander, Px4Params
 from .reward import RewardConfig, RewardFunction
 from .simulator import SimConfig, Simulator
@@ -52,6 +57,13 @@ class RunnerConfig:
     mavlink_bind_host: str = "127.0.0.1"
     mavlink_local_port: int | None = None
     mavlink_remote_port: int | None = None
+    gcs_link: bool = True
+    """PX4 SITL's ground-station link beside the offboard one (False: none)."""
+    gcs_local_port: int | None = None
+    """None: 18570 + mavlink_instance."""
+    gcs_remote_host: str = "127.0.0.1"
+    gcs_remote_port: int | None = None
+    """None: 14550 (every instance streams there, as PX4 SITL's do)."""
     keep_flying_between_episodes: bool = True
     """On a new episode the vehicle is moved to the new start (like a Gazebo world reset) while the autopilot keeps
     its arming state and mode, so an OFFBOARD client flies on; otherwise the commander reboots too."""
@@ -65,12 +77,21 @@ class RunnerConfig:
             raise ValueError(f"max_episode_steps must be a positive integer, got {self.max_episode_steps!r}")
         if not (isinstance(self.mavlink_instance, int) and self.mavlink_instance >= 0):
             raise ValueError(f"mavlink_instance must be an integer >= 0, got {self.mavlink_instance!r}")
-        for name in ("mavlink_local_port", "mavlink_remote_port"):
+        for name in ("mavlink_local_port", "mavlink_remote_port", "gcs_local_port", "gcs_remote_port"):
             port = getattr(self, name)
             if port is not None and not (isinstance(port, int) and 0 < port <= 65535):
                 raise ValueError(f"{name} must be a UDP port in 1..65535 (or unset), got {port!r}")
         if not self.mavlink_bind_host:
             raise ValueError("mavlink_bind_host is empty")
+        if self.gcs_link and not self.gcs_remote_host:
+            raise ValueError("gcs_remote_host is empty")
+        offboard_port = self.mavlink_local_port or PX4_OFFBOARD_LOCAL_PORT + self.mavlink_instance
+        if self.gcs_link and self.gcs_port() == offboard_port:
+            raise ValueError(f"gcs_local_port {self.gcs_port()} is the offboard link's local port")
+
+    def gcs_port(self) -> int:
+        """The ground-station link's local port."""
+        return self.gcs_local_port or PX4_GCS_LOCAL_PORT + self.mavlink_instance
 
 
 class SimRunner:
@@ -79,10 +100,27 @@ class SimRunner:
         self.cfg = cfg
         self.sim = Simulator(cfg.sim)
         self.commander = Px4Commander(cfg.px4, initial_mode=NavMode.POSCTL, logger=logger)
-        self.endpoint = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance,
-                                        bind_host=cfg.mavlink_bind_host, local_port=cfg.mavlink_local_port,
-                                        remote_port=cfg.mavlink_remote_port, logger=logger,
-                                        rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP))
+        try:
+            self.endpoint = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance,
+                                            bind_host=cfg.mavlink_bind_host, local_port=cfg.mavlink_local_port,
+                                            remote_port=cfg.mavlink_remote_port, logger=logger,
+                                            rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP))
+        except OSError as e:
+            self.sim.close()
+            port = cfg.mavlink_local_port or PX4_OFFBOARD_LOCAL_PORT + cfg.mavlink_instance
+            raise OSError(e.errno, f"offboard link: cannot bind {cfg.mavlink_bind_host}:{port}: {e.strerror}") from e
+        self.gcs: MavlinkEndpoint | None = None
+        if cfg.gcs_link:
+            try:
+                self.gcs = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance, link="gcs",
+                                           bind_host=cfg.mavlink_bind_host, local_port=cfg.gcs_port(),
+                                           remote_host=cfg.gcs_remote_host,
+                                           remote_port=cfg.gcs_remote_port or PX4_GCS_REMOTE_PORT, logger=logger)
+            except OSError as e:
+                self.endpoint.close()
+                self.sim.close()
+                raise OSError(e.errno, f"ground-station link: cannot bind {cfg.mavlink_bind_host}:{cfg.gcs_port()}: "
+                                       f"{e.strerror} (gcs_link=False, sim_node mavlink_gcs:=false, turns it off)") from e
         self.reward_fn = RewardFunction(cfg.reward)
         self.rng = np.random.default_rng(cfg.seed)
         self.noise_rng = np.random.default_rng(cfg.seed + 1)  # re-seeded per episode (new_episode)
@@ -106,8 +144,12 @@ class SimRunner:
         self.noise_rng = np.random.default_rng([self.cfg.seed + 1, self.episode])
 
     def poll_mavlink(self) -> int:
-        """Handle MAVLink that arrived (commands, setpoints) without advancing the sim."""
-        return self.endpoint.poll(self.time, self.sim.state)
+        """Handle MAVLink that arrived on either link (commands, setpoints) without advancing the sim, and send
+        the telemetry that is due."""
+        handled = self.endpoint.poll(self.time, self.sim.state)
+        if self.gcs is not None:
+            handled += self.gcs.poll(self.time, self.sim.state)
+        return handled
 
     def tick(self, start_allowed: bool = True) -> TickResult | None:
         """Advance one control period with whatever setpoint the commander holds now.
@@ -142,4 +184,6 @@ class SimRunner:
 
     def close(self) -> None:
         self.endpoint.close()
+        if self.gcs is not None:
+            self.gcs.close()
         self.sim.close()
