@@ -1,4 +1,4 @@
-"""Evaluation: fly a policy for N seeded episodes and compute the metrics of design.md section 6 (Table 2).
+"""Evaluation: fly a policy for N seeded episodes and compute the metrics of docs/design.md section 6 (Table 2).
 
 Any object with ``reset()`` and ``act(obs)`` can be evaluated (the learned policies, the baseline, a policy
 served over ROS). Episode i uses seed ``seed + i``, so two policies evaluated with the same seed meet the
