@@ -124,6 +124,24 @@ def evaluate_policy(policy, world: str = "corridor", episodes: int = 50, seed: i
     return result
 
 
+def draw_static_layout(ax, world: str, layout: int) -> None:
+    """The static obstacles of one layout of ``world`` on a matplotlib axis (grey, top view)."""
+    from matplotlib.patches import Circle, Polygon
+
+    from uav_sim.world import Box, Cylinder, WorldConfig, generate_world
+
+    spec = generate_world(WorldConfig(world=world, layout=layout, num_dynamic_obstacles=0), np.random.default_rng(0))
+    for s in spec.static:
+        if isinstance(s, Box):
+            c, sn = math.cos(s.yaw), math.sin(s.yaw)
+            hx, hy = s.half_extents[:2]
+            corners = [(s.center[0] + c * x - sn * y, s.center[1] + sn * x + c * y)
+                       for x, y in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
+            ax.add_patch(Polygon(corners, color="0.55"))
+        elif isinstance(s, Cylinder):
+            ax.add_patch(Circle(s.center[:2], s.radius, color="0.55"))
+
+
 def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 30) -> None:
     """xy paths of the evaluated episodes, one panel per static layout, over that layout's obstacles (PNG).
 
@@ -133,25 +151,13 @@ def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 30)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle, Polygon
-
-    from uav_sim.world import Box, Cylinder, WorldConfig, generate_world
 
     trajs = result.get("trajectories", [])[:max_episodes]
     world = result.get("world", "corridor")
     layouts = sorted({t["layout"] for t in trajs}) or [0]
     fig, axes = plt.subplots(len(layouts), 1, figsize=(12, 2.6 * len(layouts) + 0.6), squeeze=False)
     for ax, layout in zip(axes[:, 0], layouts):
-        spec = generate_world(WorldConfig(world=world, layout=layout, num_dynamic_obstacles=0), np.random.default_rng(0))
-        for s in spec.static:
-            if isinstance(s, Box):
-                c, sn = math.cos(s.yaw), math.sin(s.yaw)
-                hx, hy = s.half_extents[:2]
-                corners = [(s.center[0] + c * x - sn * y, s.center[1] + sn * x + c * y)
-                           for x, y in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
-                ax.add_patch(Polygon(corners, color="0.55"))
-            elif isinstance(s, Cylinder):
-                ax.add_patch(Circle(s.center[:2], s.radius, color="0.55"))
+        draw_static_layout(ax, world, layout)
         mine = [t for t in trajs if t["layout"] == layout]
         for tr in mine:
             xy = np.asarray(tr["xy"])

@@ -179,3 +179,23 @@ def test_goal_radius_curriculum_shrinks_to_the_papers_half_metre():
     assert UavNavEnv(seed=0).sim.cfg.goal_radius == 0.5
     with pytest.raises(ValueError, match="goal_radius_start"):
         UavNavEnv(goal_radius_start=0.1)
+
+
+def test_delta_without_registration_is_the_raw_scan_difference():
+    """The registration ablation: the same flight, the same scans, only the delta's previous scan is not moved."""
+    action = np.array([0.8, 0.3, 0.0, 0.5], dtype=np.float32)  # forward, sideways and turning: the frame moves
+    envs = [UavNavEnv(seed=3, lidar_noise_std=0.0, delta_registration=reg) for reg in (True, False)]
+    obs = [env.reset()[0] for env in envs]
+    differs = 0
+    for _ in range(20):
+        prev = obs
+        obs = [env.step(action)[0] for env in envs]
+        registered, raw = obs
+        assert np.array_equal(registered[:360], raw[:360])  # the scan itself is the same
+        assert np.allclose(raw[360:720], raw[:360] - prev[1][:360], atol=1e-6)
+        differs += not np.allclose(registered[360:720], raw[360:720], atol=1e-3)
+    assert differs >= 15
+    for env in envs:
+        env.close()
+    with pytest.raises(ValueError, match="delta_registration"):
+        UavNavEnv(delta_registration="no")
