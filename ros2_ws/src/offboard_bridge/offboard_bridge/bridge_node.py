@@ -32,7 +32,6 @@ import sys
 import threading
 from dataclasses import replace
 
-import rclpy
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, SetMode
