@@ -152,7 +152,7 @@ def train_run(run: Run, index: int, runs: list[Run], total_steps: int, run_dir: 
     cmd = train_command(run, total_steps, run_dir, extra)
     print(f"compare: [{index + 1}/{len(runs)}] training {run.name}: {' '.join(cmd[3:])}", flush=True)
     t0 = time.time()
-    steps0, _ = last_progress(run_dir)
+    samples = [(t0, last_progress(run_dir)[0])]  # (time, steps): the rate is taken over the last few reports
     with open(run_dir / "train.log", "a") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
         try:
@@ -162,7 +162,8 @@ def train_run(run: Run, index: int, runs: list[Run], total_steps: int, run_dir: 
                 if time.time() >= next_report:
                     next_report += report_every
                     steps, wall = last_progress(run_dir)
-                    rate = (steps - steps0) / max(time.time() - t0, 1e-9)
+                    samples = (samples + [(time.time(), steps)])[-6:]
+                    rate = (steps - samples[0][1]) / max(samples[-1][0] - samples[0][0], 1e-9)
                     left = (total_steps - steps) / rate if rate > 0 else float("nan")
                     later = len(runs) - index - 1
                     plan_left = left + later * total_steps / rate if rate > 0 else float("nan")
@@ -455,10 +456,10 @@ def run_sweep(out: Path, report: dict, sets: list[str], episodes: int, seed: int
     from .statistics import wilson_interval
 
     policies: dict[str, Any] = {}
-    for name in sets:
-        sel = selected_checkpoint(report, name, out)
-        if sel:
-            policies[name] = sel[1]
+    for name in sets:  # seed 0 of each set (PROTOCOL.md), so the sweep need not wait for the later seeds
+        path = out / "runs" / f"{name}_s0" / "best.safetensors"
+        if path.exists() and 0 in report["sets"].get(name, {}).get("seeds", []):
+            policies[name] = path
     policies[BASELINE] = None
     results: dict[str, Any] = {}
     points = [(f, v) for f, vals in SWEEP.items() for v in vals]
