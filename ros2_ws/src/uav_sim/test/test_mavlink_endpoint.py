@@ -270,3 +270,57 @@ def test_flood_is_bounded():
         ep.poll(0.01, VehicleState())  # the rest is drained over the next polls, never an exception
     finally:
         ep.close()
+
+
+def _drain_type(cl, mtype, n, timeout=3.0):
+    got = []
+    end = time.monotonic() + timeout
+    while len(got) < n and time.monotonic() < end:
+        msg = cl.m.recv_match(type=mtype, blocking=True, timeout=0.1)
+        if msg is not None:
+            got.append(msg)
+    return got
+
+
+def test_parameters_under_px4_names_and_deltanav_ones_apart(sitl_and_client):
+    from uav_sim.px4_commander import DELTANAV_PARAM_IDS, Px4Params
+
+    sitl, cl = sitl_and_client
+    assert cl.wait_hb() is not None
+    cl.m.mav.param_request_list_send(1, 1)
+    values = _drain_type(cl, "PARAM_VALUE", len(Px4Params.names()))
+    ids = [v.param_id for v in sorted(values, key=lambda v: v.param_index)]
+    assert len(ids) == len(Px4Params.names()) == values[0].param_count
+    px4 = [n for n in Px4Params.names() if n not in DELTANAV_PARAM_IDS]
+    assert ids == px4 + list(DELTANAV_PARAM_IDS.values())  # PX4's first, deltanav's after them
+    assert all(len(i) <= 16 for i in ids) and not set(DELTANAV_PARAM_IDS) & set(ids)
+    assert all(i.startswith("DN_") for i in ids[len(px4):]) and not any(i.startswith("DN_") for i in px4)
+    types = {v.param_id: v.param_type for v in values}
+    assert types["COM_OBL_RC_ACT"] == mavlink2.MAV_PARAM_TYPE_INT32
+    assert types["MIS_TAKEOFF_ALT"] == types["COM_OF_LOSS_T"] == mavlink2.MAV_PARAM_TYPE_REAL32
+    # a deltanav parameter read and set under its own name
+    cl.m.mav.param_set_send(1, 1, b"DN_LANDED_HGT", 0.4, mavlink2.MAV_PARAM_TYPE_REAL32)
+    echo = [v for v in _drain_type(cl, "PARAM_VALUE", 1) if v.param_id == "DN_LANDED_HGT"]
+    assert echo and echo[0].param_value == pytest.approx(0.4)
+    assert sitl.commander.params.LANDED_HEIGHT == pytest.approx(0.4)
+    cl.m.mav.param_request_read_send(1, 1, b"LANDED_HEIGHT", -1)  # the field's own name is no parameter
+    assert _drain_type(cl, "PARAM_VALUE", 1, timeout=0.5) == []
+
+
+def test_mission_protocol_as_px4_with_no_mission(sitl_and_client):
+    _, cl = sitl_and_client
+    assert cl.wait_hb() is not None
+    for kind in (mavlink2.MAV_MISSION_TYPE_MISSION, mavlink2.MAV_MISSION_TYPE_FENCE, mavlink2.MAV_MISSION_TYPE_RALLY):
+        cl.m.mav.mission_request_list_send(1, 1, kind)
+        count = _drain_type(cl, "MISSION_COUNT", 1)
+        assert count and (count[0].count, count[0].mission_type) == (0, kind)
+        assert (count[0].target_system, count[0].target_component) == (255, 190)
+    cl.m.mav.mission_clear_all_send(1, 1)
+    ack = _drain_type(cl, "MISSION_ACK", 1)
+    assert ack and ack[0].type == mavlink2.MAV_MISSION_ACCEPTED
+    cl.m.mav.mission_count_send(1, 1, 3)
+    ack = _drain_type(cl, "MISSION_ACK", 1)
+    assert ack and ack[0].type == mavlink2.MAV_MISSION_UNSUPPORTED
+    cl.m.mav.mission_request_int_send(1, 1, 0)
+    ack = _drain_type(cl, "MISSION_ACK", 1)
+    assert ack and ack[0].type == mavlink2.MAV_MISSION_INVALID_SEQUENCE

@@ -39,7 +39,6 @@ import struct
 import sys
 import time
 from collections import deque
-from dataclasses import fields
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
@@ -110,6 +109,7 @@ _BATTERY_CELL_MV = 4050
 _BATTERY_REMAINING = 100  # %: the sim's battery never drains
 
 _CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                 | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                  | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                  | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE)
 
@@ -433,6 +433,10 @@ class MavlinkEndpoint:
         elif mtype == "PARAM_SET":
             if self._for_us(msg):
                 self._handle_param_set(msg)
+        elif mtype in ("MISSION_REQUEST_LIST", "MISSION_CLEAR_ALL", "MISSION_COUNT", "MISSION_REQUEST_INT",
+                       "MISSION_REQUEST"):
+            if self._for_us(msg):
+                self._handle_mission(msg, mtype)
         elif mtype.startswith("UNKNOWN"):
             self.stats["unknown"] += 1
             self._rlog(logging.DEBUG, "unknown", "unknown MAVLink message %s ignored", mtype)
@@ -555,8 +559,9 @@ class MavlinkEndpoint:
     # ------------------------------------------------------------------ parameters
 
     def _param_list(self) -> list[tuple[str, float | int]]:
+        """(param_id, value) in index order: PX4's names first, deltanav's own (``DN_``) after them."""
         prm = self.commander.params
-        return [(f.name, getattr(prm, f.name)) for f in fields(prm)]
+        return [(pid, getattr(prm, name)) for pid, name in prm.param_ids()]
 
     def _send_param(self, index: int) -> None:
         plist = self._param_list()
@@ -597,7 +602,8 @@ class MavlinkEndpoint:
             self._rlog(logging.INFO, "param_unknown", "PARAM_SET for unknown parameter %r ignored", name)
             return
         prm = self.commander.params
-        old = getattr(prm, name)
+        field = dict(prm.param_ids())[name]
+        old = getattr(prm, field)
         if isinstance(old, int) and not isinstance(old, bool):
             if int(msg.param_type) in (mavlink2.MAV_PARAM_TYPE_INT32, mavlink2.MAV_PARAM_TYPE_UINT32):
                 new = struct.unpack("<i", struct.pack("<f", float(msg.param_value)))[0]
@@ -609,9 +615,29 @@ class MavlinkEndpoint:
                 self._rlog(logging.WARNING, "param_nan", "PARAM_SET %s to a non-finite value ignored", name)
                 self._send_param(names.index(name))
                 return
-        setattr(prm, name, new)
+        setattr(prm, field, new)
         self._logger.info("parameter %s: %s -> %s", name, old, new)
         self._send_param(names.index(name))
+
+    # ------------------------------------------------------------------ mission
+
+    def _handle_mission(self, msg, mtype: str) -> None:
+        """The mission protocol as PX4 answers it with no mission, fence or rally points stored: a download
+        is a count of 0, clearing succeeds; the sim flies no missions, so an upload of items is refused."""
+        to = (msg.get_srcSystem(), msg.get_srcComponent())
+        kind = int(getattr(msg, "mission_type", mavlink2.MAV_MISSION_TYPE_MISSION))
+        if mtype == "MISSION_REQUEST_LIST":
+            self._tx.mission_count_send(*to, 0, kind)
+            return
+        if mtype == "MISSION_CLEAR_ALL" or (mtype == "MISSION_COUNT" and int(msg.count) == 0):
+            result = mavlink2.MAV_MISSION_ACCEPTED
+        elif mtype == "MISSION_COUNT":
+            result = mavlink2.MAV_MISSION_UNSUPPORTED
+            self._rlog(logging.INFO, "mission_upload", "mission upload of %d items refused (no missions here)",
+                       int(msg.count))
+        else:  # an item of a mission that has none
+            result = mavlink2.MAV_MISSION_INVALID_SEQUENCE
+        self._tx.mission_ack_send(*to, result, kind)
 
     # ------------------------------------------------------------------ send
 

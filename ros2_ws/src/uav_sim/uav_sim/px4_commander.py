@@ -258,7 +258,8 @@ _OBL_TO_MODE = {
 @dataclass
 class Px4Params:
     """PX4 parameters that the emulation honours. Defaults are PX4's (names as in PX4; angles in deg/s
-    like PX4's own parameters). The lower-case / LANDED_* fields are deltanav's own knobs."""
+    like PX4's own parameters). The fields in :data:`DELTANAV_PARAM_IDS` are deltanav's own knobs, which
+    PX4 does not have: the parameter protocol offers them apart, under ``DN_`` names."""
 
     COM_OF_LOSS_T: float = 1.0        # s, offboard loss timeout
     COM_OBL_RC_ACT: int = 0           # offboard loss action: 0 Position (hold), 1 Alt, 2 Stab, 3 RTL, 4 Land, 5 Hold, 6 Term, 7 Disarm
@@ -283,6 +284,17 @@ class Px4Params:
     @classmethod
     def names(cls) -> list[str]:
         return [f.name for f in fields(cls)]
+
+    @classmethod
+    def param_ids(cls) -> list[tuple[str, str]]:
+        """(MAVLink param_id, field) of every parameter: PX4's under their own names, then deltanav's."""
+        px4 = [(n, n) for n in cls.names() if n not in DELTANAV_PARAM_IDS]
+        return px4 + [(pid, n) for n, pid in DELTANAV_PARAM_IDS.items()]
+
+
+DELTANAV_PARAM_IDS = {"LANDED_HEIGHT": "DN_LANDED_HGT", "LANDED_DWELL": "DN_LANDED_DWELL",
+                      "HOLD_BRAKE_SPEED": "DN_HOLD_BRAKE_V"}
+"""Px4Params fields PX4 has no parameter for -> their MAVLink param_id (at most 16 characters, no PX4 prefix)."""
 
 
 # ------------------------------------------------------------------ setpoints in
