@@ -7,6 +7,7 @@ import dataclasses
 import inspect
 import textwrap
 import typing
+from typing import Callable
 
 
 def field_docs(cls) -> dict[str, str]:
@@ -35,9 +36,10 @@ def _base_type(tp):
 
 def add_dataclass_args(parser: argparse.ArgumentParser, cls, skip: set[str] = frozenset(),
                        aliases: dict[str, list[str]] | None = None,
-                       choices: dict[str, list] | None = None) -> None:
+                       choices: dict[str, list] | None = None, types: dict[str, Callable] | None = None) -> None:
     """Add ``--field-name`` for every field of ``cls`` with ``default=SUPPRESS`` (so only the options the
-    user gave appear in the namespace; see :func:`given_fields`)."""
+    user gave appear in the namespace; see :func:`given_fields`). ``types``: a field's argparse ``type=`` (a
+    range check, say) instead of its annotation's."""
     docs = field_docs(cls)
     group = parser.add_argument_group(cls.__name__, (cls.__doc__ or "").strip().splitlines()[0])
     for f in dataclasses.fields(cls):
@@ -50,7 +52,7 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls, skip: set[str] = fr
             group.add_argument(*names, dest=f.name, action=argparse.BooleanOptionalAction,
                                default=argparse.SUPPRESS, help=help_)
         else:
-            conv = tp if tp in (int, float, str) else str
+            conv = (types or {}).get(f.name) or (tp if tp in (int, float, str) else str)
             if optional:
                 def conv(x, _t=conv):  # noqa: E306
                     return None if x.lower() == "none" else _t(x)

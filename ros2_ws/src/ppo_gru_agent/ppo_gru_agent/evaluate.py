@@ -16,7 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from . import VARIANTS
+from uav_common.cli import ArgumentParser, int_range, output_file
+
 from .checkpoint import CheckpointError, LearnedPolicy
+from .cli_args import env_arg, policy_spec
 from .train import parse_env_args
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "checkpoints"
@@ -50,17 +53,28 @@ def load_policy(spec: str, env_kwargs: dict[str, Any] | None = None):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="evaluate", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True,
+    p = ArgumentParser(prog="evaluate", description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", required=True, type=policy_spec,
                    help="checkpoint path, shipped name (gru_delta, gru, lstm) or 'baseline'")
     p.add_argument("--world", choices=["corridor", "tunnel"], default="corridor")
-    p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (episode i uses seed+i)")
-    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
-                   help="env kwarg of docs/design.md section 4 (repeatable), value parsed with ast.literal_eval")
-    p.add_argument("--json", dest="json_path", default=None, help="write the metrics here")
-    p.add_argument("--plot", default=None, help="write a trajectory plot (PNG) here")
+    p.add_argument("--episodes", type=int_range(1, 1_000_000), default=50)
+    p.add_argument("--seed", type=int_range(0), default=0, help="seed of the first episode (episode i uses seed+i)")
+    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", type=env_arg,
+                   help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval")
+    p.add_argument("--json", dest="json_path", default=None, type=output_file, help="write the metrics here")
+    p.add_argument("--plot", default=None, type=output_file, help="write a trajectory plot (PNG) here")
     return p
+
+
+def check_env_kwargs(world: str, env_kwargs: dict[str, Any]) -> str | None:
+    """The reason the env refuses these kwargs, or None: asked before the first episode, not during it."""
+    from uav_sim.env import UavNavEnv
+
+    try:
+        UavNavEnv(**{**env_kwargs, "world": world}).close()
+    except (TypeError, ValueError) as e:
+        return str(e)
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,11 +83,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         policy = load_policy(args.policy, cli_env)
     except (CheckpointError, OSError) as e:
-        print(f"evaluate: {e}", file=sys.stderr)
+        print(f"evaluate: --policy {args.policy}: {e}", file=sys.stderr)
+        return 2
+    env_kwargs: dict[str, Any] = {**(getattr(policy, "env_kwargs", None) or {}), **cli_env}
+    reason = check_env_kwargs(args.world, env_kwargs)
+    if reason:
+        print(f"evaluate: --env-arg: {reason}", file=sys.stderr)
         return 2
     from .evaluation import evaluate_policy, plot_trajectories
 
-    env_kwargs: dict[str, Any] = {**(getattr(policy, "env_kwargs", None) or {}), **cli_env}
     result = evaluate_policy(policy, world=args.world, episodes=args.episodes, seed=args.seed,
                              env_kwargs=env_kwargs)
     result.setdefault("policy", getattr(policy, "name", args.policy))

@@ -11,7 +11,6 @@ metadata (variant, observation layout, ...) is copied into the model's ``metadat
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import warnings
@@ -21,9 +20,15 @@ import numpy as np
 import torch
 from torch import nn
 
+from uav_common.cli import ArgumentParser, int_range, output_file
+
 from .checkpoint import CheckpointError, LearnedPolicy
+from .cli_args import policy_spec
 from .model import RecurrentActorCritic
 from .normalizer import RunningNormalizer
+
+
+MIN_OPSET, MAX_OPSET = 14, 20
 
 
 class OnnxPolicy(nn.Module):
@@ -117,20 +122,22 @@ def check_parity(policy: LearnedPolicy, onnx_path: str | Path, steps: int = 50, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="export_onnx", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, help="checkpoint path or shipped name (gru_delta, gru, lstm)")
-    p.add_argument("--out", required=True, help="output .onnx path")
-    p.add_argument("--opset", type=int, default=17)
+    p = ArgumentParser(prog="export_onnx", description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", required=True, type=policy_spec,
+                   help="checkpoint path or shipped name (gru_delta, gru, lstm)")
+    p.add_argument("--out", required=True, type=output_file, help="output .onnx path")
+    p.add_argument("--opset", type=int_range(MIN_OPSET, MAX_OPSET), default=17,
+                   help=f"ONNX opset ({MIN_OPSET}-{MAX_OPSET}: what the exporter writes and onnxruntime runs)")
     p.add_argument("--check", action="store_true", help="verify parity with PyTorch over a 50-step rollout")
     args = p.parse_args(argv)
     from .evaluate import load_policy
     try:
         policy = load_policy(args.policy)
     except (CheckpointError, OSError) as e:
-        print(f"export_onnx: {e}", file=sys.stderr)
+        print(f"export_onnx: --policy {args.policy}: {e}", file=sys.stderr)
         return 2
     if not isinstance(policy, LearnedPolicy):
-        print("export_onnx: only learned policies can be exported", file=sys.stderr)
+        print(f"export_onnx: --policy {args.policy}: only learned policies can be exported", file=sys.stderr)
         return 2
     out = export(policy, args.out, args.opset)
     print(f"export_onnx: wrote {out} ({out.stat().st_size / 1024:.0f} KiB, {policy.rnn_type}, obs {policy.obs_dim})")

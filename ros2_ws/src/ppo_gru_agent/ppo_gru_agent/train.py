@@ -34,6 +34,7 @@ import torch
 from . import VARIANTS
 from .checkpoint import (CheckpointError, LearnedPolicy, build_model, check_output_dir, load_checkpoint,
                          load_optimizer_state, remove_stale_temporaries, save_checkpoint)
+from .cli_args import MODEL_TYPES, TRAIN_TYPES, env_arg, ppo_types
 from .dataclass_args import add_dataclass_args, given_fields
 from .model import ModelConfig, count_parameters
 from .ppo import PPOConfig, RecurrentPPO
@@ -100,11 +101,11 @@ def parse_env_args(items: list[str]) -> dict[str, Any]:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="train", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_dataclass_args(p, TrainConfig, choices={"variant": sorted(VARIANTS)})
-    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
+    add_dataclass_args(p, TrainConfig, choices={"variant": sorted(VARIANTS)}, types=TRAIN_TYPES)
+    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", type=env_arg,
                    help="env kwarg (repeatable), value parsed with ast.literal_eval")
-    add_dataclass_args(p, PPOConfig, aliases={"num_workers": ["--workers"]})
-    add_dataclass_args(p, ModelConfig, skip={"obs_dim", "action_dim", "rnn_type", "mlp_hidden"})
+    add_dataclass_args(p, PPOConfig, aliases={"num_workers": ["--workers"]}, types=ppo_types())
+    add_dataclass_args(p, ModelConfig, skip={"obs_dim", "action_dim", "rnn_type", "mlp_hidden"}, types=MODEL_TYPES)
     return p
 
 

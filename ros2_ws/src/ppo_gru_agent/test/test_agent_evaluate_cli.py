@@ -35,12 +35,12 @@ def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatc
     monkeypatch.setattr(evaluation, "plot_trajectories", fake_plot)
     out = tmp_path / "out.json"
     rc = ev.main(["--policy", str(ckpt), "--world", "tunnel", "--episodes", "3", "--seed", "42",
-                  "--env-arg", "lidar_noise_std=0.03", "--env-arg", "layout=2", "--json", str(out),
+                  "--env-arg", "lidar_noise_std=0.03", "--env-arg", "layout=0", "--json", str(out),
                   "--plot", str(tmp_path / "t.png")])
     assert rc == 0
     assert isinstance(calls["policy"], LearnedPolicy)
     assert calls["world"] == "tunnel" and calls["episodes"] == 3 and calls["seed"] == 42
-    assert calls["env_kwargs"] == {"delta_lidar": True, "lidar_noise_std": 0.03, "layout": 2}
+    assert calls["env_kwargs"] == {"delta_lidar": True, "lidar_noise_std": 0.03, "layout": 0}
     res = json.loads(out.read_text())
     assert res["success_rate"] == 0.5 and res["policy"] == "gru_delta"
     assert (tmp_path / "t.png").exists()

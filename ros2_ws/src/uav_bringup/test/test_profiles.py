@@ -86,15 +86,22 @@ def test_mavlink_and_replay():
 
 def test_overrides_and_bad_input():
     prof = build('train', sims=2, overrides=['sim.lidar_noise_std=0.03', 'uav1/policy.policy=ckpt/a.safetensors',
-                                             'trainer.rollout=[1, 2]'])
+                                             'trainer.namespaces=[/uav0, /uav1]', 'sim.lockstep_timeout=2'])
     assert prof.node('uav0/sim').parameters['lidar_noise_std'] == 0.03
     assert prof.node('uav1/sim').parameters['lidar_noise_std'] == 0.03
     assert prof.node('uav1/policy').parameters['policy'] == 'ckpt/a.safetensors'
     assert prof.node('uav0/policy').parameters['policy'] == 'topic:gru_delta'
-    assert prof.node('trainer').parameters['rollout'] == [1, 2]
+    assert prof.node('trainer').parameters['namespaces'] == ['/uav0', '/uav1']
+    assert prof.node('uav0/sim').parameters['lockstep_timeout'] == 2.0  # an integer for a double: passed as 2.0
     for bad, match in [(['ghost.x=1'], 'no node'), (['sim=1'], 'NODE.param'), (['sim.x'], 'NODE.param')]:
         with pytest.raises(ProfileError, match=match):
             build('fly', overrides=bad)
+    with pytest.raises(ProfileError, match=r"no parameter 'unknown'; its parameters: caster, clock_mode, .*world"):
+        build('fly', overrides=['sim.unknown=1'])
+    with pytest.raises(ProfileError, match=r'max_wait = -5.0 is out of range'):
+        build('fly', overrides=['delta.max_wait=-5.0'])
+    with pytest.raises(ProfileError, match=r"recorder .*no parameter 'x'"):
+        build('fly', record=True, overrides=['recorder.x=1'])
     with pytest.raises(ProfileError, match='unknown profile'):
         build('hover')
     with pytest.raises(ProfileError, match='unknown option'):

@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import importlib
 import json
 import os
 import re
@@ -457,7 +458,33 @@ def build(name: str, options: dict | None = None, overrides: list[str] | dict | 
     prof = Profile(name, values, nodes)
     if overrides:
         apply_overrides(prof, overrides)
+    check_parameters(prof)
     return prof
+
+
+def declared_parameters(package: str, executable: str):
+    """The parameters ``executable`` of ``package`` declares (``<package>.parameters.NODES``), or None when the
+    package does not describe them."""
+    try:
+        module = importlib.import_module(f'{package}.parameters')
+    except ImportError:
+        return None
+    return getattr(module, 'NODES', {}).get(executable)
+
+
+def check_parameters(profile: Profile) -> None:
+    """Every node gets only parameters it declares, with values it accepts: a mistyped name or a refused value is
+    a ProfileError before any node starts (an integer for a double parameter is passed as a float)."""
+    from uav_common.parameters import ConfigError, check_parameters as check
+
+    for n in profile.nodes:
+        declared = declared_parameters(n.package, n.executable)
+        if declared is None:
+            continue
+        try:
+            n.parameters = check(f'{n.label} ({n.package} {n.executable})', declared, n.parameters)
+        except ConfigError as exc:
+            raise ProfileError(str(exc)) from None
 
 
 def build_from_launch(name: str, values: dict[str, str], overrides: str = '') -> Profile:
