@@ -659,10 +659,12 @@ RUN_ORDER = ("graph", "topics", "env", "inference", "train", "sb3")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="deltanav bench", description=__doc__.split("\n\n")[0])
+    from uav_common.cli import ArgumentParser, output_file
+
+    ap = ArgumentParser(prog="deltanav bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", action="append", choices=sorted(BENCHMARKS), help="run only these")
     ap.add_argument("--quick", action="store_true", help="short measurements (smoke run)")
-    ap.add_argument("--out", default=str(RESULTS), help="results JSON (merged)")
+    ap.add_argument("--out", default=str(RESULTS), type=output_file, help="results JSON (merged)")
     args = ap.parse_args(argv)
     out_path = Path(args.out)
     results = json.loads(out_path.read_text()) if out_path.exists() else {}

@@ -28,6 +28,7 @@ import time
 from rclpy.node import Node
 
 from uav_bringup import bag_io
+from uav_common.cli import ArgumentParser, float_range, int_range, nonempty, output_dir
 
 DEFAULT_EXCLUDED = ('/rosout', '/parameter_events')
 
@@ -167,24 +168,24 @@ def split_ros_args(argv):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='record', description='Record ROS 2 topics into a rosbag2 bag (version 9).')
+    ap = ArgumentParser(prog='record', description='Record ROS 2 topics into a rosbag2 bag (version 9).')
     ap.add_argument('topics', nargs='*', help='topics to record (relative names resolve in the node namespace)')
     ap.add_argument('-a', '--all', action='store_true', help='record every topic, also those that appear later '
                     '(except /rosout, /parameter_events and hidden topics)')
     ap.add_argument('-e', '--exclude', metavar='REGEX', help='with -a: skip topics matching REGEX')
     ap.add_argument('--include-hidden-topics', action='store_true')
-    ap.add_argument('-o', '--output', metavar='OUT', help='bag directory to create (default rosbag2_<date>-<time>)')
-    ap.add_argument('--min-free-mb', type=float, default=8.0,
+    ap.add_argument('-o', '--output', metavar='OUT', type=output_dir, help='bag directory to create (default rosbag2_<date>-<time>)')
+    ap.add_argument('--min-free-mb', type=float_range(0.0), default=8.0,
                     help='refuse to start unless the output folder takes this many MiB (default 8)')
     ap.add_argument('-s', '--storage', choices=sorted(bag_io.STORAGES), default='mcap')
-    ap.add_argument('-b', '--max-bag-size', type=int, default=0, metavar='BYTES', help='split at this file size')
-    ap.add_argument('-d', '--max-bag-duration', type=float, default=0.0, metavar='SEC',
+    ap.add_argument('-b', '--max-bag-size', type=int_range(0), default=0, metavar='BYTES', help='split at this file size')
+    ap.add_argument('-d', '--max-bag-duration', type=float_range(0.0), default=0.0, metavar='SEC',
                     help='split after this many seconds')
     ap.add_argument('--compression-format', choices=['zstd', 'lz4'], help='mcap chunk compression')
-    ap.add_argument('--flush-interval', type=float, default=1.0, metavar='SEC',
+    ap.add_argument('--flush-interval', type=float_range(0.0, lo_open=True), default=1.0, metavar='SEC',
                     help='at most this much recorded data is lost on a crash (default 1 s)')
-    ap.add_argument('--progress-interval', type=float, default=1.0, metavar='SEC', help='0: no progress line')
-    ap.add_argument('--node-name', default='deltanav_recorder')
+    ap.add_argument('--progress-interval', type=float_range(0.0), default=1.0, metavar='SEC', help='0: no progress line')
+    ap.add_argument('--node-name', default='deltanav_recorder', type=nonempty)
     ap.add_argument('--reindex', metavar='BAG', help='repair BAG after a crash and rebuild its metadata.yaml, then exit')
     return ap
 

@@ -29,6 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from uav_bringup import bag_io
+from uav_common.cli import ArgumentParser, float_range, nonempty
 from uav_bringup.record import import_message_class, split_ros_args
 
 
@@ -202,20 +203,20 @@ def open_bag(path: str) -> bag_io.BagReader:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='replay', description='Play a rosbag2 bag back onto ROS 2 topics.')
+    ap = ArgumentParser(prog='replay', description='Play a rosbag2 bag back onto ROS 2 topics.')
     ap.add_argument('bag', help='bag directory (metadata.yaml + storage files)')
-    ap.add_argument('-r', '--rate', type=float, default=1.0, help='playback speed factor (2.0: twice as fast)')
+    ap.add_argument('-r', '--rate', type=float_range(0.0, lo_open=True), default=1.0, help='playback speed factor (2.0: twice as fast)')
     ap.add_argument('-l', '--loop', action='store_true', help='play the bag again and again')
-    ap.add_argument('--start-offset', type=float, default=0.0, metavar='SEC', help='skip the first SEC of the bag')
+    ap.add_argument('--start-offset', type=float_range(0.0), default=0.0, metavar='SEC', help='skip the first SEC of the bag')
     ap.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
     ap.add_argument('--remap', '-m', nargs='+', default=[], metavar='FROM:=TO', help='publish FROM on TO')
-    ap.add_argument('--clock', nargs='?', type=float, const=40.0, default=None, metavar='HZ',
+    ap.add_argument('--clock', nargs='?', type=float_range(0.0, 10_000.0, lo_open=True), const=40.0, default=None, metavar='HZ',
                     help='publish the bag time on /clock (default 40 Hz)')
-    ap.add_argument('--delay', type=float, default=0.5, metavar='SEC',
+    ap.add_argument('--delay', type=float_range(0.0), default=0.5, metavar='SEC',
                     help='wait after creating the publishers (discovery) before playing')
-    ap.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='SEC',
+    ap.add_argument('--wait-for-subscribers', type=float_range(0.0), default=0.0, metavar='SEC',
                     help='wait up to SEC until every topic has a subscriber')
-    ap.add_argument('--node-name', default='deltanav_replay')
+    ap.add_argument('--node-name', default='deltanav_replay', type=nonempty)
     return ap
 
 

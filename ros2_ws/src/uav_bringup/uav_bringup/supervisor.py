@@ -55,6 +55,8 @@ import time
 from dataclasses import dataclass, field
 from typing import IO, Iterable
 
+from uav_common.cli import ArgumentParser, float_range, int_range, output_dir
+
 from .profiles import PROFILES, NodeSpec, Profile, ProfileError, build, profile_def
 
 RESTART_POLICIES = ('never', 'on-failure', 'always')
@@ -517,7 +519,7 @@ def _general_help() -> str:
 
 def make_parser(profile_name: str) -> argparse.ArgumentParser:
     pdef = profile_def(profile_name)
-    ap = argparse.ArgumentParser(prog=f'./deltanav up {profile_name}', description=pdef.help,
+    ap = ArgumentParser(prog=f'./deltanav up {profile_name}', description=pdef.help,
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     po = ap.add_argument_group(f'options of profile {profile_name} (ros2 launch: name:=value)')
     for opt in pdef.options:
@@ -528,11 +530,11 @@ def make_parser(profile_name: str) -> argparse.ArgumentParser:
             po.add_argument(opt.flag, type=opt.type, choices=opt.choices, **kw)
     so = ap.add_argument_group('supervisor')
     so.add_argument('--restart', choices=RESTART_POLICIES, default='never', help='what to do when a node exits')
-    so.add_argument('--max-restarts', type=int, default=5, help='restarts per node before giving up')
+    so.add_argument('--max-restarts', type=int_range(0), default=5, help='restarts per node before giving up')
     so.add_argument('--stop-on-exit', action='store_true',
                     help='stop every node when one is left down (default: the others, the sim included, keep running)')
-    so.add_argument('--log-dir', default=None, help='per-node logs (default runs/<profile>-<time>/logs)')
-    so.add_argument('--duration', type=float, default=None, help='stop after SEC seconds')
+    so.add_argument('--log-dir', default=None, type=output_dir, help='per-node logs (default runs/<profile>-<time>/logs)')
+    so.add_argument('--duration', type=float_range(0.0, lo_open=True), default=None, help='stop after SEC seconds')
     so.add_argument('--set', action='append', default=[], metavar='NODE.param=VALUE', dest='overrides',
                     help='set a node parameter (NODE: sim, or uav0/sim; repeatable)')
     so.add_argument('--dry-run', action='store_true', help='print the command lines and exit')
