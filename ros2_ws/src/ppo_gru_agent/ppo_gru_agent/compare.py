@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from .cli_args import float_range, int_range
+
 WORLDS = ("corridor", "tunnel")
 CHECKPOINTS = ("best", "last")
 """``best``: the validation-selected checkpoint; ``last``: the run's final one."""
@@ -506,22 +508,22 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="compare", description=__doc__.split("\n\n")[0])
     ap.add_argument("--sets", nargs="+", default=[s.name for s in RUN_SETS], choices=list(SETS_BY_NAME),
                     help="run sets of the plan")
-    ap.add_argument("--variant-seeds", type=int, default=3, help="seeds per variant set (0, 1, ...)")
-    ap.add_argument("--ablation-seeds", type=int, default=2, help="seeds per ablation set")
-    ap.add_argument("--total-steps", type=int, default=6_000_000, help="env-step budget of every run")
+    ap.add_argument("--variant-seeds", type=int_range(1, 1000), default=3, help="seeds per variant set (0, 1, ...)")
+    ap.add_argument("--ablation-seeds", type=int_range(0, 1000), default=2, help="seeds per ablation set")
+    ap.add_argument("--total-steps", type=int_range(1), default=6_000_000, help="env-step budget of every run")
     ap.add_argument("--train-arg", action="append", default=[],
                     help="extra argument appended to every run's train command (repeatable; tests use it)")
-    ap.add_argument("--test-episodes", type=int, default=200, help="test episodes per world and checkpoint")
-    ap.add_argument("--test-seed", type=int, default=7_000_000, help="first test episode seed")
-    ap.add_argument("--test-noise", type=float, default=0.03, help="LiDAR noise sigma (m) of the test worlds")
-    ap.add_argument("--sweep-episodes", type=int, default=100)
-    ap.add_argument("--sweep-seed", type=int, default=8_000_000)
+    ap.add_argument("--test-episodes", type=int_range(1), default=200, help="test episodes per world and checkpoint")
+    ap.add_argument("--test-seed", type=int_range(0), default=7_000_000, help="first test episode seed")
+    ap.add_argument("--test-noise", type=float_range(0.0), default=0.03, help="LiDAR noise sigma (m) of the test worlds")
+    ap.add_argument("--sweep-episodes", type=int_range(1), default=100)
+    ap.add_argument("--sweep-seed", type=int_range(0), default=8_000_000)
     ap.add_argument("--stages", nargs="+", default=["train", "test", "report", "figures", "sweep"],
                     choices=["train", "test", "report", "figures", "sweep", "ship"])
     ap.add_argument("--runs-dir", default="runs/paper_comparison", help="training runs (checkpoints, logs)")
     ap.add_argument("--out", default="results/paper_comparison", help="results (tests, report, figures)")
     ap.add_argument("--resume", action="store_true", help="continue a comparison whose runs folder exists")
-    ap.add_argument("--report-every", type=float, default=60.0, help="seconds between progress lines")
+    ap.add_argument("--report-every", type=float_range(0.0, lo_open=True), default=60.0, help="seconds between progress lines")
     return ap
 
 
