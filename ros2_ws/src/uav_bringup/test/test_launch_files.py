@@ -1,6 +1,7 @@
-"""launch/*.launch.py: generated from uav_bringup.profiles, valid Python, and (run against tiny stand-in
-`launch` / `launch_ros` modules that record the actions, since launch_ros is no wheel) they declare the
-profile's options and produce exactly the profile's nodes, parameters and remappings."""
+"""launch/*.launch.py: generated from uav_bringup.profiles, valid Python, each a call of the one helper
+(uav_bringup.launch_description), and (run against tiny stand-in `launch` / `launch_ros` modules that record the
+actions, since launch_ros is no wheel) they declare the profile's options and produce exactly the profile's
+nodes, parameters and remappings."""
 
 import ast
 import runpy
@@ -33,9 +34,9 @@ def test_checked_in_launch_files_equal_the_generator_output(tmp_path):
 def test_launch_file_is_python_with_generate_launch_description(name):
     tree = ast.parse((LAUNCH_DIR / f'{name}.launch.py').read_text())
     funcs = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
-    assert 'generate_launch_description' in funcs
+    assert funcs == {'generate_launch_description'}
     imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert {'launch', 'launch.actions', 'launch.substitutions', 'launch_ros.actions'} <= imported
+    assert imported == {'uav_bringup.launch_description'}
 
 
 # ---------------------------------------------------------------------------- stand-in launch modules
@@ -96,6 +97,7 @@ def fake_launch(monkeypatch):
         mod = types.ModuleType(mod_name)
         mod.__dict__.update(attrs)
         monkeypatch.setitem(sys.modules, mod_name, mod)
+    monkeypatch.delitem(sys.modules, 'uav_bringup.launch_description', raising=False)  # imported over the stand-ins
 
 
 def run_launch(name, **arguments):

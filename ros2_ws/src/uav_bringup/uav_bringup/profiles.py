@@ -7,8 +7,9 @@ options (:class:`Option`). Two consumers read this one description:
 * ``uav_bringup.supervisor`` (behind ``./deltanav up PROFILE``) starts each node as a supervised process
   ``install/<pkg>/lib/<pkg>/<exe> [arguments] --ros-args -r __node:=NAME -r __ns:=/NS -p k:=v -r a:=b``;
 * the launch files ``launch/<profile>.launch.py`` (for ``ros2 launch`` on a full ROS 2 install) are
-  GENERATED from it: ``python -m uav_bringup.profiles --write-launch``. They declare one launch argument
-  per profile option and build their ``launch_ros`` Node actions from :func:`build` at launch time, so
+  GENERATED from it: ``python -m uav_bringup.profiles --write-launch``. Each is a documented call of
+  :func:`uav_bringup.launch_description.profile_launch_description`, which declares one launch argument per
+  profile option and builds the ``launch_ros`` Node actions from :func:`build` at launch time, so
   ``./deltanav up train --sims 4`` and ``ros2 launch uav_bringup train.launch.py sims:=4`` start the same
   nodes with the same parameters and remappings. A test keeps the checked-in files equal to the output.
 
@@ -488,8 +489,8 @@ def check_parameters(profile: Profile) -> None:
 
 
 def build_from_launch(name: str, values: dict[str, str], overrides: str = '') -> Profile:
-    """:func:`build` from launch-argument strings (what the generated launch files call)."""
-    return build(name, {k: v for k, v in values.items()}, shlex.split(overrides or ''))
+    """:func:`build` from launch-argument strings (what the launch files call)."""
+    return build(name, dict(values), shlex.split(overrides or ''))
 
 
 def apply_overrides(profile: Profile, overrides: list[str] | dict) -> Profile:
@@ -520,120 +521,40 @@ def _split_override(text: str) -> tuple[str, str]:
 
 # ------------------------------------------------------------------------------------ launch files
 
+# Launch arguments of every profile after its options: (name, default, description, choices).
+LAUNCH_EXTRA_ARGUMENTS = (
+    ('respawn', 'false', 'restart nodes that exit (like `up --restart always`)', ('true', 'false')),
+    ('stop_on_exit', 'false', 'end the launch when a node exits (like `up --stop-on-exit`; false: the others keep '
+                              'running)', ('true', 'false')),
+    ('overrides', '', "parameter overrides 'NODE.param=value ...' (like `up --set`)", None),
+)
+
+
+def launch_arguments(name: str) -> list[tuple[str, str, str, tuple[str, ...] | None]]:
+    """The launch arguments of profile ``name``: its options, then :data:`LAUNCH_EXTRA_ARGUMENTS`."""
+    return [(o.name, o.launch_default(), o.help, tuple(str(c) for c in o.choices) if o.choices else None)
+            for o in profile_def(name).options] + list(LAUNCH_EXTRA_ARGUMENTS)
+
+
 _LAUNCH_TEMPLATE = '''\
 # GENERATED from uav_bringup/profiles.py by `python -m uav_bringup.profiles --write-launch`: do not edit.
 """ros2 launch uav_bringup {name}.launch.py [ARG:=VALUE ...]
 
 Profile `{name}`: {help}.
-The same node set as `./deltanav up {name}` (both come from uav_bringup.profiles).
-
-Arguments (default):
-{args_doc}
-
-Nodes with the defaults{example}:
-{nodes_doc}
+The same node set as `./deltanav up {name}` (both come from uav_bringup.profiles). The arguments:
+`ros2 launch uav_bringup {name}.launch.py --show-args`; the nodes: `python -m uav_bringup.profiles --show {name}`.
 """
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
-from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
-
-PROFILE = {name!r}
-
-# (name, default, description, choices): the options of profile {name!r}
-ARGUMENTS = [
-{args_list}
-]
-
-
-def _true(text):
-    return str(text).strip().lower() in ('1', 'true', 'yes', 'on')
-
-
-def _nodes(context, *args, **kwargs):
-    from uav_bringup import profiles  # the one description of the node sets
-
-    values = {{a[0]: LaunchConfiguration(a[0]).perform(context) for a in ARGUMENTS}}
-    overrides = LaunchConfiguration('overrides').perform(context)
-    respawn = _true(LaunchConfiguration('respawn').perform(context))
-    stop_on_exit = _true(LaunchConfiguration('stop_on_exit').perform(context))
-    actions = []
-    for spec in profiles.build_from_launch(PROFILE, values, overrides).nodes:
-        # a node that exits leaves the others running (the sim's failsafe acts), unless asked otherwise
-        extra = {{'respawn': True, 'respawn_delay': 2.0}} if respawn and not spec.ends_run else {{}}
-        if spec.ends_run or (stop_on_exit and not respawn):
-            extra = {{'on_exit': Shutdown()}}
-        actions.append(Node(
-            package=spec.package,
-            executable=spec.executable,
-            name=spec.name,
-            namespace=spec.namespace or None,
-            parameters=[dict(spec.parameters)],
-            remappings=list(spec.remappings),
-            arguments=list(spec.arguments),
-            output='screen',
-            **extra,
-        ))
-    return actions
+from uav_bringup.launch_description import profile_launch_description
 
 
 def generate_launch_description():
-    declared = [
-        DeclareLaunchArgument(n, default_value=d, description=h, **({{'choices': list(c)}} if c else {{}}))
-        for n, d, h, c in ARGUMENTS
-    ]
-    declared += [
-        DeclareLaunchArgument('respawn', default_value='false', description='restart nodes that exit',
-                              choices=['true', 'false']),
-        DeclareLaunchArgument('stop_on_exit', default_value='false',
-                              description='end the launch when a node exits (default: the others keep running)',
-                              choices=['true', 'false']),
-        DeclareLaunchArgument('overrides', default_value='', description="parameter overrides 'NODE.param=value ...'"),
-    ]
-    return LaunchDescription(declared + [OpaqueFunction(function=_nodes)])
+    return profile_launch_description({name!r})
 '''
-
-
-def _short(v: Any) -> str:
-    return json.dumps(v) if not isinstance(v, str) else repr(v)
 
 
 def launch_file_text(name: str) -> str:
     """The generated ``launch/<name>.launch.py``."""
-    pdef = profile_def(name)
-    rows = [(o.name + ':=' + (o.launch_default() or repr('')),
-             o.help + (f' ({"|".join(map(str, o.choices))})' if o.choices else '')) for o in pdef.options]
-    rows += [('respawn:=false', 'restart nodes that exit (like `up --restart always`)'),
-             ('stop_on_exit:=false', 'end the launch when a node exits (like `up --stop-on-exit`; false: the others '
-                                     'keep running)'),
-             ("overrides:=''", "parameter overrides 'NODE.param=value ...' (like `up --set`)")]
-    width = max(len(a) for a, _ in rows)
-    args_doc = '\n'.join(f'  {a.ljust(width)}  {h}' for a, h in rows)
-    args_list = '\n'.join(
-        f'    ({o.name!r}, {o.launch_default()!r}, {o.help!r}, '
-        f'{tuple(str(c) for c in o.choices) if o.choices else None!r}),'
-        for o in pdef.options)
-    try:
-        nodes = build(name, _example_options(name)).nodes
-        lines = []
-        for n in nodes:
-            lines.append(f'  {n.fully_qualified_name}: {n.package} {n.executable}'
-                         + (f' {" ".join(n.arguments)}' if n.arguments else ''))
-            if n.parameters:
-                lines.append('      parameters: ' + ', '.join(f'{k}={_short(v)}' for k, v in n.parameters.items()))
-            if n.remappings:
-                lines.append('      remappings: ' + ', '.join(f'{a} -> {b}' for a, b in n.remappings))
-        nodes_doc = '\n'.join(lines)
-    except ProfileError as exc:  # pragma: no cover - every shipped profile builds with its examples
-        nodes_doc = f'  (needs arguments: {exc})'
-    example = ''.join(f' and {k}:={v}' for k, v in _example_options(name).items())
-    return _LAUNCH_TEMPLATE.format(name=name, help=pdef.help, example=example, args_doc=args_doc, args_list=args_list,
-                                   nodes_doc=nodes_doc)
-
-
-def _example_options(name: str) -> dict:
-    """Option values for the docstring example (replay needs a bag)."""
-    return {'bag': 'BAG'} if name == 'replay' else {}
+    return _LAUNCH_TEMPLATE.format(name=name, help=profile_def(name).help)
 
 
 def source_launch_dir() -> str | None:
