@@ -27,7 +27,7 @@ CLI_EXECUTABLES = {  # what the README names -> how it is run (a workspace execu
     "train": ("ppo_gru_agent", "train"), "evaluate": ("ppo_gru_agent", "evaluate"),
     "compare": ("ppo_gru_agent", "compare"), "export_onnx": ("ppo_gru_agent", "export_onnx"),
     "record": ("uav_bringup", "record"), "replay": ("uav_bringup", "replay"),
-    "up": ("-m", "uav_bringup.supervisor"), "bench": ("script", "bench/run.py"), "demo": ("-m", "ppo_gru_agent.demo"),
+    "up": ("-m", "uav_bringup.supervisor"), "bench": ("script", "bench/run.py"), "demo": ("-m", "uav_bringup.demo"),
 }
 
 
@@ -131,6 +131,7 @@ CASES: list[Case] = [
     bad("train", "--learning-rate", "nan", names="--learning-rate", shows="nan", kind="NaN"),
     bad("train", "--variant", "gpt", names="--variant", shows="gpt", kind="unknown choice"),
     bad("train", "--env-arg", "lidar_noise_std=-1", names="lidar_noise_std", shows="-1", kind="out of range"),
+    bad("train", "--env-arg", "bogus=1", "--out", "{tmp}/train_bogus", names="bogus", kind="unknown env option"),
     bad("train", "--init-from", "/nonexistent.safetensors", names="--init-from", kind="no file"),
     bad("train", "--eval-seed", "5", names="--eval-seed", shows="5", kind="out of range"),
     good("train", "--total-steps", "64", "--num-envs", "1", "--workers", "0", "--rollout-steps", "64",

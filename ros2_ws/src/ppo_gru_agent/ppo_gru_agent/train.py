@@ -197,6 +197,11 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         print(f"train: {e}", file=sys.stderr)
         return 2
+    try:  # an env option the env refuses: say so here, not as a traceback from every env worker
+        make_env(tcfg.env_id, env_kwargs).close()
+    except (TypeError, ValueError) as e:
+        print(f"train: the env refuses {env_kwargs}: {e}", file=sys.stderr)
+        return 2
 
     # ---- learner
     env_fns = [functools.partial(make_env, tcfg.env_id, env_kwargs) for _ in range(ppo_cfg.num_envs)]
