@@ -19,9 +19,9 @@ INSTALL = ROOT / 'ros2_ws' / 'install'
 AMENT_PYTHON = {
     'uav_sim': ['sim_node'],
     'lidar_delta': ['delta_node'],
-    'ppo_gru_agent': ['train', 'evaluate', 'compare', 'export_onnx', 'policy_node', 'trainer_node', 'demo'],
+    'ppo_gru_agent': ['train', 'evaluate', 'compare', 'export_onnx', 'policy_node', 'trainer_node'],
     'offboard_bridge': ['bridge_node'],
-    'uav_bringup': ['record', 'replay', 'supervisor', 'list_executables'],
+    'uav_bringup': ['record', 'replay', 'supervisor', 'list_executables', 'demo'],
 }
 INTERFACES = ['uav_interfaces', 'mavros_msgs']
 

@@ -8,13 +8,15 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>uav_common</exec_depend>
+  <exec_depend>uav_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>uav_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- pip only (tools/requirements.txt, docs/setup.md): numba -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- tests, pip only: hypothesis; the parity tests also use uav_sim and pybullet when they are there (uav_sim depends on lidar_delta) -->
 
   <export>
     <build_type>ament_python</build_type>

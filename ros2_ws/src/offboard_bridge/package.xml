@@ -8,13 +8,16 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>uav_common</exec_depend>
+  <exec_depend>mavros_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>mavros_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- pip only (tools/requirements.txt, docs/setup.md): pymavlink -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>uav_sim</test_depend>
+  <!-- tests, pip only: hypothesis -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -8,14 +8,16 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>uav_common</exec_depend>
+  <exec_depend>uav_sim</exec_depend>
+  <exec_depend>lidar_delta</exec_depend>
+  <exec_depend>uav_interfaces</exec_depend>
+  <exec_depend>mavros_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>uav_interfaces</exec_depend>
-  <exec_depend>mavros_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pip only (tools/requirements.txt, docs/setup.md): torch, gymnasium, numba, safetensors, onnx, onnxruntime, tqdm -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -4,7 +4,7 @@
     evaluate --policy runs/train/gru_delta_s0/best.safetensors --world corridor --env-arg lidar_noise_std=0.03
 
 ``--policy`` is a checkpoint path, a shipped name (gru_delta, gru, lstm: ``checkpoints/<name>.safetensors``
-beside this module or in the package's ament share directory) or ``baseline`` (follow-the-gap).
+beside this module) or ``baseline`` (follow-the-gap).
 The episodes are run by ``ppo_gru_agent.evaluation.evaluate_policy``.
 """
 from __future__ import annotations
@@ -26,17 +26,11 @@ SHIPPED_DIR = Path(__file__).resolve().parent / "checkpoints"
 
 
 def shipped_checkpoint(name: str) -> Path:
-    """Path of a shipped checkpoint: next to the module first, then the ament share directory."""
-    candidates = [SHIPPED_DIR / f"{name}.safetensors"]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory("ppo_gru_agent")) / "checkpoints" / f"{name}.safetensors")
-    except Exception:
-        pass
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise CheckpointError(f"no shipped checkpoint {name!r}; looked in: " + ", ".join(map(str, candidates)))
+    """Path of a shipped checkpoint (installed as package data, beside this module)."""
+    path = SHIPPED_DIR / f"{name}.safetensors"
+    if not path.is_file():
+        raise CheckpointError(f"no shipped checkpoint {name!r} in {SHIPPED_DIR}")
+    return path
 
 
 def load_policy(spec: str, env_kwargs: dict[str, Any] | None = None):

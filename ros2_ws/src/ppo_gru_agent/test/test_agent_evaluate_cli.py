@@ -47,12 +47,8 @@ def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatc
 
 
 def test_policy_resolution(tmp_path, ckpt, monkeypatch):
-    import ament_index_python.packages as aip
-
     with pytest.raises(CheckpointError, match="no shipped checkpoint"):
         monkeypatch.setattr(ev, "SHIPPED_DIR", tmp_path / "nowhere")
-        # and no installed copy either (all three variants are shipped now)
-        monkeypatch.setattr(aip, "get_package_share_directory", lambda pkg: str(tmp_path / "no_share"))
         ev.load_policy("lstm")
     monkeypatch.undo()
     shipped = tmp_path / "ship"

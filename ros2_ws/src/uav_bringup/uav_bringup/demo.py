@@ -20,8 +20,8 @@ import numpy as np
 
 
 def resolve_policy(spec: str) -> str:
-    from .checkpoint import CheckpointError
-    from .evaluate import load_policy
+    from ppo_gru_agent.checkpoint import CheckpointError
+    from ppo_gru_agent.evaluate import load_policy
 
     try:
         load_policy(spec)
@@ -32,8 +32,8 @@ def resolve_policy(spec: str) -> str:
 
 
 def fly_inprocess(policy_spec: str, world: str, seed: int) -> dict:
-    from .evaluate import load_policy
-    from .evaluation import evaluate_policy
+    from ppo_gru_agent.evaluate import load_policy
+    from ppo_gru_agent.evaluation import evaluate_policy
 
     result = evaluate_policy(load_policy(policy_spec), world=world, episodes=1, seed=seed)
     result["mode"] = "in-process"
@@ -44,12 +44,12 @@ def fly_graph(policy_spec: str, world: str, seed: int, clock: str, out: Path, ti
     """Run the fly profile until one episode ends; return the evaluation-shaped result."""
     import rclpy
     from nav_msgs.msg import Odometry
+    from ppo_gru_agent.evaluation import episode_metrics, summarize
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
-    from uav_bringup.supervisor import Supervisor
     from uav_interfaces.msg import EpisodeEvent
 
-    from .evaluation import episode_metrics, summarize
+    from .supervisor import Supervisor
 
     options = {"policy": policy_spec, "world": world, "seed": seed, "clock": clock, "record": True,
                "record_output": str(out / "bag")}
@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs-dir", default="runs")
     args = ap.parse_args(argv)
 
-    from .evaluation import plot_trajectories
+    from ppo_gru_agent.evaluation import plot_trajectories
 
     policy = resolve_policy(args.policy)
     out = Path(args.runs_dir) / (args.name or time.strftime("demo-%Y%m%d-%H%M%S"))

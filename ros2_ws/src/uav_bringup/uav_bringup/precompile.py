@@ -16,13 +16,11 @@ def precompile() -> float:
     """Run every kernel once on the argument types the code passes; returns the seconds it took."""
     t0 = time.perf_counter()
     import numpy as np
+    import torch
+    from ppo_gru_agent.baseline import FollowTheGapPolicy
+    from ppo_gru_agent.gru import gru_sequence
     from uav_sim.env import UavNavEnv
     from uav_sim.setpoints import FlightSetpoint
-
-    import torch
-
-    from .baseline import FollowTheGapPolicy
-    from .gru import gru_sequence
 
     env = UavNavEnv(seed=0)
     try:
