@@ -18,7 +18,7 @@ import pytest
 from graph_helpers import ROOT
 from reliability_helpers import note
 
-CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
 TRAIN = ["--variant", "gru", "--env-id", CUE, "--num-envs", "4", "--rollout-steps", "64", "--seq-len", "16",
          "--minibatch-sequences", "8", "--eval-every", "100000", "--eval-episodes", "2", "--no-progress",
          "--no-tensorboard", "--seed", "5", "--workers", "0"]

@@ -10,7 +10,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("mavros_msgs.msg")
-ks = pytest.importorskip("uav_sim.kinematic_sitl")
+ks = pytest.importorskip("kinematic_sitl")
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from mavros_msgs.msg import State  # noqa: E402

@@ -48,7 +48,7 @@ def free_udp_port():
 
 
 def test_offboard_velocity_flight_through_fcu_link():
-    ks = pytest.importorskip("uav_sim.kinematic_sitl")
+    ks = pytest.importorskip("kinematic_sitl")
     port = free_udp_port()
     sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
     # the same fcu_url shape MAVROS' px4 launch uses (bind our port, remote 14557 unused: we learn the sender)
@@ -105,7 +105,7 @@ def test_offboard_velocity_flight_through_fcu_link():
 
 
 def test_connection_timeout_publishes_disconnect():
-    ks = pytest.importorskip("uav_sim.kinematic_sitl")
+    ks = pytest.importorskip("kinematic_sitl")
     port = free_udp_port()
     sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
     link = FcuLink(f"udp://127.0.0.1:{port}@", conn_timeout=0.5).start()

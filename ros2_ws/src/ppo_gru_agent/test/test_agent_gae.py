@@ -7,7 +7,7 @@ from ppo_gru_agent.model import ModelConfig
 from ppo_gru_agent.ppo import PPOConfig, RecurrentPPO, compute_gae
 from ppo_gru_agent.vec_env import make_env, path_curvature
 
-CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
 
 
 def test_gae_hand_computed_with_truncation_bootstrap():

@@ -1,4 +1,4 @@
-"""Learning smoke test on a task that needs memory (ppo_gru_agent.toy_envs.CueMemoryEnv)."""
+"""Learning smoke test on a task that needs memory (tests/toy_envs.py, CueMemoryEnv)."""
 import functools
 
 import numpy as np
@@ -9,7 +9,7 @@ from ppo_gru_agent.ppo import PPOConfig, RecurrentPPO
 from ppo_gru_agent.train import evaluate
 from ppo_gru_agent.vec_env import make_env
 
-CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
 
 
 def test_gru_learns_to_remember_the_cue():

@@ -6,7 +6,7 @@ import torch
 from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
 from ppo_gru_agent.train import main as train_main
 
-CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
 COMMON = ["--variant", "gru", "--env-id", CUE, "--num-envs", "4", "--rollout-steps", "64", "--seq-len", "16",
           "--minibatch-sequences", "8", "--eval-every", "512", "--eval-episodes", "3", "--no-progress",
           "--no-tensorboard", "--seed", "3"]

@@ -4,7 +4,7 @@ import numpy as np
 
 from ppo_gru_agent.vec_env import EnvGroup, make_env
 
-CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
 
 
 def test_env_group_auto_resets_and_reports_episodes():

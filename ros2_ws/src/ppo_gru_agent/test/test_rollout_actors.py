@@ -11,7 +11,7 @@ from ppo_gru_agent.normalizer import RunningNormalizer
 from ppo_gru_agent.rollout_actors import ROLLOUT_KEYS, RolloutActor, RolloutActors, RolloutRequest
 from ppo_gru_agent.vec_env import make_env
 
-CUE = "ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
 
 
 def test_actor_processes_match_in_process_actors():

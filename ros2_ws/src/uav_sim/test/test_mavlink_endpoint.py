@@ -11,7 +11,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from uav_sim.kinematic_sitl import KinematicSitl  # noqa: E402
+from kinematic_sitl import KinematicSitl  # noqa: E402
 from uav_sim.mavlink_endpoint import MavlinkEndpoint  # noqa: E402
 from uav_sim.px4_commander import NavMode, Px4Commander  # noqa: E402
 

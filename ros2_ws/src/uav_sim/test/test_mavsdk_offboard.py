@@ -7,7 +7,7 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
 
-from uav_sim.kinematic_sitl import KinematicSitl  # noqa: E402
+from kinematic_sitl import KinematicSitl  # noqa: E402
 
 
 def free_udp_port():

@@ -1,7 +1,7 @@
 """A kinematic stand-in for PX4 SITL: commander + MAVLink endpoint + a first-order point-mass vehicle.
 
-No pybullet, no ROS. Used by the MAVLink loopback tests (pymavlink, the bridge's fcu_link, MAVSDK) and handy
-to run the bridge against something without the full simulator. The vehicle follows the commanded velocity
+No pybullet, no ROS. A test double for the MAVLink loopback tests (pymavlink, the bridge's fcu_link, MAVSDK),
+also handy to run the bridge against something without the full simulator. The vehicle follows the commanded velocity
 with a first-order lag (``tau``), P-loops position setpoints, integrates yaw, stays put when disarmed
 (it is "on its stand") and never goes below the ground.
 
@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from .mavlink_endpoint import MavlinkEndpoint
-from .px4_commander import Px4Commander, Px4Params
-from .setpoints import FlightSetpoint, VehicleState
+from uav_sim.mavlink_endpoint import MavlinkEndpoint
+from uav_sim.px4_commander import Px4Commander, Px4Params
+from uav_sim.setpoints import FlightSetpoint, VehicleState
 
 
 class KinematicSitl:

@@ -1,4 +1,4 @@
-"""Tiny memory-requiring env for tests and smoke runs (not part of the deltanav task).
+"""A tiny env that needs memory, for the learning tests and smoke runs (not part of the deltanav task).
 
 ``CueMemoryEnv`` ("remember the cue"): at step 0 the observation shows a cue c in {-1, +1}; afterwards the
 cue channel is 0. From step ``delay`` on, the agent is asked (a query flag is 1) and earns ``1 - |a0 - c|``
@@ -6,7 +6,8 @@ per query step. A memoryless policy cannot beat an expected 0 per query step; a 
 cue earns up to 1. Episodes end by the time limit (truncation), which exercises the bootstrap path.
 
 Registered as ``ppo_gru_agent/CueMemory-v0`` when this module is imported, so
-``gym.make("ppo_gru_agent.toy_envs:ppo_gru_agent/CueMemory-v0")`` works in any process.
+``gym.make("toy_envs:ppo_gru_agent/CueMemory-v0")`` works in any process that has this folder (``tests/``) on its
+``PYTHONPATH``; the conftests put it there.
 """
 from __future__ import annotations
 
