@@ -153,38 +153,89 @@ def _score(ev: dict) -> tuple[float, float]:
 
 
 # -------------------------------------------------------------------------------------- main
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+class UsageError(Exception):
+    """A run that cannot start as asked; ``main`` prints it in one line and exits 2."""
+
+
+@dataclasses.dataclass
+class RunSetup:
+    """What a run trains with: the options given now over a resumed run's stored ones."""
+
+    tcfg: TrainConfig
+    ppo_cfg: PPOConfig
+    model_given: dict[str, Any]
+    env_args: dict[str, Any]
+    """``--env-arg`` values (kept in checkpoints, so a resume builds the same env)."""
+    env_kwargs: dict[str, Any]
+    policy_env_kwargs: dict[str, Any]
+    rnn_type: str
+    out: Path
+    resume: tuple[dict, dict] | None = None
+    """(tensors, metadata) of ``last.safetensors`` when resuming."""
+    init: tuple[dict, dict] | None = None
+    """(tensors, metadata) of ``--init-from`` when fine-tuning."""
+
+    @property
+    def last_path(self) -> Path:
+        return self.out / "last.safetensors"
+
+    @property
+    def best_path(self) -> Path:
+        return self.out / "best.safetensors"
+
+
+@dataclasses.dataclass
+class Progress:
+    """The counters a checkpoint carries besides the agent's own."""
+
+    wall_before: float = 0.0
+    best_score: tuple[float, float] = (-math.inf, -math.inf)
+    next_eval: int = 0
+    init_from: dict[str, Any] | None = None
+    t_start: float = dataclasses.field(default_factory=time.time)
+
+    def wall_time(self) -> float:
+        return self.wall_before + time.time() - self.t_start
+
+
+def resolve_setup(args: argparse.Namespace) -> RunSetup:
+    """The run's configuration; on ``--resume`` the stored settings are the base and options given now override
+    them. Checks the output folder and the env options before anything starts."""
     run_given = given_fields(args, TrainConfig)
     ppo_given = given_fields(args, PPOConfig)
+    model_given = given_fields(args, ModelConfig)
     env_args = parse_env_args(args.env_arg)
-
     tcfg = TrainConfig(**run_given)
     out = Path(tcfg.out or f"runs/train/{tcfg.variant}_s{tcfg.seed}")
-    last_path, best_path = out / "last.safetensors", out / "best.safetensors"
-    for path in (last_path, best_path, last_path.with_suffix(".json"), best_path.with_suffix(".json")):
-        remove_stale_temporaries(path)  # what a run killed mid-save left
-
-    # ---- resume: stored settings are the base, options given now override them
-    resume_tensors, resume_meta = None, None
-    if tcfg.resume and last_path.exists():
+    for name in ("last", "best"):
+        for suffix in (".safetensors", ".json"):
+            remove_stale_temporaries(out / f"{name}{suffix}")  # what a run killed mid-save left
+    resume = init = None
+    if tcfg.resume and (out / "last.safetensors").exists():
         try:
-            resume_tensors, resume_meta = load_checkpoint(last_path)
+            resume = load_checkpoint(out / "last.safetensors")
         except CheckpointError as e:
-            print(f"train: cannot resume: {e}", file=sys.stderr)
-            return 2
-        stored_run = resume_meta.get("train_config", {})
-        tcfg = TrainConfig(**{**stored_run, **run_given, "resume": True, "out": str(out)})
-        ppo_cfg = PPOConfig(**{**resume_meta.get("config", {}), **ppo_given})
-        env_args = {**resume_meta.get("cli_env_kwargs", {}), **env_args}
+            raise UsageError(f"cannot resume: {e}") from e
+        meta = resume[1]
+        tcfg = TrainConfig(**{**meta.get("train_config", {}), **run_given, "resume": True, "out": str(out)})
+        ppo_cfg = PPOConfig(**{**meta.get("config", {}), **ppo_given})
+        env_args = {**meta.get("cli_env_kwargs", {}), **env_args}
     else:
         if tcfg.resume:
-            print(f"train: --resume: no {last_path}, starting fresh")
+            print(f"train: --resume: no {out / 'last.safetensors'}, starting fresh")
         ppo_cfg = PPOConfig(**ppo_given)
+        if tcfg.init_from:
+            try:
+                init = load_checkpoint(tcfg.init_from)
+            except CheckpointError as e:
+                raise UsageError(f"cannot start from {tcfg.init_from}: {e}") from e
     if tcfg.eval_seed < EVAL_SEED_BASE:
-        raise SystemExit(f"--eval-seed must be >= {EVAL_SEED_BASE} (training episodes use the seeds below it)")
+        raise UsageError(f"--eval-seed must be >= {EVAL_SEED_BASE} (training episodes use the seeds below it)")
     if tcfg.variant not in VARIANTS:
-        raise SystemExit(f"--variant must be one of {sorted(VARIANTS)}")
+        raise UsageError(f"--variant must be one of {sorted(VARIANTS)}")
+    base_meta = (resume or init or (None, None))[1]
+    if base_meta is not None:  # the stored model options are the base, as for the PPO ones
+        model_given = {**base_meta.get("model_overrides", {}), **model_given}
     rnn_type, variant_env = VARIANTS[tcfg.variant]
     deltanav = tcfg.env_id.startswith("deltanav/")
     policy_env_kwargs = dict(variant_env) if deltanav else {}
@@ -195,219 +246,260 @@ def main(argv: list[str] | None = None) -> int:
     try:  # a read-only or full output folder: say so now, not at the first checkpoint after minutes of work
         check_output_dir(out)
     except OSError as e:
-        print(f"train: {e}", file=sys.stderr)
-        return 2
+        raise UsageError(str(e)) from e
     try:  # an env option the env refuses: say so here, not as a traceback from every env worker
         make_env(tcfg.env_id, env_kwargs).close()
     except (TypeError, ValueError) as e:
-        print(f"train: the env refuses {env_kwargs}: {e}", file=sys.stderr)
-        return 2
+        raise UsageError(f"the env refuses {env_kwargs}: {e}") from e
+    return RunSetup(tcfg, ppo_cfg, model_given, env_args, env_kwargs, policy_env_kwargs, rnn_type, out, resume, init)
 
-    # ---- learner
-    env_fns = [functools.partial(make_env, tcfg.env_id, env_kwargs) for _ in range(ppo_cfg.num_envs)]
-    model_given = given_fields(args, ModelConfig)
-    init_tensors, init_meta = None, None
-    if resume_meta is None and tcfg.init_from:
-        try:
-            init_tensors, init_meta = load_checkpoint(tcfg.init_from)
-        except CheckpointError as e:
-            print(f"train: cannot start from {tcfg.init_from}: {e}", file=sys.stderr)
-            return 2
-    base_meta = resume_meta if resume_meta is not None else init_meta
-    # the lineage of a fine-tune: its counters start from 0, so what it started from is kept in the metadata
-    init_from = (resume_meta or {}).get("init_from") or (
-        {"path": tcfg.init_from, "steps": init_meta.get("steps"), "wall_time_s": init_meta.get("wall_time_s"),
-         "init_from": init_meta.get("init_from")} if init_meta is not None else None)
-    if base_meta is not None:  # the stored model options are the base, as for the PPO ones
-        model_given = {**{k: v for k, v in base_meta.get("model_overrides", {}).items()}, **model_given}
+
+def start_agent(setup: RunSetup) -> tuple[RecurrentPPO, Progress]:
+    """The learner with its env workers, restored from the resumed checkpoint or the fine-tune's source."""
+    tcfg, env_kwargs = setup.tcfg, setup.env_kwargs
+    env_fns = [functools.partial(make_env, tcfg.env_id, env_kwargs) for _ in range(setup.ppo_cfg.num_envs)]
     guide_fn = None
-    if ppo_cfg.guide == "baseline":  # labels the observations of this variant's layout (delta or not)
+    if setup.ppo_cfg.guide == "baseline":  # labels the observations of this variant's layout (delta or not)
         from .baseline import FollowTheGapPolicy
         guide_fn = functools.partial(FollowTheGapPolicy, delta_lidar=bool(env_kwargs.get("delta_lidar", False)))
-    agent = RecurrentPPO(ppo_cfg, ModelConfig(rnn_type=rnn_type, **model_given), env_fns, seed=tcfg.seed,
-                         guide_fn=guide_fn)
-    wall_before = 0.0
-    best_score: tuple[float, float] = (-math.inf, -math.inf)
-    next_eval = tcfg.eval_every
-    if resume_meta is not None:
-        model, norm = build_model(resume_tensors, resume_meta, str(last_path))
-        if model.cfg != agent.model_cfg:
-            agent.close()  # its env workers are running already
-            raise SystemExit(f"train: checkpoint model {model.cfg} does not match this run {agent.model_cfg}")
-        agent.model.load_state_dict(model.state_dict())
-        agent.obs_norm = norm
-        load_optimizer_state(agent.optimizer, resume_tensors, resume_meta)
-        agent.global_step = int(resume_meta["steps"])
-        agent.num_updates = int(resume_meta["num_updates"])
-        agent.episodes_done = int(resume_meta.get("episodes", 0))
-        wall_before = float(resume_meta.get("wall_time_s", 0.0))
-        best_score = tuple(resume_meta.get("best_score", best_score))  # type: ignore[assignment]
-        next_eval = int(resume_meta.get("next_eval", next_eval))
-        while tcfg.eval_every and next_eval <= agent.global_step:  # a finished run evaluated its last step already
-            next_eval += tcfg.eval_every
-        print(f"train: resumed {last_path} at step {agent.global_step} (update {agent.num_updates})")
-    elif init_meta is not None:
-        try:
-            model, norm = build_model(init_tensors, init_meta, tcfg.init_from)
+    agent = RecurrentPPO(setup.ppo_cfg, ModelConfig(rnn_type=setup.rnn_type, **setup.model_given), env_fns,
+                         seed=tcfg.seed, guide_fn=guide_fn)
+    progress = Progress(next_eval=tcfg.eval_every)
+    try:
+        if setup.resume is not None:
+            tensors, meta = setup.resume
+            model, norm = build_model(tensors, meta, str(setup.last_path))
             if model.cfg != agent.model_cfg:
-                raise CheckpointError(f"it holds model {model.cfg}, this run builds {agent.model_cfg}")
-        except CheckpointError as e:
-            agent.close()  # its env workers are running already
-            print(f"train: cannot start from {tcfg.init_from}: {e}", file=sys.stderr)
-            return 2
-        agent.model.load_state_dict(model.state_dict())
-        agent.obs_norm = norm
-        print(f"train: starting from the weights of {tcfg.init_from} ({init_meta.get('steps', '?')} steps)")
-    params = count_parameters(agent.model)
+                raise UsageError(f"checkpoint model {model.cfg} does not match this run {agent.model_cfg}")
+            agent.model.load_state_dict(model.state_dict())
+            agent.obs_norm = norm
+            load_optimizer_state(agent.optimizer, tensors, meta)
+            agent.global_step = int(meta["steps"])
+            agent.num_updates = int(meta["num_updates"])
+            agent.episodes_done = int(meta.get("episodes", 0))
+            progress.wall_before = float(meta.get("wall_time_s", 0.0))
+            progress.best_score = tuple(meta.get("best_score", progress.best_score))  # type: ignore[assignment]
+            progress.next_eval = int(meta.get("next_eval", progress.next_eval))
+            progress.init_from = meta.get("init_from")
+            while tcfg.eval_every and progress.next_eval <= agent.global_step:  # evaluated at its last step already
+                progress.next_eval += tcfg.eval_every
+            print(f"train: resumed {setup.last_path} at step {agent.global_step} (update {agent.num_updates})")
+        elif setup.init is not None:
+            tensors, meta = setup.init
+            try:
+                model, norm = build_model(tensors, meta, tcfg.init_from)
+            except CheckpointError as e:
+                raise UsageError(f"cannot start from {tcfg.init_from}: {e}") from e
+            if model.cfg != agent.model_cfg:
+                raise UsageError(f"cannot start from {tcfg.init_from}: it holds model {model.cfg}, "
+                                 f"this run builds {agent.model_cfg}")
+            agent.model.load_state_dict(model.state_dict())
+            agent.obs_norm = norm
+            # the lineage of a fine-tune: its counters start from 0, so what it started from is kept
+            progress.init_from = {"path": tcfg.init_from, "steps": meta.get("steps"),
+                                  "wall_time_s": meta.get("wall_time_s"), "init_from": meta.get("init_from")}
+            print(f"train: starting from the weights of {tcfg.init_from} ({meta.get('steps', '?')} steps)")
+    except BaseException:
+        agent.close()  # its env workers are running already
+        raise
+    return agent, progress
 
-    # ---- logs (drop rows that a kill left beyond the checkpoint)
-    csv_path, eval_csv = out / "progress.csv", out / "eval.csv"
-    for path in (csv_path, eval_csv):
-        if path.exists():
-            rows = list(csv.DictReader(open(path)))
-            keep = [r for r in rows if int(float(r["steps"])) <= agent.global_step] if resume_meta else []
-            if len(keep) != len(rows) or not resume_meta:
-                with open(path, "w", newline="") as f:
-                    if keep:
-                        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-                        w.writeheader()
-                        w.writerows(keep)
-    writer = None
-    if tcfg.tensorboard:
-        from torch.utils.tensorboard import SummaryWriter
-        writer = SummaryWriter(str(out / "tb"), purge_step=agent.global_step if resume_meta else None)
 
-    def meta(kind: str) -> dict[str, Any]:
-        return {
-            "kind": kind, "variant": tcfg.variant, "name": tcfg.variant, "rnn_type": rnn_type,
-            "env_id": tcfg.env_id, "env_kwargs": env_kwargs, "cli_env_kwargs": env_args, "model_overrides": model_given,
-            "policy_env_kwargs": policy_env_kwargs,
-            "observation_layout": agent.envs.observation_layout, "obs_dim": agent.model_cfg.obs_dim,
-            "action_layout": env_kwargs.get("action_layout", "px4_4" if deltanav else None),
-            "action_dim": agent.model_cfg.action_dim, "steps": agent.global_step,
-            "num_updates": agent.num_updates, "episodes": agent.episodes_done, "seed": tcfg.seed,
-            "wall_time_s": wall_before + (time.time() - t_start), "config": dataclasses.asdict(ppo_cfg),
-            "train_config": dataclasses.asdict(tcfg), "policy_version": agent.num_updates,
-            "best_score": list(best_score), "next_eval": next_eval, "machine": machine_info(),
-            "init_from": init_from,
-            "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        }
+class RunLog:
+    """progress.csv, eval.csv and TensorBoard of one run; on resume, rows a kill left beyond the checkpoint go."""
 
-    def run_eval() -> dict[str, float]:
-        pol = LearnedPolicy(agent.model, agent.obs_norm, {"variant": tcfg.variant})
-        # held-out evaluation always flies the full world, whatever curriculum the training envs follow
-        eval_kwargs = {k: v for k, v in env_kwargs.items()
-                       if k not in ("curriculum_steps", "goal_radius_start", "goal_curriculum_steps")}
-        ev = evaluate(pol, tcfg.env_id, eval_kwargs, tcfg.eval_episodes, tcfg.eval_seed)
-        agent.model.train()
-        return ev
+    def __init__(self, out: Path, steps: int, resumed: bool, tensorboard: bool):
+        self.progress_csv, self.eval_csv = out / "progress.csv", out / "eval.csv"
+        for path in (self.progress_csv, self.eval_csv):
+            if path.exists():
+                rows = list(csv.DictReader(open(path)))
+                keep = [r for r in rows if int(float(r["steps"])) <= steps] if resumed else []
+                if len(keep) != len(rows) or not resumed:
+                    with open(path, "w", newline="") as f:
+                        if keep:
+                            w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+                            w.writeheader()
+                            w.writerows(keep)
+        self.writer = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+            self.writer = SummaryWriter(str(out / "tb"), purge_step=steps if resumed else None)
 
-    def log_eval(ev: dict) -> None:
-        row = {"steps": agent.global_step, "update": agent.num_updates, **ev}
-        new = not eval_csv.exists() or eval_csv.stat().st_size == 0
-        with open(eval_csv, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(row.keys()))
+    @staticmethod
+    def _append(path: Path, row: dict, fields: list[str]) -> None:
+        new = not path.exists() or path.stat().st_size == 0
+        with open(path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=fields)
             if new:
                 w.writeheader()
             w.writerow(row)
-        if writer:
-            for k, v in ev.items():
-                writer.add_scalar(f"eval/{k}", v, agent.global_step)
 
-    t_start = time.time()
-    print(f"train: variant={tcfg.variant} rnn={rnn_type} env={tcfg.env_id} kwargs={env_kwargs} "
-          f"obs_dim={agent.model_cfg.obs_dim} params={params['total']:,} out={out}")
-    print(f"train: {ppo_cfg.num_envs} envs x {ppo_cfg.rollout_steps} steps = {ppo_cfg.steps_per_update()} "
-          f"steps/update on {agent.envs.num_workers} workers, {ppo_cfg.total_steps:,} steps total")
+    def update(self, row: dict) -> None:
+        self._append(self.progress_csv, row, CSV_FIELDS)
+        if self.writer:
+            for k, v in row.items():
+                if k not in ("update", "steps") and isinstance(v, (int, float)) and not math.isnan(v):
+                    self.writer.add_scalar(f"train/{k}", v, row["steps"])
+
+    def evaluation(self, steps: int, update: int, ev: dict) -> None:
+        row = {"steps": steps, "update": update, **ev}
+        self._append(self.eval_csv, row, list(row.keys()))
+        if self.writer:
+            for k, v in ev.items():
+                self.writer.add_scalar(f"eval/{k}", v, steps)
+
+    def close(self) -> None:
+        if self.writer:
+            self.writer.close()
+
+
+def checkpoint_meta(kind: str, setup: RunSetup, agent: RecurrentPPO, progress: Progress) -> dict[str, Any]:
+    tcfg, deltanav = setup.tcfg, setup.tcfg.env_id.startswith("deltanav/")
+    return {
+        "kind": kind, "variant": tcfg.variant, "name": tcfg.variant, "rnn_type": setup.rnn_type,
+        "env_id": tcfg.env_id, "env_kwargs": setup.env_kwargs, "cli_env_kwargs": setup.env_args,
+        "model_overrides": setup.model_given, "policy_env_kwargs": setup.policy_env_kwargs,
+        "observation_layout": agent.envs.observation_layout, "obs_dim": agent.model_cfg.obs_dim,
+        "action_layout": setup.env_kwargs.get("action_layout", "px4_4" if deltanav else None),
+        "action_dim": agent.model_cfg.action_dim, "steps": agent.global_step,
+        "num_updates": agent.num_updates, "episodes": agent.episodes_done, "seed": tcfg.seed,
+        "wall_time_s": progress.wall_time(), "config": dataclasses.asdict(setup.ppo_cfg),
+        "train_config": dataclasses.asdict(tcfg), "policy_version": agent.num_updates,
+        "best_score": list(progress.best_score), "next_eval": progress.next_eval, "machine": machine_info(),
+        "init_from": progress.init_from, "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def evaluate_agent(setup: RunSetup, agent: RecurrentPPO) -> dict[str, float]:
+    """The validation episodes; they always fly the full world, whatever curriculum the training envs follow."""
+    pol = LearnedPolicy(agent.model, agent.obs_norm, {"variant": setup.tcfg.variant})
+    eval_kwargs = {k: v for k, v in setup.env_kwargs.items()
+                   if k not in ("curriculum_steps", "goal_radius_start", "goal_curriculum_steps")}
+    ev = evaluate(pol, setup.tcfg.env_id, eval_kwargs, setup.tcfg.eval_episodes, setup.tcfg.eval_seed)
+    agent.model.train()
+    return ev
+
+
+def update_row(agent: RecurrentPPO, roll: dict, upd: dict, seconds: float, progress: Progress) -> dict[str, Any]:
+    ep = summarize_episodes(roll["episodes"])
+    return {"update": agent.num_updates, "steps": agent.global_step, "time_s": round(progress.wall_time(), 2),
+            "sps": round(agent.cfg.steps_per_update() / max(seconds, 1e-9), 1),
+            **{k: ep[k] for k in ("episodes", "ep_reward_mean", "ep_length_mean", "success_rate",
+                                  "collisions_per_episode", "trajectory_length_m", "smoothness",
+                                  "smoothness_penalty")},
+            **{k: upd[k] for k in ("entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
+                                   "explained_variance", "std", "learning_rate", "grad_norm", "imitation_loss",
+                                   "guide_coef")},
+            "rollout_time_s": round(roll["rollout_time"], 3), "update_time_s": round(upd["update_time"], 3)}
+
+
+def train_loop(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: RunLog) -> tuple[dict | None, bool]:
+    """Updates until the budget, a checkpoint after each, a validation every ``eval_every`` steps (the best one
+    kept as ``best.safetensors``). Returns the last validation and whether Ctrl-C stopped it."""
+    tcfg, total = setup.tcfg, setup.ppo_cfg.total_steps
     bar = None
     if tcfg.progress:
         from tqdm import tqdm
-        bar = tqdm(total=ppo_cfg.total_steps, initial=min(agent.global_step, ppo_cfg.total_steps),
-                   unit="step", dynamic_ncols=True, mininterval=1.0)
+        bar = tqdm(total=total, initial=min(agent.global_step, total), unit="step", dynamic_ncols=True,
+                   mininterval=1.0)
     last_eval: dict[str, float] | None = None
-    interrupted = False
-    steps_at_start = agent.global_step
     try:
-        while agent.global_step < ppo_cfg.total_steps:
+        while agent.global_step < total:
             t_upd = time.time()
             roll = agent.collect_rollout()
             upd = agent.update()
-            ep = summarize_episodes(roll["episodes"])
-            recent = summarize_episodes(list(agent.recent))
-            dt = time.time() - t_upd
-            row = {"update": agent.num_updates, "steps": agent.global_step,
-                   "time_s": round(wall_before + time.time() - t_start, 2),
-                   "sps": round(ppo_cfg.steps_per_update() / max(dt, 1e-9), 1),
-                   **{k: ep[k] for k in ("episodes", "ep_reward_mean", "ep_length_mean", "success_rate",
-                                         "collisions_per_episode", "trajectory_length_m", "smoothness",
-                                         "smoothness_penalty")},
-                   **{k: upd[k] for k in ("entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
-                                          "explained_variance", "std", "learning_rate", "grad_norm",
-                                          "imitation_loss", "guide_coef")},
-                   "rollout_time_s": round(roll["rollout_time"], 3), "update_time_s": round(upd["update_time"], 3)}
-            new = not csv_path.exists() or csv_path.stat().st_size == 0
-            with open(csv_path, "a", newline="") as f:
-                w = csv.DictWriter(f, fieldnames=CSV_FIELDS)
-                if new:
-                    w.writeheader()
-                w.writerow(row)
-            if writer:
-                for k, v in row.items():
-                    if k not in ("update", "steps") and isinstance(v, (int, float)) and not math.isnan(v):
-                        writer.add_scalar(f"train/{k}", v, agent.global_step)
+            log.update(update_row(agent, roll, upd, time.time() - t_upd, progress))
             if bar:
-                bar.update(min(agent.global_step, ppo_cfg.total_steps) - bar.n)
-                bar.set_postfix(sps=f"{row['sps']:.0f}", succ=f"{recent['success_rate']:.2f}",
-                                R=f"{recent['ep_reward_mean']:.0f}", refresh=False)
-
-            if tcfg.eval_every and agent.global_step >= next_eval and agent.global_step < ppo_cfg.total_steps:
-                last_eval = run_eval()
-                log_eval(last_eval)
-                while next_eval <= agent.global_step:
-                    next_eval += tcfg.eval_every
-                if _score(last_eval) > best_score:
-                    best_score = _score(last_eval)
-                    save_checkpoint(best_path, agent.model, agent.obs_norm, {**meta("best"), "eval": last_eval})
+                recent = summarize_episodes(list(agent.recent))
+                bar.update(min(agent.global_step, total) - bar.n)
+                bar.set_postfix(sps=f"{agent.cfg.steps_per_update() / max(time.time() - t_upd, 1e-9):.0f}",
+                                succ=f"{recent['success_rate']:.2f}", R=f"{recent['ep_reward_mean']:.0f}",
+                                refresh=False)
+            if tcfg.eval_every and agent.global_step >= progress.next_eval and agent.global_step < total:
+                last_eval = evaluate_agent(setup, agent)
+                log.evaluation(agent.global_step, agent.num_updates, last_eval)
+                while progress.next_eval <= agent.global_step:
+                    progress.next_eval += tcfg.eval_every
+                if _score(last_eval) > progress.best_score:
+                    progress.best_score = _score(last_eval)
+                    save_checkpoint(setup.best_path, agent.model, agent.obs_norm,
+                                    {**checkpoint_meta("best", setup, agent, progress), "eval": last_eval})
                 if bar:
                     bar.write(f"eval @ {agent.global_step}: success {last_eval['success_rate']:.2f} "
-                              f"return {last_eval['ep_reward_mean']:.1f} (best {best_score[0]:.2f})")
-            save_checkpoint(last_path, agent.model, agent.obs_norm, meta("last"), agent.optimizer)
+                              f"return {last_eval['ep_reward_mean']:.1f} (best {progress.best_score[0]:.2f})")
+            save_checkpoint(setup.last_path, agent.model, agent.obs_norm,
+                            checkpoint_meta("last", setup, agent, progress), agent.optimizer)
     except KeyboardInterrupt:
-        interrupted = True
         print("\ntrain: interrupted; last.safetensors holds the last completed update")
+        return last_eval, True
     finally:
         if bar:
             bar.close()
-        agent.close()
+    return last_eval, False
 
-    if not interrupted:
-        if agent.global_step > steps_at_start or last_eval is None:
-            last_eval = run_eval()
-            log_eval(last_eval)
-        if _score(last_eval) > best_score or not best_path.exists():
-            best_score = max(best_score, _score(last_eval))
-            save_checkpoint(best_path, agent.model, agent.obs_norm, {**meta("best"), "eval": last_eval})
-        save_checkpoint(last_path, agent.model, agent.obs_norm, {**meta("last"), "eval": last_eval},
-                        agent.optimizer)
-    if writer:
-        writer.close()
-    wall = wall_before + time.time() - t_start
+
+def finish_run(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: RunLog, last_eval: dict | None,
+               steps_at_start: int) -> dict[str, float]:
+    """The final validation (unless this start trained nothing and has one) and the final checkpoints."""
+    if agent.global_step > steps_at_start or last_eval is None:
+        last_eval = evaluate_agent(setup, agent)
+        log.evaluation(agent.global_step, agent.num_updates, last_eval)
+    if _score(last_eval) > progress.best_score or not setup.best_path.exists():
+        progress.best_score = max(progress.best_score, _score(last_eval))
+        save_checkpoint(setup.best_path, agent.model, agent.obs_norm,
+                        {**checkpoint_meta("best", setup, agent, progress), "eval": last_eval})
+    save_checkpoint(setup.last_path, agent.model, agent.obs_norm,
+                    {**checkpoint_meta("last", setup, agent, progress), "eval": last_eval}, agent.optimizer)
+    return last_eval
+
+
+def write_summary(setup: RunSetup, agent: RecurrentPPO, progress: Progress, last_eval: dict | None,
+                  interrupted: bool, steps_at_start: int, params: dict) -> None:
+    tcfg = setup.tcfg
     summary = {
-        "variant": tcfg.variant, "seed": tcfg.seed, "env_id": tcfg.env_id, "env_kwargs": env_kwargs,
-        "training_time_min": round(wall / 60.0, 3), "env_steps": agent.global_step,
+        "variant": tcfg.variant, "seed": tcfg.seed, "env_id": tcfg.env_id, "env_kwargs": setup.env_kwargs,
+        "training_time_min": round(progress.wall_time() / 60.0, 3), "env_steps": agent.global_step,
         "updates": agent.num_updates, "episodes": agent.episodes_done, "param_count": params["total"],
         "param_breakdown": params, "machine": machine_info(), "final_eval": last_eval,
-        "best_score": {"success_rate": best_score[0], "ep_reward_mean": best_score[1]},
-        "checkpoints": {"last": str(last_path), "best": str(best_path)}, "interrupted": interrupted,
-        "mean_sps_this_session": round((agent.global_step - steps_at_start) / max(time.time() - t_start, 1e-9), 1),
+        "best_score": {"success_rate": progress.best_score[0], "ep_reward_mean": progress.best_score[1]},
+        "checkpoints": {"last": str(setup.last_path), "best": str(setup.best_path)}, "interrupted": interrupted,
+        "mean_sps_since_start": round((agent.global_step - steps_at_start)
+                                      / max(time.time() - progress.t_start, 1e-9), 1),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    (setup.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     print("train summary: " + json.dumps({k: summary[k] for k in ("variant", "seed", "env_steps",
                                                                    "training_time_min", "param_count",
-                                                                   "mean_sps_this_session")}))
+                                                                   "mean_sps_since_start")}))
     if last_eval:
         print("  final eval: " + ", ".join(f"{k}={v:.3g}" for k, v in last_eval.items()))
-    print(f"  best: success {best_score[0]:.3f}, return {best_score[1]:.1f} -> {best_path}")
+    print(f"  best: success {progress.best_score[0]:.3f}, return {progress.best_score[1]:.1f} -> {setup.best_path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        setup = resolve_setup(args)
+        agent, progress = start_agent(setup)
+    except UsageError as e:
+        print(f"train: {e}", file=sys.stderr)
+        return 2
+    params = count_parameters(agent.model)
+    log = RunLog(setup.out, agent.global_step, setup.resume is not None, setup.tcfg.tensorboard)
+    steps_at_start = agent.global_step
+    progress.t_start = time.time()
+    print(f"train: variant={setup.tcfg.variant} rnn={setup.rnn_type} env={setup.tcfg.env_id} "
+          f"kwargs={setup.env_kwargs} obs_dim={agent.model_cfg.obs_dim} params={params['total']:,} out={setup.out}")
+    print(f"train: {setup.ppo_cfg.num_envs} envs x {setup.ppo_cfg.rollout_steps} steps = "
+          f"{setup.ppo_cfg.steps_per_update()} steps/update on {agent.envs.num_workers} workers, "
+          f"{setup.ppo_cfg.total_steps:,} steps total")
+    try:
+        last_eval, interrupted = train_loop(setup, agent, progress, log)
+    finally:
+        agent.close()
+    if not interrupted:
+        last_eval = finish_run(setup, agent, progress, log, last_eval, steps_at_start)
+    log.close()
+    write_summary(setup, agent, progress, last_eval, interrupted, steps_at_start, params)
     return 130 if interrupted else 0
 
 

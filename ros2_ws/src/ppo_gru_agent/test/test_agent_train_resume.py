@@ -1,6 +1,7 @@
 import csv
 import json
 
+import pytest
 import torch
 
 from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
@@ -69,5 +70,11 @@ def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
     bad = tmp_path / "bad"
     assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad), "--rnn-hidden", "32",
                                 "--init-from", str(src / "last.safetensors")]) == 2
+    with pytest.raises(SystemExit) as refused:  # a missing file is a usage error of the command line
+        train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad),
+                             "--init-from", str(tmp_path / "missing.safetensors")])
+    assert refused.value.code == 2
+    not_a_checkpoint = tmp_path / "notes.safetensors"
+    not_a_checkpoint.write_text("not a checkpoint")
     assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad),
-                                "--init-from", str(tmp_path / "missing.safetensors")]) == 2
+                                "--init-from", str(not_a_checkpoint)]) == 2
