@@ -7,12 +7,12 @@
 Results are merged into ``bench/results.json`` (machine, versions and command included) and rendered as
 ``bench/RESULTS.md``. The machines are shared and noisy: compare the ratios, not the absolute numbers.
 The graph's latency is an absolute figure with a target, so it runs first, before the training benchmarks
-load the 2 cores, and every benchmark records the load average it started under.
+load the 2 cores, and every benchmark records the load average it started under. Progress: a line as each
+benchmark starts ([k/n], the ETA from the durations the results file holds) and as it ends.
 """
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import json
 import os
@@ -654,6 +654,16 @@ def plot_targets(results: dict, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def eta_text(names: list[str], last_seconds: dict[str, float]) -> str:
+    """The time the benchmarks ``names`` still need, from their durations in the last results ("" when one has
+    never run): the progress line's ETA."""
+    known = [last_seconds.get(n) for n in names]
+    if not names or any(not isinstance(s, (int, float)) for s in known):
+        return ""
+    left = int(sum(known))
+    return f", ETA {left // 60} min {left % 60:02d} s (last run's durations)"
+
+
 RUN_ORDER = ("graph", "topics", "env", "inference", "train", "sb3")
 """The graph first: its latency target is absolute, and the benchmarks before it would leave the cores busy."""
 
@@ -670,11 +680,14 @@ def main(argv=None) -> int:
     results = json.loads(out_path.read_text()) if out_path.exists() else {}
     results["machine"] = machine()
     results.setdefault("benchmarks", {})
-    for name in sorted(args.only or BENCHMARKS, key=lambda n: RUN_ORDER.index(n) if n in RUN_ORDER else len(RUN_ORDER)):
-        print(f"bench: {name} ...", flush=True)
+    names = sorted(args.only or BENCHMARKS, key=lambda n: RUN_ORDER.index(n) if n in RUN_ORDER else len(RUN_ORDER))
+    last_seconds = {n: b.get("seconds") for n, b in results["benchmarks"].items()}
+    for i, name in enumerate(names):
+        print(f"bench: [{i + 1}/{len(names)}] {name} ...{eta_text(names[i:], last_seconds)}", flush=True)
         load = os.getloadavg()[0]
         t0 = time.perf_counter()
         r = BENCHMARKS[name](args.quick)
+        print(f"bench:   {name} done in {time.perf_counter() - t0:.0f} s, {len(names) - i - 1} to go", flush=True)
         results["benchmarks"][name] = {"result": r, "when": time.strftime("%Y-%m-%d %H:%M"),
                                        "seconds": round(time.perf_counter() - t0, 1),
                                        "load_average_1min_at_start": round(load, 2),

@@ -57,7 +57,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval")
     p.add_argument("--json", dest="json_path", default=None, type=output_file, help="write the metrics here")
     p.add_argument("--plot", default=None, type=output_file, help="write a trajectory plot (PNG) here")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="no progress bar (episodes done, ETA) on stderr")
     return p
+
+
+def episode_progress(episodes: int):
+    """A tqdm bar on stderr over the episodes (done, rate, ETA, successes so far) and the per-episode callback
+    of :func:`evaluation.evaluate_policy` that advances it."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=episodes, unit="episode", desc="evaluate", dynamic_ncols=True, mininterval=1.0)
+    successes = 0
+
+    def progress(i: int, m: dict[str, Any]) -> None:
+        nonlocal successes
+        successes += bool(m.get("success"))
+        bar.set_postfix_str(f"{successes}/{i + 1} reached the goal", refresh=False)
+        bar.update(1)
+
+    return bar, progress
 
 
 def check_env_kwargs(world: str, env_kwargs: dict[str, Any]) -> str | None:
@@ -86,8 +105,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from .evaluation import evaluate_policy, plot_trajectories
 
-    result = evaluate_policy(policy, world=args.world, episodes=args.episodes, seed=args.seed,
-                             env_kwargs=env_kwargs)
+    bar, progress = episode_progress(args.episodes) if args.progress else (None, None)
+    try:
+        result = evaluate_policy(policy, world=args.world, episodes=args.episodes, seed=args.seed,
+                                 env_kwargs=env_kwargs, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
     result.setdefault("policy", getattr(policy, "name", args.policy))
     if args.json_path:
         Path(args.json_path).parent.mkdir(parents=True, exist_ok=True)

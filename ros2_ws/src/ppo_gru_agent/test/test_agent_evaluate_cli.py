@@ -18,12 +18,14 @@ def ckpt(tmp_path):
     return p
 
 
-def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatch):
+def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatch, capsys):
     import ppo_gru_agent.evaluation as evaluation
     calls = {}
 
-    def fake_evaluate_policy(policy, world, episodes, seed, env_kwargs):
+    def fake_evaluate_policy(policy, world, episodes, seed, env_kwargs, progress):
         calls.update(policy=policy, world=world, episodes=episodes, seed=seed, env_kwargs=env_kwargs)
+        for i in range(episodes):  # the progress bar advances once per episode
+            progress(i, {"success": i == 0})
         assert np.all(np.abs(policy.act(np.zeros(729, np.float32))) <= 1)
         return {"success_rate": 0.5, "avg_collisions": 1.0, "episodes": episodes, "seed": seed, "world": world,
                 "per_episode": []}
@@ -44,6 +46,8 @@ def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatc
     res = json.loads(out.read_text())
     assert res["success_rate"] == 0.5 and res["policy"] == "gru_delta"
     assert (tmp_path / "t.png").exists()
+    err = capsys.readouterr().err  # the progress bar: episodes done, successes so far
+    assert "3/3" in err and "1/3 reached the goal" in err
 
 
 def test_policy_resolution(tmp_path, ckpt, monkeypatch):
