@@ -436,6 +436,48 @@ def report_markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+README_BEGIN, README_END = "<!-- paper-comparison-table -->", "<!-- /paper-comparison-table -->"
+
+
+def readme_table(report: dict) -> list[str]:
+    """The short form of Table 2 for the README: success and collisions per world, and the key paired differences."""
+    lines = ["| policy (validation-selected) | seeds x episodes | corridor success | corridor collisions | "
+             "tunnel success | tunnel collisions |", "| --- | --- | --- | --- | --- | --- |"]
+    for k in [k for k in list(SETS_BY_NAME) + [BASELINE] if k in report["sets"]]:
+        e = report["sets"][k]
+        cells = []
+        for world in WORLDS:
+            cells += [_cell(e[world], "success_rate", 100.0, "{:.1f}") + " %",
+                      _cell(e[world], "avg_collisions", 1.0, "{:.2f}")]
+        seeds = f"{max(1, len(e['seeds']))} x {e['corridor']['episodes_per_seed']}"
+        if not e.get("complete", True):
+            seeds += f" (of {e['seeds_planned']} seeds)"
+        lines.append(f"| {e['label']} | {seeds} | " + " | ".join(cells) + " |")
+    diffs = []
+    for world in WORLDS:
+        for name in ("gru_delta - gru", "gru_delta - lstm", "gru - lstm"):
+            p = report["paired"].get("best", {}).get(world, {}).get(name)
+            if p:
+                lo, hi = (v * 100 for v in p["success_difference_ci95"])
+                diffs.append(f"{name} in the {world}: {p['success_difference'] * 100:+.1f} points "
+                             f"[{lo:+.1f}, {hi:+.1f}]")
+    if diffs:
+        lines += ["", "Paired success differences on the same test episodes (95 % interval): " + "; ".join(diffs)
+                  + "."]
+    return lines
+
+
+def update_readme(path: Path, report: dict) -> None:
+    """Rewrite the block between the README's comparison markers with the current table."""
+    text = path.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        print(f"compare: {path} has no {README_BEGIN} ... {README_END} block; not updated", file=sys.stderr)
+        return
+    head, rest = text.split(README_BEGIN, 1)
+    tail = rest.split(README_END, 1)[1]
+    path.write_text(head + README_BEGIN + "\n" + "\n".join(readme_table(report)) + "\n" + README_END + tail)
+
+
 # ------------------------------------------------------------------------------------------- sweep
 SWEEP = {"lidar_noise_std": (0.0, 0.01, 0.03, 0.05, 0.1), "obstacle_speed_scale": (0.5, 1.0, 1.5, 2.0),
          "num_dynamic_obstacles": (0, 3, 5, 7, 10)}
@@ -524,6 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--out", default="results/paper_comparison", help="results (tests, report, figures)")
     ap.add_argument("--resume", action="store_true", help="continue a comparison whose runs folder exists")
     ap.add_argument("--report-every", type=float_range(0.0, lo_open=True), default=60.0, help="seconds between progress lines")
+    ap.add_argument("--readme", default="", help="also rewrite this README's paper-comparison table block")
     return ap
 
 
@@ -563,6 +606,8 @@ def main(argv: list[str] | None = None) -> int:
                 train_run(run, i, runs, args.total_steps, runs_dir / run.name, args.train_arg, args.report_every)
             after_run(run)
         report = build_report(out, runs, runs_dir, args.total_steps, planned, command)
+        if args.readme:
+            update_readme(Path(args.readme), report)
         if "figures" in args.stages:
             from .plots import plot_comparison_figures
             plot_comparison_figures(out, report, runs, {s.name: s.label for s in sets})

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from ppo_gru_agent.compare import RUN_SETS, SETS_BY_NAME, main as compare_main, plan
+from ppo_gru_agent.compare import RUN_SETS, SETS_BY_NAME, main as compare_main, plan, update_readme
 from ppo_gru_agent.statistics import bootstrap_mean, paired_bootstrap_difference, wilson_interval
 
 TINY = ["--total-steps", "2048", "--test-episodes", "2",
@@ -115,6 +115,13 @@ def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
     for fig in ("learning_curves_steps.png", "trajectories_tunnel.png", "delta_lidar.png"):
         assert (out / "figures" / fig).stat().st_size > 10_000
     assert "PPO-GRU" in (out / "comparison.md").read_text()
+
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- paper-comparison-table -->\nold table\n<!-- /paper-comparison-table -->\nrest\n")
+    update_readme(readme, report)
+    text = readme.read_text()
+    assert "old table" not in text and "| PPO-GRU | 2 x 2 |" in text
+    assert text.startswith("intro\n") and text.endswith("<!-- /paper-comparison-table -->\nrest\n")
 
     # without --resume, a runs folder with runs in it is refused rather than mixed into a new comparison
     assert compare_main(args) == 2
