@@ -12,9 +12,9 @@
 # Not built in CI: no Docker engine runs on the CI machines (tests/test_docker_files.py checks this file).
 FROM ros:jazzy-ros-base
 
-# 1: install the distribution's mavros_msgs (ros-jazzy-mavros-msgs, the real MAVROS interfaces: a real
-#    MAVROS in the same ROS domain then shares exact types) and skip our wire-compatible subset;
-# 0: build our ros2_ws/src/mavros_msgs subset instead (no extra apt package).
+# 1: install the distribution's mavros_msgs (ros-jazzy-mavros-msgs, the real MAVROS interfaces, with the
+#    geographic_msgs they use) and skip our wire-compatible copies of both;
+# 0: build our ros2_ws/src/mavros_msgs and geographic_msgs instead (no extra apt package).
 ARG REAL_MAVROS_MSGS=1
 # torch: the version of tools/requirements.txt. The default index's Linux x86_64 torch wheel is the CUDA
 # build (it runs on CPU too, but is some GB larger); pass PyTorch's CPU-only wheel index as TORCH_INDEX_URL
@@ -54,7 +54,7 @@ COPY docker/entrypoint.sh /opt/deltanav/entrypoint.sh
 RUN source /opt/ros/jazzy/setup.bash \
  && cd ros2_ws \
  && skip=() \
- && if [ "$REAL_MAVROS_MSGS" = 1 ]; then skip=(--packages-skip mavros_msgs); fi \
+ && if [ "$REAL_MAVROS_MSGS" = 1 ]; then skip=(--packages-skip mavros_msgs geographic_msgs); fi \
  && colcon build "${skip[@]}" --cmake-args -DBUILD_TESTING=OFF \
  && rm -rf build log \
  && chmod +x /opt/deltanav/entrypoint.sh

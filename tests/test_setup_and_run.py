@@ -23,7 +23,7 @@ AMENT_PYTHON = {
     'offboard_bridge': ['bridge_node'],
     'uav_bringup': ['record', 'replay', 'supervisor', 'list_executables', 'demo'],
 }
-INTERFACES = ['uav_interfaces', 'mavros_msgs']
+INTERFACES = ['uav_interfaces', 'mavros_msgs', 'geographic_msgs']
 
 
 def deltanav(*args, env=None, timeout=120):

@@ -3,21 +3,22 @@ project(mavros_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(geographic_msgs REQUIRED)
+find_package(rcl_interfaces REQUIRED)
+
+# every MAVROS interface (ros2 branch); test/mavros_upstream.json holds their upstream field lists
+file(GLOB _msgs RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/msg/*.msg")
+file(GLOB _srvs RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/srv/*.srv")
+list(SORT _msgs)
+list(SORT _srvs)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
-  "msg/State.msg"
-  "msg/ExtendedState.msg"
-  "msg/PositionTarget.msg"
-  "msg/AttitudeTarget.msg"
-  "msg/ParamValue.msg"
-  "srv/CommandBool.srv"
-  "srv/SetMode.srv"
-  "srv/CommandLong.srv"
-  "srv/CommandTOL.srv"
-  "srv/ParamGet.srv"
-  DEPENDENCIES std_msgs geometry_msgs
+  ${_msgs}
+  ${_srvs}
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs geographic_msgs rcl_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

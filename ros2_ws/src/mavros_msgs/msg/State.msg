@@ -1,4 +1,4 @@
-# Autopilot state (subset of MAVROS mavros_msgs/State; same fields, types and constants).
+# Autopilot state, as MAVROS's mavros_msgs/State (the same fields, types and constants).
 # system_status holds a MAV_STATE value.
 
 std_msgs/Header header

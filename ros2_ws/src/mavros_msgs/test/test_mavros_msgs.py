@@ -1,8 +1,12 @@
-"""mavros_msgs (our wire-compatible subset): MAVROS's field names, types and constants, and CDR round trips.
+"""mavros_msgs (our wire-compatible copy of all of MAVROS's): field names, types, order, constants, defaults,
+and CDR round trips.
 
-The expected lists below are MAVROS's (ros2 branch) definitions; a real MAVROS node must be able to
-talk to ours, so a mismatch here is a bug in msg/ or srv/, not in this test.
+The expected lists are MAVROS's (ros2 branch) definitions: written out for the interfaces the graph uses,
+and for every interface in mavros_upstream.json. A real MAVROS node must be able to talk to ours and code
+built against MAVROS's package must build against ours, so a mismatch is a bug in msg/ or srv/, not here.
 """
+
+import re
 
 import pytest
 
@@ -128,3 +132,88 @@ def test_command_long_tol_param_get():
     assert back.command == 400 and back.param2 == 21196.0
     back = roundtrip(ParamGet.Response(success=True, value=ParamValue(integer=3, real=0.0)))
     assert back.success and back.value.integer == 3
+
+
+# ------------------------------------------------------------------- every interface against MAVROS's own
+
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+PKG = Path(__file__).resolve().parents[1]
+UPSTREAM = json.loads((PKG / 'test' / 'mavros_upstream.json').read_text())
+"""MAVROS's definitions (mavlink/mavros, branch ros2, mavros_msgs/msg and srv; release 2.12.0), as parsed by
+rosidl_adapter: interface -> {fields: [name, type, default], constants: [name, type, value]} (services: a
+[request, response] pair). Generated once from the upstream files; a change here is a change upstream."""
+
+_PRIMITIVE = {'float32': 'float', 'float64': 'double', 'bool': 'boolean', 'byte': 'octet', 'char': 'uint8'}
+
+
+def python_type(rosidl_type: str) -> str:
+    """A .msg type (``float32[<=3]``) as the generated class reports it (``sequence<float, 3>``)."""
+    base, bracket, rest = rosidl_type.partition('[')
+    m = re.match(r'^(w?string)<=(\d+)$', base)
+    base = f'{m.group(1)}<{m.group(2)}>' if m else _PRIMITIVE.get(base, base)
+    if not bracket:
+        return base
+    size = rest[:-1]
+    if size == '':
+        return f'sequence<{base}>'
+    if size.startswith('<='):
+        return f'sequence<{base}, {size[2:]}>'
+    return f'{base}[{size}]'
+
+
+def _parse_source(kind, name):
+    from rosidl_adapter import parser
+
+    path = PKG / kind / f'{name}.{kind}'
+    if kind == 'msg':
+        specs = [parser.parse_message_file('mavros_msgs', str(path))]
+    else:
+        srv = parser.parse_service_file('mavros_msgs', str(path))
+        specs = [srv.request, srv.response]
+    out = [{'fields': [[f.name, str(f.type), f.default_value] for f in s.fields],
+            'constants': [[c.name, c.type, c.value] for c in s.constants]} for s in specs]
+    return out[0] if kind == 'msg' else out
+
+
+def test_every_mavros_interface_is_defined():
+    ours = {f'{p.parent.name}/{p.stem}' for p in PKG.glob('msg/*.msg')} | {f'srv/{p.stem}' for p in PKG.glob('srv/*.srv')}
+    assert len(UPSTREAM) == 125
+    assert ours == set(UPSTREAM)
+
+
+@pytest.mark.parametrize('key', sorted(UPSTREAM))
+def test_definition_equals_upstream(key):
+    """The .msg / .srv source: every field (name, type, order, default) and constant (name, type, value)."""
+    pytest.importorskip('rosidl_adapter')
+    kind, name = key.split('/')
+    assert _parse_source(kind, name) == UPSTREAM[key]
+
+
+def _check_class(cls, want, where):
+    assert list(cls.get_fields_and_field_types().items()) == [
+        (n, python_type(t)) for n, t, _ in want['fields']], where
+    for cname, _ctype, value in want['constants']:
+        assert getattr(cls, cname) == value, f'{where}.{cname}'
+    msg = cls()
+    for fname, _t, default in want['fields']:
+        if default is not None:
+            assert getattr(msg, fname) == default, f'{where}.{fname}'
+    back = roundtrip(msg)
+    assert type(back) is cls
+
+
+@pytest.mark.parametrize('key', sorted(UPSTREAM))
+def test_generated_interface_equals_upstream(key):
+    """The built package (what rclpy code imports): fields in order with their types, constants, defaults,
+    and a CDR round trip through its type support."""
+    import importlib
+
+    kind, name = key.split('/')
+    cls = getattr(importlib.import_module(f'mavros_msgs.{kind}'), name)
+    if kind == 'msg':
+        _check_class(cls, UPSTREAM[key], key)
+    else:
+        _check_class(cls.Request, UPSTREAM[key][0], key + '.Request')
+        _check_class(cls.Response, UPSTREAM[key][1], key + '.Response')
