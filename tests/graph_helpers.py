@@ -57,6 +57,17 @@ class Graph:
         self.stop()
 
 
+def interrupt(proc: subprocess.Popen, timeout: float = 30.0) -> None:
+    """Ctrl-C for ``proc``'s process group (started with ``start_new_session``), SIGKILL if it outlasts ``timeout``."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5)
+
+
 def spin_until(node, predicate, timeout: float) -> bool:
     import rclpy
 

@@ -9,12 +9,16 @@ with a first-order lag (``tau``), P-loops position setpoints, integrates yaw, st
     sitl.start()                              # background thread at ``rate`` Hz, wall clock
     ...
     sitl.stop()
+
+``free_udp_port`` and ``wait_for`` are the other halves of those loopback tests.
 """
 
 from __future__ import annotations
 
+import socket
 import threading
 import time
+from typing import Callable
 
 import numpy as np
 
@@ -114,3 +118,20 @@ class KinematicSitl:
 
     def __exit__(self, *exc):
         self.stop()
+
+
+def free_udp_port() -> int:
+    """A loopback UDP port that nothing holds now: the ground-station side of a loopback test."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(pred: Callable[[], bool], timeout: float, poll: float = 0.02) -> bool:
+    """Poll ``pred`` until it holds or ``timeout`` seconds pass; returns its last value."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(poll)
+    return pred()

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from graph_helpers import ROOT, spin_until
+from graph_helpers import ROOT, interrupt, spin_until
 
 pytestmark = pytest.mark.slow  # about 30 s
 
@@ -88,13 +88,7 @@ def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        if up.poll() is None:
-            os.killpg(up.pid, signal.SIGINT)
-            try:
-                up.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(up.pid, signal.SIGKILL)
-                up.wait(5)
+        interrupt(up)
         console.close()
     out = text()
     assert up.returncode == 1, out[-2000:]  # a node had failed

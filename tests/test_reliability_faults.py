@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from graph_helpers import ROOT, spin_until
+from graph_helpers import ROOT, interrupt, spin_until
 from reliability_helpers import note
 
 pytestmark = pytest.mark.slow  # about 70 s
@@ -138,11 +138,5 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        if up.poll() is None:
-            os.killpg(up.pid, signal.SIGINT)
-            try:
-                up.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(up.pid, signal.SIGKILL)
-                up.wait(5)
+        interrupt(up)
         console.close()

@@ -338,6 +338,18 @@ class FcuLink:
     def connected(self) -> bool:
         return self.state.connected
 
+    def _await_message(self, left: float) -> None:
+        """With ``_cond`` held: let inbound messages in, by polling once when no reader thread runs, else by waiting
+        (at most 0.1 s and ``left``) for the reader's notification."""
+        if self._thread is None:
+            self._cond.release()
+            try:
+                self.poll()
+            finally:
+                self._cond.acquire()
+        else:
+            self._cond.wait(min(left, 0.1))
+
     def wait_connected(self, timeout: float = 10.0) -> bool:
         end = time.monotonic() + timeout
         with self._cond:
@@ -345,14 +357,7 @@ class FcuLink:
                 left = end - time.monotonic()
                 if left <= 0:
                     return False
-                if self._thread is None:
-                    self._cond.release()
-                    try:
-                        self.poll()
-                    finally:
-                        self._cond.acquire()
-                else:
-                    self._cond.wait(min(left, 0.1))
+                self._await_message(left)
             return True
 
     def _check_timeout(self, now: float) -> None:
@@ -487,14 +492,7 @@ class FcuLink:
                 if left <= 0:
                     self._logger.warning("command %d: no COMMAND_ACK within %.1f s", command, timeout)
                     return False, MAV_RESULT_FAILED
-                if self._thread is None:
-                    self._cond.release()
-                    try:
-                        self.poll()
-                    finally:
-                        self._cond.acquire()
-                else:
-                    self._cond.wait(min(left, 0.1))
+                self._await_message(left)
 
     def arming(self, value: bool, timeout: float | None = None) -> tuple[bool, int]:
         """mavros/cmd/arming: MAV_CMD_COMPONENT_ARM_DISARM -> (success, result)."""

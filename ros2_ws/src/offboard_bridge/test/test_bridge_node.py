@@ -1,7 +1,6 @@
 """The bridge node over real DDS: a client node does the MAVROS OFFBOARD handshake against the kinematic
 SITL stand-in (state, set_mode, arming, cmd_vel, odom)."""
 
-import socket
 import sys
 import threading
 import time
@@ -10,7 +9,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("mavros_msgs.msg")
-ks = pytest.importorskip("kinematic_sitl")
+ks = pytest.importorskip("kinematic_sitl")  # needs uav_sim
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from mavros_msgs.msg import State  # noqa: E402
@@ -21,21 +20,6 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 
 from offboard_bridge.bridge_node import GIL_SWITCH_INTERVAL_S, STATE_QOS, BridgeNode  # noqa: E402
-
-
-def free_udp_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(pred, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
 
 
 @pytest.fixture
@@ -49,7 +33,7 @@ def bridge_switch_interval():
 
 
 def test_bridge_node_offboard_handshake(bridge_switch_interval):
-    port = free_udp_port()
+    port = ks.free_udp_port()
     sitl = ks.KinematicSitl(local_port=0, remote_port=port).start()
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -83,7 +67,7 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
 
     st = threading.Thread(target=stream, daemon=True)
     try:
-        assert wait_for(lambda: got["state"] is not None and got["state"].connected, 8.0)
+        assert ks.wait_for(lambda: got["state"] is not None and got["state"].connected, 8.0)
         assert got["state"].mode == "MANUAL" and not got["state"].armed
         st.start()
         time.sleep(0.5)
@@ -91,10 +75,10 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
 
         def offboard_then_arm():
             r = set_mode.call_async(SetMode.Request(custom_mode="OFFBOARD"))
-            assert wait_for(lambda: r.done(), 5.0) and r.result().mode_sent
-            assert wait_for(lambda: got["state"].mode == "OFFBOARD", 3.0)
+            assert ks.wait_for(lambda: r.done(), 5.0) and r.result().mode_sent
+            assert ks.wait_for(lambda: got["state"].mode == "OFFBOARD", 3.0)
             r = arming.call_async(CommandBool.Request(value=True))
-            assert wait_for(lambda: r.done(), 6.0)
+            assert ks.wait_for(lambda: r.done(), 6.0)
             return r.result()
 
         res = offboard_then_arm()
@@ -106,16 +90,16 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
             assert said and "no offboard signal" in said[-1], f"arming denied: {res.result}, FCU said {said[-3:]}"
             res = offboard_then_arm()
         assert res.success and res.result == 0
-        assert wait_for(lambda: got["state"].armed, 3.0)
-        assert wait_for(lambda: got["odom"] is not None, 3.0)
+        assert ks.wait_for(lambda: got["state"].armed, 3.0)
+        assert ks.wait_for(lambda: got["odom"] is not None, 3.0)
         x0 = got["odom"].pose.pose.position.x
         vel[0] = 1.0
         # conditions, not sleeps: with the bridge and this client in one process the odometry can lag the SITL
         # (1 s once in CI), so it is compared with the truth once the vehicle stands still
-        assert wait_for(lambda: got["odom"].pose.pose.position.x - x0 > 1.0, 8.0), "did not move east"
-        assert wait_for(lambda: abs(got["odom"].twist.twist.linear.x - 1.0) < 0.15, 4.0), "not at the setpoint"
+        assert ks.wait_for(lambda: got["odom"].pose.pose.position.x - x0 > 1.0, 8.0), "did not move east"
+        assert ks.wait_for(lambda: abs(got["odom"].twist.twist.linear.x - 1.0) < 0.15, 4.0), "not at the setpoint"
         vel[0] = 0.0
-        assert wait_for(lambda: abs(got["odom"].twist.twist.linear.x) < 0.02, 6.0), "did not stop"
+        assert ks.wait_for(lambda: abs(got["odom"].twist.twist.linear.x) < 0.02, 6.0), "did not stop"
         time.sleep(0.3)
         o = got["odom"]
         assert o.header.frame_id == "map" and o.child_frame_id == "base_link"
@@ -125,7 +109,7 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
         assert o.pose.pose.position.y == pytest.approx(truth.position[1], abs=0.05)
         assert o.pose.pose.position.z == pytest.approx(1.5, abs=0.05)
         stop.set()
-        assert wait_for(lambda: got["state"].mode == "POSCTL", 4.0)
+        assert ks.wait_for(lambda: got["state"].mode == "POSCTL", 4.0)
     finally:
         stop.set()
         ex.shutdown()

@@ -16,7 +16,6 @@ are compared, message by message matched by header stamp, with the recorded outp
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -28,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[3]
 DELTANAV = str(ROOT / 'deltanav')
 sys.path.insert(0, str(ROOT / 'tests'))
-from graph_helpers import Graph, spin_until  # noqa: E402
+from graph_helpers import Graph, interrupt, spin_until  # noqa: E402
 
 RECORDED = ['/scan', '/scan_delta', '/mavros/local_position/odom', '/mavros/setpoint_velocity/cmd_vel',
             '/learned/cmd_vel', '/sim/goal', '/sim/episode', '/mavros/state', '/clock', '/agent/step', '/learned/step']
@@ -48,16 +47,6 @@ MAX_POSE_AGE = 0.1  # delta_node's default: a scan with no odometry this close c
 
 def _env() -> dict:
     return dict(os.environ, DELTANAV_NO_SETUP='1', PYTHONUNBUFFERED='1')
-
-
-def _sigint_wait(p: subprocess.Popen, timeout: float = 15.0) -> None:
-    if p.poll() is None:
-        os.killpg(p.pid, signal.SIGINT)
-    try:
-        p.wait(timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(p.pid, signal.SIGKILL)
-        p.wait(5)
 
 
 def free_udp_ports(n: int = 2) -> list[int]:
@@ -147,7 +136,7 @@ def flight(tmp_path_factory):
         finally:
             node.destroy_node()
             rclpy.shutdown()
-        _sigint_wait(rec)  # close the bag before the graph goes
+        interrupt(rec, 15.0)  # close the bag before the graph goes
         assert rec.returncode == 0, g.log('record')[-2000:]
     return bag, ckpt, d / 'logs'
 
@@ -510,7 +499,7 @@ def test_up_replay_profile_runs_end_to_end(flight, tmp_path):
         spin_until(node, lambda: False, 0.5)
     finally:
         if up.poll() is None:
-            _sigint_wait(up)
+            interrupt(up, 15.0)
         node.destroy_node()
         rclpy.shutdown()
     out = up.stdout.read()

@@ -11,18 +11,12 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from kinematic_sitl import KinematicSitl  # noqa: E402
+from kinematic_sitl import KinematicSitl, free_udp_port  # noqa: E402
 from uav_sim.mavlink_endpoint import MavlinkEndpoint  # noqa: E402
 from uav_sim.px4_commander import NavMode, Px4Commander  # noqa: E402
 
 mavutil.set_dialect("common")
 TM_VEL_YAWRATE = 1479
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Client:

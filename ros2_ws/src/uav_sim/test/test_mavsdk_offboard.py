@@ -1,28 +1,12 @@
 """MAVSDK (the mavsdk 4.x wheel, native library) flies the emulated PX4 in OFFBOARD velocity mode."""
 
-import socket
 import time
 
 import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
 
-from kinematic_sitl import KinematicSitl  # noqa: E402
-
-
-def free_udp_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(pred, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return pred()
+from kinematic_sitl import KinematicSitl, free_udp_port, wait_for  # noqa: E402
 
 
 def test_mavsdk_arm_and_offboard_velocity():
