@@ -63,7 +63,10 @@ def test_train_and_record_refuse_a_bad_output_folder_before_work(tmp_path, kind)
         t0 = time.monotonic()
         r = _run("ppo_gru_agent", "train", *TRAIN, "--total-steps", "512", "--out", str(d / "run"), preexec=preexec)
         assert r.returncode == 2, r.stdout + r.stderr
-        assert "cannot take" in r.stderr and "nothing was started" in r.stderr, r.stderr
+        # a folder that cannot be written is refused with the command line (argparse), a full one by the probe
+        # write before the run starts; either way one clear line naming the folder
+        refused_early = "argument --out" in r.stderr and str(d / "run") in r.stderr
+        assert refused_early or ("cannot take" in r.stderr and "nothing was started" in r.stderr), r.stderr
         assert "Traceback" not in r.stderr
         left = [p.name for p in d.rglob("*") if p.is_file()]
         assert not left, f"train left files behind: {left}"
@@ -71,7 +74,8 @@ def test_train_and_record_refuse_a_bad_output_folder_before_work(tmp_path, kind)
              f"exit 2 after {time.monotonic() - t0:.1f} s with a clear error, no file written")
         r = _run("uav_bringup", "record", "-o", str(d / "bag"), "scan", preexec=preexec, timeout=60)
         assert r.returncode == 2, r.stdout + r.stderr
-        assert "cannot record to" in r.stderr and "not recording" in r.stderr, r.stderr
+        refused_early = "argument -o/--output" in r.stderr and str(d / "bag") in r.stderr
+        assert refused_early or ("cannot record to" in r.stderr and "not recording" in r.stderr), r.stderr
         assert not (d / "bag").exists() or not any((d / "bag").iterdir())
         note("output", "fault", f"record -o on a {kind} folder ({how})", 1, "exit 2 with a clear error, no bag started")
 
