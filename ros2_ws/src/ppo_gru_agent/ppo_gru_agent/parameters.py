@@ -61,6 +61,7 @@ TRAINER_NODE = (
     Param("seed", 0, "seed of torch and the minibatch shuffling", min=0),
     Param("out", "", "output folder; '': runs/train_topics/<variant>_s<seed>"),
     Param("resume", False, "continue from <out>/last.safetensors"),
+    Param("tensorboard", True, "write TensorBoard event files under <out>/tb"),
     Param("max_policy_lag", 0, "policy versions a transition may lag behind the learner (0: drop older ones)",
           min=0, max=1000),
     Param("queue_depth", 20000, "depth of each subscription (the DDS reader buffers while an update runs)",

@@ -297,12 +297,15 @@ class TopicRolloutBuilder:
 
     def build(self) -> Optional[dict]:
         """Close every run, compute GAE per run, cut into ``seq_len`` chunks; the batch of
-        :meth:`RecurrentPPO.update` (+ ``num_steps``, ``raw_obs`` for the normaliser, ``step_ids``). Returns None
+        :meth:`RecurrentPPO.update` (+ ``num_steps``, ``raw_obs`` for the normaliser, ``step_ids``, ``lane_steps``:
+        the steps each vehicle contributes). Returns None
         when there is not one whole chunk. Clears the collected runs (all of them are of the current version)."""
         L = self.seq_len
         chunks = []
+        lane_steps = {}
         for ln in self.lanes.values():
             self._break(ln)
+            lane_steps[ln.name] = sum((len(run) // L) * L for run in ln.runs)
             for run in ln.runs:
                 n = len(run)
                 rewards = np.array([t.reward for t in run], np.float64)[:, None]
@@ -335,7 +338,7 @@ class TopicRolloutBuilder:
                 "advantages": adv, "returns": ret, "init_states": init_states,
                 "values_np": values.numpy().astype(np.float64).ravel(), "returns_np": ret.numpy().astype(np.float64).ravel(),
                 "num_steps": S * L, "num_sequences": S, "raw_obs": raw, "step_ids": step_ids, "event_ids": event_ids,
-                "versions": sorted(versions)}
+                "versions": sorted(versions), "lane_steps": lane_steps}
 
     def take_episodes(self) -> list[dict]:
         eps, self.finished_episodes = self.finished_episodes, []

@@ -4,8 +4,9 @@ Outputs in ``out`` (as ``train`` writes them): ``last.safetensors`` (training ch
 normaliser, counters; rewritten atomically after every update BEFORE the new weights are published, so a
 published version is always a saved one and a kill loses at most the update in progress), ``initial.safetensors``
 (the weights of version 1, for before/after evaluations), ``progress.csv`` (one row per update, train.py's
-columns + over-topics counters), ``rollouts.jsonl`` (per update: versions trained on, step-id checks, counters),
-``summary.json``.
+columns + over-topics counters), ``rollouts.jsonl`` (per update: versions trained on, step-id checks, counters,
+steps trained per vehicle), ``summary.json``, ``tb/`` (TensorBoard: ``train/<column>`` of every numeric progress column at the trained step
+count, as ``train`` writes them, and ``topics/stale_share``).
 
 Versions: the weights after ``u`` completed updates are version ``u + 1`` (version 1 = the initial weights).
 ``resume``: continue from ``last.safetensors``: weights, optimiser, normaliser, step / update counters; the
@@ -42,7 +43,8 @@ def observation_dim(variant: str) -> int:
 
 class TopicTrainer:
     def __init__(self, variant: str, seed: int, out: str | Path, lanes: list[str], ppo: dict[str, Any] | None = None,
-                 resume: bool = False, max_policy_lag: int = 0, log: Callable[[str], None] = print):
+                 resume: bool = False, max_policy_lag: int = 0, log: Callable[[str], None] = print,
+                 tensorboard: bool = False):
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
         self.variant, self.seed, self.out, self.lanes, self.log = variant, int(seed), Path(out), list(lanes), log
@@ -80,6 +82,12 @@ class TopicTrainer:
         self.csv_path, self.rollouts_path = self.out / "progress.csv", self.out / "rollouts.jsonl"
         self._trim_logs(resumed=meta is not None)
         self._weights: Optional[bytes] = None
+        self._counted = {"steps_received": 0, "dropped_stale": 0}  # the counters at the last update
+        self.writer = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer = SummaryWriter(str(self.out / "tb"), purge_step=self.agent.global_step if meta else None)
         if meta is None:
             save_checkpoint(self.out / "initial.safetensors", self.agent.model, self.agent.obs_norm, self.meta())
         self._new_version()
@@ -154,9 +162,17 @@ class TopicTrainer:
                "rollout_time_s": round(t_upd - t0, 3), "update_time_s": round(upd["update_time"], 3),
                "policy_version": self.version, "trained_steps": batch["num_steps"],
                **{k: int(c[k]) for k in ("dropped_stale", "unverified", "step_gaps", "missing_event", "untrained_tail")}}
+        got = {k: int(c[k]) - self._counted[k] for k in self._counted}
+        self._counted = {k: int(c[k]) for k in self._counted}
+        row["stale_share"] = round(got["dropped_stale"] / max(got["steps_received"], 1), 4)
+        if self.writer:
+            for k, v in row.items():
+                if k not in ("update", "steps") and isinstance(v, (int, float)) and np.isfinite(v):
+                    self.writer.add_scalar(f"topics/{k}" if k == "stale_share" else f"train/{k}", v, a.global_step)
+            self.writer.flush()
         new = not self.csv_path.exists() or self.csv_path.stat().st_size == 0
         with open(self.csv_path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=TOPIC_FIELDS)
+            w = csv.DictWriter(f, fieldnames=TOPIC_FIELDS, extrasaction="ignore")
             if new:
                 w.writeheader()
             w.writerow(row)
@@ -166,7 +182,7 @@ class TopicTrainer:
                "published_version": self.version, "sequences": batch["num_sequences"],
                "consecutive_step_ids": bool((np.diff(sid, axis=0) == 1).all()),
                "event_is_step_plus_one": bool((eid == sid + 1).all()), "misaligned": self.builder.misaligned,
-               "counters": dict(c), "episodes": len(eps)}
+               "counters": dict(c), "episodes": len(eps), "lane_steps": batch["lane_steps"]}
         with open(self.rollouts_path, "a") as f:
             f.write(json.dumps(rec) + "\n")
         return row
@@ -198,3 +214,13 @@ class TopicTrainer:
              "namespaces": self.lanes, "machine": machine_info(), "interrupted": interrupted,
              "recent": summarize_episodes(list(self.agent.recent))}
         (self.out / "summary.json").write_text(json.dumps(s, indent=2, default=str))
+        if self.writer:
+            self.writer.close()
+            self.writer = None
+
+
+def progress_line(row: dict, total_steps: int) -> str:
+    """One console line per update: trained steps, rate, the share of steps dropped as stale, the new version."""
+    return (f"update {row['update']}: {row['steps']}/{total_steps} steps trained (+{row['trained_steps']}), "
+            f"{row['sps']:.0f} steps/s, stale {100 * row.get('stale_share', 0.0):.1f} %, "
+            f"episodes {row['episodes']} return {row['ep_reward_mean']:.1f}, published version {row['policy_version']}")

@@ -10,7 +10,8 @@ a policy node that starts later gets the current version). Exits 0 once ``total_
 ``train`` profile then ends the run).
 
 Parameters: ``namespaces``, ``variant``, ``seed``, ``out`` (default ``runs/train_topics/<variant>_s<seed>``),
-``resume`` (continue from ``<out>/last.safetensors``, like ``train --resume``), ``max_policy_lag`` (0: drop
+``resume`` (continue from ``<out>/last.safetensors``, like ``train --resume``), ``tensorboard`` (event files under
+``<out>/tb``, as ``train`` writes them), ``max_policy_lag`` (0: drop
 transitions of older versions), ``queue_depth`` (per subscription; the DDS reader buffers while an update runs),
 and every numeric / boolean field of :class:`ppo_gru_agent.ppo.PPOConfig` under its own name (``total_steps``,
 ``rollout_steps``, ``seq_len``, ``learning_rate``, ...).
@@ -33,7 +34,7 @@ from .checkpoint import CheckpointError
 from .parameters import TRAINER_NODE, TRAINER_SKIP
 from .ppo_config import PPOConfig
 from .topic_rollouts import EventMsg, StepMsg
-from .topic_trainer import TopicTrainer
+from .topic_trainer import TopicTrainer, progress_line
 
 NAMESPACE = re.compile(r"^(/?[A-Za-z][A-Za-z0-9_]*)*/?$")
 
@@ -53,7 +54,8 @@ class TrainerNode(Node):
             PPOConfig(**{**ppo, "num_envs": max(1, len(namespaces)), "num_workers": 0}).validate()
             try:
                 self.trainer = TopicTrainer(variant, seed, out, namespaces, ppo, resume=v["resume"],
-                                            max_policy_lag=v["max_policy_lag"], log=self.get_logger().info)
+                                            max_policy_lag=v["max_policy_lag"], log=self.get_logger().info,
+                                            tensorboard=v["tensorboard"])
             except CheckpointError as e:
                 raise ValueError(f"resume: {e}") from None
             except OSError as e:
@@ -99,10 +101,7 @@ class TrainerNode(Node):
             row = self.trainer.train_once()
             if row is not None:
                 self.publish_weights()
-                self.get_logger().info(
-                    f"update {row['update']}: {row['steps']} steps ({row['trained_steps']} trained), "
-                    f"{row['sps']:.0f} steps/s, episodes {row['episodes']} return {row['ep_reward_mean']:.1f}, "
-                    f"published version {row['policy_version']}")
+                self.get_logger().info(progress_line(row, self.trainer.cfg.total_steps))
         now = time.monotonic()
         if now - self._last_report > 15.0:
             self._last_report = now
