@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.8)
+cmake_minimum_required(VERSION 3.16)
 project(mavros_msgs)
 
 find_package(ament_cmake REQUIRED)
@@ -20,6 +20,19 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   ${_srvs}
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs geographic_msgs rcl_interfaces
 )
+
+# 125 interfaces make some 900 type-support sources, each a compile of the same heavy headers. Compiled in
+# batches of 16 per file (a unity build) these targets build about 5 times faster. The others stay one compile
+# per file: the generator_c and generator_py sources repeat static names from file to file, and
+# introspection_cpp specialises a template that an earlier source of a batch has already instantiated.
+foreach(_ts rosidl_typesupport_c rosidl_typesupport_cpp rosidl_typesupport_introspection_c
+            rosidl_typesupport_fastrtps_c rosidl_typesupport_fastrtps_cpp)
+  if(TARGET ${PROJECT_NAME}__${_ts})
+    set_target_properties(${PROJECT_NAME}__${_ts} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+    # each source declares the functions of the types it uses; batched, the declarations repeat
+    target_compile_options(${PROJECT_NAME}__${_ts} PRIVATE -Wno-redundant-decls)
+  endif()
+endforeach()
 
 ament_export_dependencies(rosidl_default_runtime)
 
