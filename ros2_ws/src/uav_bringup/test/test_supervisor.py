@@ -9,12 +9,18 @@ import time
 
 import pytest
 
-from uav_bringup.profiles import NodeSpec, build
+from uav_bringup.profiles import NodeSpec, apply_overrides, build
 from uav_bringup.supervisor import ExecutableNotFound, Supervisor, main
 
 pytestmark = pytest.mark.timeout(30)
 
 FAST = dict(sigint_timeout=2.0, sigterm_timeout=1.0, backoff=(0.2, 0.5))
+
+
+def standin_build(name, standin, **options):
+    """A profile whose nodes also get the stand-ins' ``standin_*`` parameters: set after the profile is built, since
+    the real nodes do not declare them and ``build`` refuses an undeclared parameter."""
+    return apply_overrides(build(name, **options), standin)
 
 
 def supervisor(standins, profile, tmp_path, **kw):
@@ -100,7 +106,7 @@ def test_kill9_with_restart_on_failure_restarts_and_counts(standins, tmp_path):
 
 def test_failing_node_gives_up_after_max_restarts(standins, tmp_path):
     console = io.StringIO()
-    prof = build('mavlink', overrides=['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3'])
+    prof = standin_build('mavlink', ['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3'])
     sup = supervisor(standins, prof, tmp_path, restart='on-failure', max_restarts=2, backoff=(0.1, 0.1),
                      stop_on_exit=True, console=console)
     sup.start()
@@ -140,7 +146,7 @@ def test_a_dead_node_leaves_the_others_running_and_is_reported(standins, tmp_pat
 
 def test_giving_up_leaves_the_node_down_and_the_run_ends_when_every_node_is(standins, tmp_path):
     console = io.StringIO()
-    prof = build('mavlink', overrides=['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3',
+    prof = standin_build('mavlink', ['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3',
                                        'bridge.standin_exit_after=2.0', 'policy.standin_exit_after=2.0'])
     sup = supervisor(standins, prof, tmp_path, restart='on-failure', max_restarts=1, backoff=(0.1, 0.1),
                      console=console)
@@ -154,8 +160,7 @@ def test_giving_up_leaves_the_node_down_and_the_run_ends_when_every_node_is(stan
 
 
 def test_ends_run_node_finishing_ends_the_run_with_0(standins, tmp_path):
-    prof = build('replay', bag='some/bag', replay_args='--rate 2',
-                 overrides=['replay.standin_exit_after=0.5'])
+    prof = standin_build('replay', ['replay.standin_exit_after=0.5'], bag='some/bag', replay_args='--rate 2')
     sup = supervisor(standins, prof, tmp_path)
     sup.start()
     assert sup.wait(10) == 0
@@ -166,7 +171,7 @@ def test_ends_run_node_finishing_ends_the_run_with_0(standins, tmp_path):
 
 
 def test_stubborn_node_is_escalated_to_sigkill(standins, tmp_path):
-    prof = build('mavlink', overrides=['bridge.standin_ignore_sigint=true', 'bridge.standin_ignore_sigterm=true'])
+    prof = standin_build('mavlink', ['bridge.standin_ignore_sigint=true', 'bridge.standin_ignore_sigterm=true'])
     console = io.StringIO()
     sup = supervisor(standins, prof, tmp_path, sigint_timeout=0.6, sigterm_timeout=0.4, console=console)
     sup.start()
