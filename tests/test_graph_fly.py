@@ -9,7 +9,7 @@ from graph_helpers import Graph, mavlink_args, spin_until
 
 pytestmark = pytest.mark.slow
 
-SHIPPED_POLICY_SEED = 3_000_005  # reached the goal in process (results/gru_delta_corridor.json) and in lockstep
+SHIPPED_POLICY_SEED = 3_000_005  # the shipped gru_delta reaches the goal on it in process (0 collisions) and in lockstep
 # (3,000,000 is one of its five corridor failures there and here)
 
 
