@@ -440,30 +440,31 @@ README_BEGIN, README_END = "<!-- paper-comparison-table -->", "<!-- /paper-compa
 
 
 def readme_table(report: dict) -> list[str]:
-    """The short form of Table 2 for the README: success and collisions per world, and the key paired differences."""
-    lines = ["| policy (validation-selected) | seeds x episodes | corridor success | corridor collisions | "
-             "tunnel success | tunnel collisions |", "| --- | --- | --- | --- | --- | --- |"]
+    """The short form of Table 2 for the README: success and collisions per world, and the key paired differences
+    (success points, then collisions per episode)."""
+    lines = ["| policy | seeds x episodes | corridor success % | collisions | tunnel success % | collisions |",
+             "| --- | --- | --- | --- | --- | --- |"]
     for k in [k for k in list(SETS_BY_NAME) + [BASELINE] if k in report["sets"]]:
         e = report["sets"][k]
         cells = []
         for world in WORLDS:
-            cells += [_cell(e[world], "success_rate", 100.0, "{:.1f}") + " %",
+            cells += [_cell(e[world], "success_rate", 100.0, "{:.1f}"),
                       _cell(e[world], "avg_collisions", 1.0, "{:.2f}")]
         seeds = f"{max(1, len(e['seeds']))} x {e['corridor']['episodes_per_seed']}"
         if not e.get("complete", True):
-            seeds += f" (of {e['seeds_planned']} seeds)"
+            seeds += f" (of {e['seeds_planned']})"
         lines.append(f"| {e['label']} | {seeds} | " + " | ".join(cells) + " |")
     diffs = []
-    for world in WORLDS:
-        for name in ("gru_delta - gru", "gru_delta - lstm", "gru - lstm"):
+    for name in ("gru_delta - gru", "gru_delta - lstm"):
+        for world in WORLDS:
             p = report["paired"].get("best", {}).get(world, {}).get(name)
             if p:
-                lo, hi = (v * 100 for v in p["success_difference_ci95"])
-                diffs.append(f"{name} in the {world}: {p['success_difference'] * 100:+.1f} points "
-                             f"[{lo:+.1f}, {hi:+.1f}]")
+                s, (slo, shi) = p["success_difference"] * 100, (v * 100 for v in p["success_difference_ci95"])
+                c, (clo, chi) = p["collisions_difference"], p["collisions_difference_ci95"]
+                diffs.append(f"{name}, {world}: {s:+.1f} [{slo:+.1f}, {shi:+.1f}] / {c:+.2f} [{clo:+.2f}, {chi:+.2f}]")
     if diffs:
-        lines += ["", "Paired success differences on the same test episodes (95 % interval): " + "; ".join(diffs)
-                  + "."]
+        lines += ["", "Paired differences on the same episodes, success points / collisions (95 %): "
+                  + "; ".join(diffs) + "."]
     return lines
 
 
@@ -557,7 +558,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="extra argument appended to every run's train command (repeatable; tests use it)")
     ap.add_argument("--test-episodes", type=int_range(1), default=200, help="test episodes per world and checkpoint")
     ap.add_argument("--test-seed", type=int_range(0), default=7_000_000, help="first test episode seed")
-    ap.add_argument("--test-noise", type=float_range(0.0), default=0.03, help="LiDAR noise sigma (m) of the test worlds")
+    ap.add_argument("--test-noise", type=float_range(0.0), default=0.03,
+                    help="LiDAR noise sigma (m) of the test worlds")
     ap.add_argument("--sweep-episodes", type=int_range(1), default=100)
     ap.add_argument("--sweep-seed", type=int_range(0), default=8_000_000)
     ap.add_argument("--stages", nargs="+", default=["train", "test", "report", "figures", "sweep"],
@@ -565,7 +567,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--runs-dir", default="runs/paper_comparison", help="training runs (checkpoints, logs)")
     ap.add_argument("--out", default="results/paper_comparison", help="results (tests, report, figures)")
     ap.add_argument("--resume", action="store_true", help="continue a comparison whose runs folder exists")
-    ap.add_argument("--report-every", type=float_range(0.0, lo_open=True), default=60.0, help="seconds between progress lines")
+    ap.add_argument("--report-every", type=float_range(0.0, lo_open=True), default=60.0,
+                    help="seconds between progress lines")
     ap.add_argument("--readme", default="", help="also rewrite this README's paper-comparison table block")
     return ap
 
