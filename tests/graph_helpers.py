@@ -87,3 +87,54 @@ def mavlink_args(instance: int) -> tuple[list[str], list[str]]:
     sim = ["-p", f"mavlink_instance:={instance}"]
     bridge = ["-p", f"fcu_url:=udp://127.0.0.1:{14540 + instance}@127.0.0.1:{14557 + instance}"]
     return sim, bridge
+
+
+def start_profile(g: Graph, profile) -> None:
+    """Every node of a built profile (uav_bringup.profiles), each as ``./deltanav run`` with the command line the
+    supervisor gives it."""
+    for spec in profile.nodes:
+        g.start(spec.label.replace("/", "."), spec.package, spec.executable, *spec.arguments, *spec.ros_args())
+
+
+def graph_snapshot(node, fq_names: list[str], timeout: float = 60.0) -> dict:
+    """What the graph says of each node in ``fq_names`` (e.g. ``/uav0/policy``): its parameters (name -> value, over
+    its parameter services; None without them), publishers, subscriptions and services (name -> types). Waits for every
+    node to be up."""
+    import rclpy
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    def call(client, request):
+        assert client.wait_for_service(timeout_sec=timeout), client.srv_name
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        assert future.done(), client.srv_name
+        return future.result()
+
+    present = lambda: {f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()}  # noqa: E731
+    assert spin_until(node, lambda: set(fq_names) <= present(), timeout), (fq_names, present())
+    out = {}
+    for fq in fq_names:
+        ns, _, name = fq.rpartition("/")
+        ns = ns or "/"
+
+        # discovery of a node's endpoints can trail its name by a moment: the lists must be stable for 2 s
+        def endpoints():
+            return tuple(sorted((topic, sorted(types)) for topic, types in get(name, ns)) for get in (
+                node.get_publisher_names_and_types_by_node, node.get_subscriber_names_and_types_by_node,
+                node.get_service_names_and_types_by_node))
+        last, stable_since = None, time.monotonic()
+        while time.monotonic() - stable_since < 2.0:
+            now = endpoints()
+            if now != last:
+                last, stable_since = now, time.monotonic()
+            rclpy.spin_once(node, timeout_sec=0.1)
+        pubs, subs, services = (dict(x) for x in last)
+        params = None
+        if f"{fq}/list_parameters" in services:
+            names = sorted(call(node.create_client(ListParameters, f"{fq}/list_parameters"),
+                                ListParameters.Request()).result.names)
+            values = call(node.create_client(GetParameters, f"{fq}/get_parameters"), GetParameters.Request(names=names))
+            params = {k: parameter_value_to_python(v) for k, v in zip(names, values.values)}
+        out[fq] = {"parameters": params, "publishers": pubs, "subscriptions": subs, "services": services}
+    return out

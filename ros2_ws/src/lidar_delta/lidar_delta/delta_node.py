@@ -32,8 +32,8 @@ def stamp_seconds(stamp) -> float:
 
 
 class DeltaNode(Node):
-    def __init__(self):
-        super().__init__("delta_node")
+    def __init__(self, **kwargs):
+        super().__init__("delta_node", **kwargs)
         v = declare_parameters(self, DELTA_NODE)
         beams = v["num_beams"]
         geometry = ScanGeometry(beams, -math.pi, 2 * math.pi / beams, v["range_max"])
@@ -125,17 +125,18 @@ class DeltaNode(Node):
         out.dt = float(result.dt)
         self.pub.publish(out)
 
-
-def _spin(node: DeltaNode) -> None:
-    try:
-        rclpy.spin(node)
-    finally:
+    def destroy_node(self):
         # what became of every input, for whoever reads the log (the replay parity test does)
-        node.get_logger().info(f"counters at exit: {node.stream.counters}")
+        self.get_logger().info(f"counters at exit: {self.stream.counters}")
+        super().destroy_node()
+
+
+COMPONENT = DeltaNode
+"""What a container (``uav_bringup container``) builds for ``lidar_delta delta_node``."""
 
 
 def main(args=None) -> int:
-    return run_node(DeltaNode, args, spin=_spin)
+    return run_node(DeltaNode, args)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ publishes
   disconnect), ``mavros/extended_state`` mavros_msgs/ExtendedState, ``mavros/local_position/pose``
   PoseStamped, ``mavros/local_position/odom`` Odometry (map -> base_link, twist in base_link),
   ``mavros/local_position/velocity_local`` TwistStamped (map, ENU), ``mavros/local_position/velocity_body``
-  TwistStamped (base_link), ``mavros/imu/data`` sensor_msgs/Imu (SensorDataQoS)
+  TwistStamped (base_link), ``mavros/imu/data`` sensor_msgs/Imu (SensorDataQoS); the telemetry streams are built
+  and sent only while someone subscribes (``uav_common.node.wanted``; the state topics always, they are latched)
 subscribes (SensorDataQoS)
   ``mavros/setpoint_velocity/cmd_vel`` TwistStamped, ``mavros/setpoint_velocity/cmd_vel_unstamped`` Twist,
   ``mavros/setpoint_raw/local`` mavros_msgs/PositionTarget
@@ -37,11 +38,11 @@ from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, SetMode
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
-from uav_common.node import config_check, declare_parameters, run_node
+from uav_common.node import config_check, declare_parameters, run_node, wanted
 
 from . import frames
 from .fcu_link import (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FcuLink,
@@ -78,12 +79,20 @@ class _RosLogAdapter:
         self._l.error(self._fmt(msg, args))
 
 
+GIL_SWITCH_INTERVAL_S = 1e-4
+"""CPython's thread switch interval in this process (default 5 ms). The MAVLink reader thread and the executor
+thread take turns on the GIL, and a thread woken by a datagram or a ROS message can wait a whole interval for the
+other to yield it. Lockstep topic training with one sim (``./deltanav bench`` topics, N = 1, 2 idle cores):
+47 env steps/s and 16.5 ms of bridge CPU per step at 5 ms, 89 at 0.5 ms, 117 and 4.4 ms at 0.1 ms."""
+
+
 def _finite(*values) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
 class BridgeNode(Node):
     def __init__(self, **kwargs):
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # whatever process hosts it (alone, or in a container)
         super().__init__("mavros", **kwargs)
         v = declare_parameters(self, BRIDGE_NODE)
         fcu_url = v["fcu_url"]
@@ -127,9 +136,12 @@ class BridgeNode(Node):
         # in another thread: the setpoint path stays on a fast single-threaded executor and is never held up.
         # Same namespace and remaps; its own name even under a process-wide `-r __node:=x` (as `./deltanav up` and
         # launch pass), because a node's local arguments are applied before the global ones.
+        # In a container this node's own arguments (parameters, remaps) are local ones: the command node gets them
+        # too, after its name (rcl applies the first matching name rule), as it would get a process's global ones.
         commands_name = f"{self.get_name()}_commands"
         self.command_node = Node(commands_name, namespace=self.get_namespace(), context=self.context,
-                                 cli_args=["--ros-args", "-r", f"__node:={commands_name}"],
+                                 cli_args=["--ros-args", "-r", f"__node:={commands_name}"]
+                                 + list(kwargs.get("cli_args") or []),
                                  start_parameter_services=False)
         for srv_type, name, callback in ((CommandBool, "mavros/cmd/arming", self.on_arming),
                                          (SetMode, "mavros/set_mode", self.on_set_mode),
@@ -176,6 +188,7 @@ class BridgeNode(Node):
         self.pub_ext.publish(m)
 
     def publish_local_position(self, lp) -> None:
+        """odom always (delta and policy read it); pose and the two velocities only when someone listens."""
         att = self.link.attitude
         q = att.orientation if att is not None else frames.quat_from_euler(0, 0, 0)
         w_body = att.angular_velocity if att is not None else [0.0, 0.0, 0.0]
@@ -197,22 +210,28 @@ class BridgeNode(Node):
         tl, ta = odom.twist.twist.linear, odom.twist.twist.angular
         tl.x, tl.y, tl.z = (float(v) for v in v_body)
         ta.x, ta.y, ta.z = (float(v) for v in w_body)
-        self.pub_odom.publish(odom)  # first: the delta and policy nodes wait for it
-        self.pub_pose.publish(pose)
+        if wanted(self.pub_odom):
+            self.pub_odom.publish(odom)  # first: the delta and policy nodes wait for it
+        if wanted(self.pub_pose):
+            self.pub_pose.publish(pose)
 
-        vl = self._header(TwistStamped(), self.frame_id)
-        vl.header.stamp = pose.header.stamp
-        vl.twist.linear.x, vl.twist.linear.y, vl.twist.linear.z = (float(v) for v in lp.velocity)
-        w_world = frames.rotate_body_to_world(q, w_body)
-        vl.twist.angular.x, vl.twist.angular.y, vl.twist.angular.z = (float(v) for v in w_world)
-        self.pub_vel_local.publish(vl)
+        if wanted(self.pub_vel_local):
+            vl = self._header(TwistStamped(), self.frame_id)
+            vl.header.stamp = pose.header.stamp
+            vl.twist.linear.x, vl.twist.linear.y, vl.twist.linear.z = (float(v) for v in lp.velocity)
+            w_world = frames.rotate_body_to_world(q, w_body)
+            vl.twist.angular.x, vl.twist.angular.y, vl.twist.angular.z = (float(v) for v in w_world)
+            self.pub_vel_local.publish(vl)
 
-        vb = self._header(TwistStamped(), self.child_frame_id)
-        vb.header.stamp = pose.header.stamp
-        vb.twist = odom.twist.twist
-        self.pub_vel_body.publish(vb)
+        if wanted(self.pub_vel_body):
+            vb = self._header(TwistStamped(), self.child_frame_id)
+            vb.header.stamp = pose.header.stamp
+            vb.twist = odom.twist.twist
+            self.pub_vel_body.publish(vb)
 
     def publish_imu(self, att) -> None:
+        if not wanted(self.pub_imu):
+            return
         m = self._header(Imu(), self.child_frame_id)
         o = m.orientation
         o.x, o.y, o.z, o.w = frames.quat_to_ros(att.orientation)
@@ -275,35 +294,25 @@ class BridgeNode(Node):
             MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
         return resp
 
+    def start_helpers(self):
+        """The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs
+        ~2 ms more per setpoint here), shared with whatever nodes this process hosts. The services block on
+        COMMAND_ACK, so the command node gets a multi-threaded executor of its own in another thread, and a slow or
+        silent FCU never stalls the setpoint stream (tests/test_reliability_bridge.py). rclpy's experimental
+        EventsExecutor busy-looped at 100 % CPU without dispatching and ignored SIGTERM (rclpy 7.1.6). Returns the
+        function that stops it (:func:`uav_common.node.spin_nodes` calls both)."""
+        commands = MultiThreadedExecutor(num_threads=2)
+        commands.add_node(self.command_node)
+        threading.Thread(target=commands.spin, name="mavros-commands", daemon=True).start()
+        return lambda: commands.shutdown(timeout_sec=1.0)
 
-GIL_SWITCH_INTERVAL_S = 1e-4
-"""CPython's thread switch interval in this process (default 5 ms). The MAVLink reader thread and the executor
-thread take turns on the GIL, and a thread woken by a datagram or a ROS message can wait a whole interval for the
-other to yield it. Lockstep topic training with one sim (``./deltanav bench`` topics, N = 1, 2 idle cores):
-47 env steps/s and 16.5 ms of bridge CPU per step at 5 ms, 89 at 0.5 ms, 117 and 4.4 ms at 0.1 ms."""
 
-
-def _spin(node: BridgeNode) -> None:
-    """The setpoint path wants the lowest latency: a single-threaded executor (rclpy's multi-threaded one costs ~2 ms
-    more per setpoint here). The services block on COMMAND_ACK, so they get a multi-threaded executor of their
-    own in another thread, and a slow or silent FCU never stalls the setpoint stream
-    (tests/test_reliability_bridge.py). rclpy's experimental EventsExecutor busy-looped at 100 % CPU without
-    dispatching and ignored SIGTERM (rclpy 7.1.6)."""
-    setpoints = SingleThreadedExecutor()
-    setpoints.add_node(node)
-    commands = MultiThreadedExecutor(num_threads=2)
-    commands.add_node(node.command_node)
-    commands_thread = threading.Thread(target=commands.spin, name="mavros-commands", daemon=True)
-    commands_thread.start()
-    try:
-        setpoints.spin()
-    finally:
-        commands.shutdown(timeout_sec=1.0)
+COMPONENT = BridgeNode
+"""What a container (``uav_bringup container``) builds for ``offboard_bridge bridge_node``."""
 
 
 def main(args=None) -> int:
-    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-    return run_node(BridgeNode, args, spin=_spin)
+    return run_node(BridgeNode, args)
 
 
 if __name__ == "__main__":

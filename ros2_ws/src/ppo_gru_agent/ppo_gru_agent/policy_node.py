@@ -54,8 +54,8 @@ def stamp_seconds(stamp) -> float:
 
 
 class PolicyNode(Node):
-    def __init__(self):
-        super().__init__("policy_node")
+    def __init__(self, **kwargs):
+        super().__init__("policy_node", **kwargs)
         v = declare_parameters(self, POLICY_NODE)
         spec = v["policy"]
         # the world the sim flies, as the profiles pass it: only reported, the observation is the same in every
@@ -310,6 +310,10 @@ class PolicyNode(Node):
         elif what == "arm" and self.arming.service_is_ready():
             self.get_logger().info("requesting arming")
             self.arming.call_async(CommandBool.Request(value=True))
+
+
+COMPONENT = PolicyNode
+"""What a container (``uav_bringup container``) builds for ``ppo_gru_agent policy_node``."""
 
 
 def main(args=None) -> int:

@@ -127,3 +127,28 @@ def test_ros_args():
         '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', "policy:='topic:gru_delta'",
         '-p', 'world:=corridor', '-p', 'deterministic:=false', '-p', 'use_sim_time:=true', '-p', 'max_wait:=1.0',
         '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']
+
+
+def test_compose_puts_each_vehicles_bridge_delta_policy_in_one_container_with_their_own_command_lines():
+    from uav_bringup.container import parse_node
+
+    separate = build('train', sims=2, clock='lockstep')
+    composed = build('train', sims=2, clock='lockstep', compose=True)
+    assert [(n.executable, n.label) for n in composed.nodes] == [
+        ('sim_node', 'uav0/sim'), ('container', 'uav0/vehicle'), ('sim_node', 'uav1/sim'),
+        ('container', 'uav1/vehicle'), ('trainer_node', 'trainer')]
+    for k in range(2):
+        container = composed.node(f'uav{k}/vehicle')
+        assert container.package == 'uav_bringup' and container.parameters == {} and container.remappings == []
+        texts = container.arguments[1::2]
+        assert container.arguments[0::2] == ['--node'] * 3
+        # each hosted node gets exactly the arguments it gets as a process of its own
+        assert [parse_node(t) for t in texts] == [
+            (n.package, n.executable, n.arguments + n.ros_args())
+            for n in separate.nodes if n.namespace == f'uav{k}' and n.executable != 'sim_node']
+    # the sims and the trainer are untouched; --set still reaches a composed node
+    assert composed.node('uav0/sim') == separate.node('uav0/sim')
+    assert composed.node('trainer') == separate.node('trainer')
+    fly = build('fly', compose=True, overrides=['policy.max_wait=0.3'])
+    assert [n.label for n in fly.nodes] == ['sim', 'vehicle']
+    assert 'max_wait:=0.3' in fly.node('vehicle').arguments[-1]

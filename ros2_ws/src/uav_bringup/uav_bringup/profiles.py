@@ -248,6 +248,9 @@ REPLAY_INPUTS = 'scan mavros/local_position/odom mavros/state sim/goal sim/episo
 _OPT_RECORD_TOPICS = Option('record_topics', str, RECORD_TOPICS,
                             "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)")
 _OPT_RECORD_OUTPUT = Option('record_output', str, '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)")
+_OPT_COMPOSE = Option('compose', bool, False, "each vehicle's bridge, delta and policy in one process on one executor "
+                      "(uav_bringup container); default: a process each, so a dead policy leaves the bridge and the "
+                      "autopilot's failsafe to act")
 
 
 def _validate_ns(ns: str) -> str:
@@ -403,12 +406,12 @@ PROFILES: dict[str, ProfileDef] = {p.name: p for p in (
         _opt_namespace(), _OPT_WORLD, _OPT_LAYOUT, _OPT_SEED, _OPT_POLICY,
         Option('clock', str, 'realtime', 'realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time)', CLOCKS),
         Option('instance', int, 0, 'MAVLink instance: sim on UDP 14580+i, bridge on 14540+i'),
-        _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
+        _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS, _OPT_COMPOSE,
     ), _build_fly),
     ProfileDef('mavlink', 'bridge + delta + policy against an external autopilot (PX4 SITL or hardware) at fcu_url', (
         _opt_namespace(),
         Option('fcu_url', str, DEFAULT_FCU_URL, 'MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)'),
-        _OPT_POLICY, _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
+        _OPT_POLICY, _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS, _OPT_COMPOSE,
     ), _build_mavlink),
     ProfileDef('train', 'N sims in lockstep (namespaces uavK), a bridge (+delta) + policy each, one trainer over all', (
         Option('sims', int, 2, 'number of sims started here'),
@@ -418,6 +421,7 @@ PROFILES: dict[str, ProfileDef] = {p.name: p for p in (
         Option('variant', str, 'gru_delta', 'model variant (delta nodes only for gru_delta)', VARIANTS),
         _OPT_WORLD, _OPT_LAYOUT, _OPT_SEED,
         Option('clock', str, 'lockstep', 'lockstep (as fast as the chain allows) or realtime', CLOCKS),
+        _OPT_COMPOSE,
     ), _build_train),
     ProfileDef('replay', 'replay a recorded bag (scan, odometry) into delta + policy, no sim', (
         Option('bag', str, '', 'the bag to play (rosbag2 directory or file)'),
@@ -460,7 +464,33 @@ def build(name: str, options: dict | None = None, overrides: list[str] | dict | 
     if overrides:
         apply_overrides(prof, overrides)
     check_parameters(prof)
+    if values.get('compose'):
+        prof.nodes = compose(prof.nodes)
     return prof
+
+
+VEHICLE_SIDE = (('offboard_bridge', 'bridge_node'), ('lidar_delta', 'delta_node'), ('ppo_gru_agent', 'policy_node'))
+"""The nodes a vehicle's companion computer runs; ``compose`` puts those of one namespace into one container."""
+CONTAINER_NAME = 'vehicle'
+
+
+def compose(nodes: list[NodeSpec]) -> list[NodeSpec]:
+    """The vehicle-side nodes of each namespace as one ``uav_bringup container`` (in the place of the first of
+    them), each with the command line it has alone; the other nodes as they are."""
+    from .container import node_argument
+
+    out: list[NodeSpec] = []
+    containers: dict[str, NodeSpec] = {}
+    for n in nodes:
+        if (n.package, n.executable) not in VEHICLE_SIDE:
+            out.append(n)
+            continue
+        if n.namespace not in containers:
+            containers[n.namespace] = NodeSpec('uav_bringup', 'container', CONTAINER_NAME, n.namespace)
+            out.append(containers[n.namespace])
+        containers[n.namespace].arguments += ['--node', node_argument(n.package, n.executable,
+                                                                      n.arguments + n.ros_args())]
+    return out
 
 
 def declared_parameters(package: str, executable: str):

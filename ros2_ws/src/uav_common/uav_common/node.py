@@ -6,8 +6,10 @@
 * :func:`config_check`: the plain core's ``validate()`` inside it; its ``ValueError`` becomes a :class:`ConfigError`.
 * :func:`guard_parameters`: a set-parameters callback that checks a run-time change the same way and refuses it
   with the reason, leaving the node as it was.
+* :func:`wanted`: a publisher has subscribers (telemetry nobody reads is not built).
 * :func:`run_node`: init, spin, a clean stop on SIGINT / SIGTERM, exit code 2 and one log line on a
-  :class:`ConfigError`.
+  :class:`ConfigError`; :func:`run_nodes`: the same for several nodes on one executor (a component container,
+  ``uav_bringup container``).
 """
 
 from __future__ import annotations
@@ -119,22 +121,57 @@ def guard_parameters(node: Node, params: Iterable[Param], apply: Callable[[dict[
     node.add_on_set_parameters_callback(on_set)
 
 
+def wanted(publisher) -> bool:
+    """Someone subscribes to ``publisher`` (DDS has matched a reader): only then is its message worth building, since
+    one nobody reads still costs its construction and serialisation. A subscriber not matched yet misses it, as it
+    would miss anything published before it was discovered."""
+    return publisher.get_subscription_count() > 0
+
+
+def spin_nodes(nodes: list[Node]) -> None:
+    """Spin ``nodes`` on one single-threaded executor until shutdown. A node's ``start_helpers()``, where it has one,
+    runs first and returns the function that stops what it started (executors of its own in other threads: work
+    that blocks, kept off the shared executor)."""
+    executor = rclpy.executors.SingleThreadedExecutor()
+    stops = []
+    try:
+        for node in nodes:
+            executor.add_node(node)
+            start = getattr(node, "start_helpers", None)
+            if start is not None:
+                stops.append(start())
+        executor.spin()
+    finally:
+        for stop in reversed(stops):
+            stop()
+
+
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
              spin: Callable[[Node], int | None] | None = None) -> int:
-    """``rclpy.init``, build the node, spin it (``spin(node)``, default ``rclpy.spin``) until SIGINT / SIGTERM or
+    """``rclpy.init``, build the node, spin it (``spin(node)``, default :func:`spin_nodes`) until SIGINT / SIGTERM or
     the spin returns, then destroy it and shut down. Returns the exit code: ``spin``'s, 0 on a signal, 2 on a
     :class:`ConfigError` (logged in one line under the node's name)."""
+    return run_nodes([make_node], args, (lambda nodes: spin(nodes[0])) if spin else None)
+
+
+def run_nodes(makers: list[Callable[[], Node]], args: list[str] | None = None,
+              spin: Callable[[list[Node]], int | None] | None = None) -> int:
+    """:func:`run_node` for several nodes in one process (a component container): built in order, spun together
+    (default :func:`spin_nodes`: one executor), destroyed in reverse order. A :class:`ConfigError` of any of them
+    stops them all with exit code 2."""
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     code = 0
     try:
-        node = make_node()
-        code = int((spin or rclpy.spin)(node) or 0)
+        for make in makers:
+            nodes.append(make())
+        code = int((spin or spin_nodes)(nodes) or 0)
     except ConfigError as e:
         half_built = getattr(e, "node", None)
-        name = half_built.get_name() if half_built is not None else getattr(make_node, "__name__", "node")
+        failed = makers[min(len(nodes), len(makers) - 1)]
+        name = half_built.get_name() if half_built is not None else getattr(failed, "__name__", "node")
         rclpy.logging.get_logger(name).error(f"bad configuration: {e}")
-        if half_built is not None:
+        if half_built is not None and half_built not in nodes:
             Node.destroy_node(half_built)
         code = 2
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
@@ -144,8 +181,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             raise
         # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return code
-

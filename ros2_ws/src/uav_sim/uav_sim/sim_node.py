@@ -1,7 +1,7 @@
 """``sim_node``: the Gazebo + PX4 SITL of the graph.
 
-Publishes ``scan`` (LaserScan, SensorDataQoS, one per control step), ``sim/ground_truth/odom``,
-``sim/episode`` (EpisodeEvent) and ``/clock``; speaks MAVLink like PX4 SITL on loopback UDP.
+Publishes ``scan`` (LaserScan, SensorDataQoS, one per control step), ``sim/ground_truth/odom`` (built only while
+someone subscribes), ``sim/episode`` (EpisodeEvent) and ``/clock``; speaks MAVLink like PX4 SITL on loopback UDP.
 
 Clock modes:
 - ``realtime``: a wall-clock timer runs one step every 1/20 s; messages are stamped with the sim time too
@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
 from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
@@ -274,6 +274,8 @@ class SimNode(Node):
         scan.ranges = ranges.astype(np.float32).tolist()
         self.scan_pub.publish(scan)
         self._scan_wall = time.time()  # the clock of the kernel's receive stamps
+        if not wanted(self.odom_pub):  # the ground truth is for tests and bags; nothing on a lane's step reads it
+            return
         st = r.sim.state
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
