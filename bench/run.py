@@ -1,7 +1,7 @@
 """``./deltanav bench``: every performance figure of deltanav, each a ratio measured in the same run.
 
     ./deltanav bench                 # all benchmarks
-    ./deltanav bench --only env      # one (repeatable): env, inference, train, sb3, graph, topics
+    ./deltanav bench --only env      # one (repeatable): env, inference, train, sb3, graph, topics, floor
     ./deltanav bench --quick         # shorter measurements (noisier), for a smoke run
 
 Results are merged into ``bench/results.json`` (machine, versions and command included) and rendered as
@@ -390,7 +390,7 @@ def _group_cpu_seconds(pgid: int) -> float:
 @benchmark("graph")
 def bench_graph(quick: bool) -> dict:
     """Scan-to-setpoint latency through the graph (sim -> delta -> policy -> bridge -> MAVLink -> sim) at 20 Hz,
-    and the CPU share of each node, all real processes."""
+    and the CPU share of each node, all real processes; the same with bridge, delta and policy composed in one."""
     import signal
     import tempfile
 
@@ -405,16 +405,24 @@ def bench_graph(quick: bool) -> dict:
         policy = "baseline"
     warmup, window = (6.0, 8.0) if quick else (8.0, 30.0)
 
-    def run_graph(probe: bool):
+    def run_graph(probe: bool, compose: bool = False):
+        from uav_bringup.container import node_argument
+
         tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-graph-"))
         stats_file = tmp / "sim_stats.json"
         sim_port, bridge_port = mavlink_args(9)
+        vehicle = [("bridge", "offboard_bridge", "bridge_node", ["--ros-args", *bridge_port]),
+                   ("delta", "lidar_delta", "delta_node", []),
+                   ("policy", "ppo_gru_agent", "policy_node", ["--ros-args", "-p", f"policy:={policy}"])]
         with Graph(tmp) as g:
             g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"stats_file:={stats_file}", "-p", "seed:=11",
                     *sim_port)
-            g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *bridge_port)
-            g.start("delta", "lidar_delta", "delta_node")
-            g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", f"policy:={policy}")
+            if compose:  # the three in one process, as `up fly --compose` runs them
+                g.start("vehicle", "uav_bringup", "container",
+                        *[x for _, pkg, exe, args in vehicle for x in ("--node", node_argument(pkg, exe, args))])
+            else:
+                for name, pkg, exe, args in vehicle:
+                    g.start(name, pkg, exe, *args)
             time.sleep(warmup)
             cpu0 = {n: _group_cpu_seconds(p.pid) for n, p in g.procs.items()}
             t0 = time.perf_counter()
@@ -427,14 +435,17 @@ def bench_graph(quick: bool) -> dict:
     # the end-to-end figure from a graph alone; where the time goes from a second run with a probe node, which
     # is one more process on the 2 cores (its own latency figures are reported beside, not instead)
     stats, cpu, _ = run_graph(probe=False)
+    composed, composed_cpu, _ = run_graph(probe=False, compose=True)
     probe_stats, _, hops = run_graph(probe=True)
     return {"policy": policy, "latency_ms_p50": stats["latency_ms_p50"], "latency_ms_p99": stats["latency_ms_p99"],
             "latency_samples": stats["latency_samples"],
+            "composed_latency_ms_p50": composed["latency_ms_p50"], "composed_latency_ms_p99": composed["latency_ms_p99"],
             "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
+            "composed_cpu_share_of_one_core": {k: round(v, 3) for k, v in composed_cpu.items()},
             "after_scan_ms": hops,
             "with_probe_latency_ms": {"p50": round(probe_stats["latency_ms_p50"], 2),
                                       "p99": round(probe_stats["latency_ms_p99"], 2)},
-            "targets": {"latency_ms_p99": "< 10 ms"}}
+            "targets": {"latency_ms_p99": "< 10 ms", "composed_latency_ms_p99": "<= 5 ms"}}
 
 
 def _graph_hops(window: float) -> dict:
@@ -510,13 +521,15 @@ def _serialisation_costs(n: int = 2000) -> dict:
     return out
 
 
-def _topic_rate(n_sims: int, window: float, tmp: Path) -> dict:
+def _topic_rate(n_sims: int, window: float, tmp: Path, compose: bool = False) -> dict:
     """The ``train`` profile with ``n_sims`` sims (lockstep, easy world): env steps/s over topics, trained steps/s,
-    the CPU each kind of node spends per env step, and where the trainer's time goes."""
+    the CPU each kind of node spends per env step (``vehicle``: the composed bridge + delta + policy), and where the
+    trainer's time goes."""
     from uav_bringup.supervisor import Supervisor
 
-    out = tmp / f"n{n_sims}"
-    sup = Supervisor("train", options={"sims": n_sims, "seed": 7, "layout": 0}, log_dir=str(out / "logs"), echo=False,
+    out = tmp / f"n{n_sims}{'_composed' if compose else ''}"
+    sup = Supervisor("train", options={"sims": n_sims, "seed": 7, "layout": 0, "compose": compose},
+                     log_dir=str(out / "logs"), echo=False,
                      overrides=["sim.num_dynamic_obstacles=0", "sim.max_episode_steps=200", f"trainer.out={out}",
                                 "trainer.total_steps=100000000", "trainer.rollout_steps=256", "trainer.seq_len=16",
                                 "trainer.minibatch_sequences=8"])
@@ -574,6 +587,79 @@ def bench_topics(quick: bool) -> dict:
             out[f"ratio_topics_env_n{n}_vs_in_process"] = r["env_steps_per_s"] / inproc["steps_per_s"]
     out["serialisation"] = _serialisation_costs(500 if quick else 2000)
     out["targets"] = {"ratio_topics_n2_vs_in_process": ">= 0.25, or an analysis why not"}
+    return out
+
+
+def _floor_rate(layout: list[list[str]], warmup: float, window: float, tmp: Path, port: int) -> dict:
+    """One lane's message pattern between stand-in nodes (bench/floor.py) in the given process layout: lockstep
+    steps/s and the CPU per step of each process and in all."""
+    import signal
+
+    from uav_sim.observation import observation_layout
+
+    obs_dim = sum(n for _, n in observation_layout(True))
+    counter = tmp / f"counter_{port}"
+    counter.write_bytes(bytes(8))
+    procs = {}
+    try:
+        for names in layout:
+            procs["+".join(names)] = subprocess.Popen(
+                [sys.executable, str(HERE / "floor.py"), "--nodes", ",".join(names), "--counter", str(counter),
+                 "--port", str(port), "--obs-dim", str(obs_dim)], start_new_session=True,
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+        def steps():
+            return int.from_bytes(counter.read_bytes()[:8], "little")
+        end = time.monotonic() + 60
+        while steps() == 0 and time.monotonic() < end and all(p.poll() is None for p in procs.values()):
+            time.sleep(0.2)
+        time.sleep(warmup)
+        cpu0 = {k: _group_cpu_seconds(p.pid) for k, p in procs.items()}
+        s0, t0 = steps(), time.perf_counter()
+        time.sleep(window)
+        s1, dt = steps(), time.perf_counter() - t0
+        cpu = {k: _group_cpu_seconds(p.pid) - cpu0[k] for k, p in procs.items()}
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(5)
+    n = s1 - s0
+    if n <= 0:
+        errs = {k: p.stderr.read().decode(errors="replace")[-500:] for k, p in procs.items()}
+        return {"error": "no step in the window", "stderr": errs}
+    return {"steps_per_s": round(n / dt, 1), "cpu_ms_per_step": round(sum(cpu.values()) / n * 1e3, 3),
+            "cpu_ms_per_step_by_process": {k: round(v / n * 1e3, 3) for k, v in cpu.items()}}
+
+
+@benchmark("floor")
+def bench_floor(quick: bool) -> dict:
+    """The floor rclpy and DDS impose on one lane: its per-step message pattern between nodes that do no work
+    (bench/floor.py), separate processes, composed as ``up train --compose`` runs them, and all in one process;
+    beside it, the real lane (``train`` profile, one sim) separate and composed, in the same run."""
+    import tempfile
+
+    from floor import LAYOUTS
+
+    tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-floor-"))
+    warmup, window = (3.0, 8.0) if quick else (5.0, 20.0)
+    out: dict = {f"floor_{name}": _floor_rate(layout, warmup, window, tmp, 24600 + 10 * i)
+                 for i, (name, layout) in enumerate(LAYOUTS.items())}
+    lane_window = 20.0 if quick else 45.0
+    for kind, compose in (("separate", False), ("composed", True)):
+        lane = out[f"lane_{kind}"] = _topic_rate(1, lane_window, tmp, compose)
+        floor = out[f"floor_{kind}"]
+        if "cpu_ms_per_env_step" in lane and "cpu_ms_per_step" in floor:
+            total = sum(lane["cpu_ms_per_env_step"].values())
+            out[f"lane_cpu_ms_per_env_step_{kind}"] = round(total, 2)
+            out[f"floor_cpu_ms_per_step_{kind}"] = floor["cpu_ms_per_step"]
+            out[f"ratio_lane_vs_floor_{kind}"] = round(total / floor["cpu_ms_per_step"], 2)
+    out["targets"] = {"lane_cpu_ms_per_env_step_composed": "<= 5 ms", "ratio_lane_vs_floor_composed": "<= 2"}
     return out
 
 
@@ -664,7 +750,7 @@ def eta_text(names: list[str], last_seconds: dict[str, float]) -> str:
     return f", ETA {left // 60} min {left % 60:02d} s (last run's durations)"
 
 
-RUN_ORDER = ("graph", "topics", "env", "inference", "train", "sb3")
+RUN_ORDER = ("graph", "topics", "floor", "env", "inference", "train", "sb3")
 """The graph first: its latency target is absolute, and the benchmarks before it would leave the cores busy."""
 
 
