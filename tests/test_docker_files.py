@@ -131,7 +131,7 @@ def test_named_workspace_packages_exist_and_apt_names_are_jazzy(dockerfile):
     # each workspace package's ROS dependencies come from the image (apt) or the workspace itself
     apt = {m.replace('-', '_') for m in re.findall(r'\bros-jazzy-([a-z0-9-]+)', runs)}
     base = {'rclpy', 'std_msgs', 'builtin_interfaces', 'rcl_interfaces', 'ament_cmake', 'rosidl_default_runtime',
-            'ament_cmake_pytest'}  # in ros-base (rclpy's own dependencies)
+            'ament_cmake_pytest', 'launch'}  # in ros-base (rclpy's own dependencies, and ros_core's launch)
     for xml in SRC.glob('*/package.xml'):
         for dep in re.findall(r'<(?:exec_|build_|build_export_)?depend>\s*([^<\s]+)\s*<', xml.read_text()):
             if dep.startswith('python3'):
