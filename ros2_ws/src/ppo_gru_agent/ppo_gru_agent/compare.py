@@ -269,8 +269,16 @@ def test_policy(out: Path, name: str, ckpt_name: str | None, ckpt_path: Path | N
 
 
 def test_run(run_dir: Path, out: Path, name: str, spec: TestSpec) -> None:
+    """Test a run's checkpoints; a run known only from its record in ``out`` (a fresh clone has no runs folder)
+    is tested from the record's selected checkpoint, and its last one's tests on file are kept."""
     for ckpt in CHECKPOINTS:
-        test_policy(out, name, ckpt, run_dir / f"{ckpt}.safetensors", spec)
+        path = run_dir / f"{ckpt}.safetensors"
+        if not path.exists() and ckpt == "best":
+            path = out / "runs" / name / "best.safetensors"
+        if path.exists():
+            test_policy(out, name, ckpt, path, spec)
+        elif not all(test_file(out, name, ckpt, w).exists() for w in WORLDS):
+            print(f"compare: {name}: no {ckpt} checkpoint and no test of it on file; not tested", file=sys.stderr)
 
 
 # ------------------------------------------------------------------------------------------ report
@@ -586,16 +594,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     spec = TestSpec(args.test_episodes, args.test_seed, args.test_noise)
     command = "compare " + " ".join(argv)
-    finished = [r for r in runs if run_finished(runs_dir / r.name, args.total_steps)]
+    def done(run: Run) -> bool:  # trained here, or recorded in the results (what a fresh clone has of it)
+        return any(run_finished(d / run.name, args.total_steps) for d in (runs_dir, out / "runs"))
+
+    finished = [r for r in runs if done(r)]
     print(f"compare: plan of {len(runs)} runs x {args.total_steps:,} steps, {len(finished)} finished; "
           f"runs in {runs_dir}, results in {out}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
 
     def after_run(run: Run) -> None:
         rd = runs_dir / run.name
-        if not run_finished(rd, args.total_steps):
+        if not done(run):
             return
-        copy_run_record(rd, out, run.name)
+        if run_finished(rd, args.total_steps):
+            copy_run_record(rd, out, run.name)
         if "test" in args.stages:
             test_run(rd, out, run.name, spec)
         if "report" in args.stages:
@@ -605,7 +617,7 @@ def main(argv: list[str] | None = None) -> int:
         if "test" in args.stages:
             test_policy(out, BASELINE, None, None, spec)
         for i, run in enumerate(runs):
-            if "train" in args.stages and not run_finished(runs_dir / run.name, args.total_steps):
+            if "train" in args.stages and not done(run):
                 train_run(run, i, runs, args.total_steps, runs_dir / run.name, args.train_arg, args.report_every)
             after_run(run)
         report = build_report(out, runs, runs_dir, args.total_steps, planned, command)

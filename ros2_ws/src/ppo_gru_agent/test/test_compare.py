@@ -123,5 +123,17 @@ def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
     assert "old table" not in text and "| PPO-GRU | 2 x 2 |" in text
     assert text.startswith("intro\n") and text.endswith("<!-- /paper-comparison-table -->\nrest\n")
 
+    # a fresh clone has the results but no runs folder: nothing is retrained or retested
+    import shutil
+    shutil.rmtree(runs)
+    record = out / "runs" / "gru_s1" / "summary.json"
+    before = [record.stat().st_mtime_ns, (out / "test" / "gru_s1.last.corridor.json").stat().st_mtime_ns]
+    assert compare_main(["--sets", "gru", "--variant-seeds", "2", *TINY, "--runs-dir", str(runs), "--out", str(out),
+                         "--stages", "train", "test", "report"]) == 0
+    assert not runs.exists() or not any(runs.iterdir())
+    assert [record.stat().st_mtime_ns, (out / "test" / "gru_s1.last.corridor.json").stat().st_mtime_ns] == before
+    assert json.loads((out / "summary.json").read_text())["sets"]["gru"]["seeds"] == [0, 1]
+    shutil.copytree(out / "runs", runs)
+
     # without --resume, a runs folder with runs in it is refused rather than mixed into a new comparison
     assert compare_main(args) == 2
