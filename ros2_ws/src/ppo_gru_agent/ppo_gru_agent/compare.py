@@ -328,7 +328,7 @@ def episode_matrix(out: Path, name: str, seeds: list[int] | None, ckpt: str, wor
     return [[float(e[field]) for e in r["per_episode"]] for r in recs]
 
 
-def build_report(out: Path, runs: list[Run], runs_dir: Path, total_steps: int, planned: dict[str, int],
+def build_report(out: Path, runs: list[Run], total_steps: int, planned: dict[str, int],
                  command: str) -> dict[str, Any]:
     from .statistics import paired_bootstrap_difference
 
@@ -583,8 +583,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a kill stops the run in progress at an update
-    argv = sys.argv[1:] if argv is None else argv
+    previous = signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a kill stops the run in progress at an update
+    try:
+        return run_plan(args, sys.argv[1:] if argv is None else argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)  # an in-process caller (a test) keeps its own handler
+
+
+def run_plan(args: argparse.Namespace, argv: list[str]) -> int:
     runs_dir, out = Path(args.runs_dir), Path(args.out)
     sets = [SETS_BY_NAME[n] for n in args.sets]
     runs = plan(sets, args.variant_seeds, args.ablation_seeds)
@@ -611,7 +617,7 @@ def main(argv: list[str] | None = None) -> int:
         if "test" in args.stages:
             test_run(rd, out, run.name, spec)
         if "report" in args.stages:
-            build_report(out, runs, runs_dir, args.total_steps, planned, command)
+            build_report(out, runs, args.total_steps, planned, command)
 
     try:
         if "test" in args.stages:
@@ -620,7 +626,7 @@ def main(argv: list[str] | None = None) -> int:
             if "train" in args.stages and not done(run):
                 train_run(run, i, runs, args.total_steps, runs_dir / run.name, args.train_arg, args.report_every)
             after_run(run)
-        report = build_report(out, runs, runs_dir, args.total_steps, planned, command)
+        report = build_report(out, runs, args.total_steps, planned, command)
         if args.readme:
             update_readme(Path(args.readme), report)
         if "figures" in args.stages:
