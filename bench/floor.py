@@ -32,7 +32,7 @@ from pathlib import Path
 NS = "uav0"
 BEAMS = 360
 TELEMETRY_BYTES = 28 + 12 + 28 + 12  # LOCAL_POSITION_NED + ATTITUDE, each with MAVLink v2 framing
-SETPOINT_BYTES = 53 + 12             # SET_POSITION_TARGET_LOCAL_NED with framing
+SETPOINT_BYTES = 53 + 12  # SET_POSITION_TARGET_LOCAL_NED with framing
 LAYOUTS = {
     "separate": [["sim"], ["bridge"], ["delta"], ["policy"], ["trainer"]],
     "composed": [["sim"], ["bridge", "delta", "policy"], ["trainer"]],
@@ -56,22 +56,27 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
     from sensor_msgs.msg import Imu, LaserScan
     from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
-    sensor_in = QoSProfile(depth=20, reliability=qos_profile_sensor_data.reliability,
-                           durability=qos_profile_sensor_data.durability)
+    sensor_in = QoSProfile(
+        depth=20, reliability=qos_profile_sensor_data.reliability, durability=qos_profile_sensor_data.durability
+    )
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    state_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    state_qos = QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
     clock_remap = ["--ros-args", "-r", f"/clock:=/{NS}/clock"]
 
     def node(name, sim_time=True, extra_remaps=()):
         args = clock_remap + [x for a, b in extra_remaps for x in ("-r", f"{a}:={b}")]
-        return Node(name, namespace=f"/{NS}", cli_args=args,
-                    parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
+        return Node(
+            name, namespace=f"/{NS}", cli_args=args, parameter_overrides=[Parameter("use_sim_time", value=sim_time)]
+        )
 
     class Sim:
         def __init__(self):
             self.n = node("sim", sim_time=False)
-            self.clock = self.n.create_publisher(Clock, f"/{NS}/clock",
-                                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.clock = self.n.create_publisher(
+                Clock, f"/{NS}/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            )
             self.scan_pub = self.n.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
             self.n.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)  # nobody listens
             self.episode = self.n.create_publisher(EpisodeEvent, "sim/episode", QoSProfile(depth=100))
@@ -127,15 +132,22 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.n.create_publisher(State, "mavros/state", state_qos).publish(State(connected=True))
             self.n.create_publisher(ExtendedState, "mavros/extended_state", state_qos)
             self.odom = self.n.create_publisher(Odometry, "mavros/local_position/odom", qos_profile_sensor_data)
-            for typ, topic in ((PoseStamped, "pose"), (TwistStamped, "velocity_local"), (TwistStamped, "velocity_body")):
+            for typ, topic in (
+                (PoseStamped, "pose"),
+                (TwistStamped, "velocity_local"),
+                (TwistStamped, "velocity_body"),
+            ):
                 self.n.create_publisher(typ, f"mavros/local_position/{topic}", qos_profile_sensor_data)
             self.n.create_publisher(Imu, "mavros/imu/data", qos_profile_sensor_data)
-            self.n.create_subscription(TwistStamped, "mavros/setpoint_velocity/cmd_vel", self.on_cmd,
-                                       qos_profile_sensor_data)
-            self.n.create_subscription(Twist, "mavros/setpoint_velocity/cmd_vel_unstamped", lambda m: None,
-                                       qos_profile_sensor_data)
-            self.n.create_subscription(PositionTarget, "mavros/setpoint_raw/local", lambda m: None,
-                                       qos_profile_sensor_data)
+            self.n.create_subscription(
+                TwistStamped, "mavros/setpoint_velocity/cmd_vel", self.on_cmd, qos_profile_sensor_data
+            )
+            self.n.create_subscription(
+                Twist, "mavros/setpoint_velocity/cmd_vel_unstamped", lambda m: None, qos_profile_sensor_data
+            )
+            self.n.create_subscription(
+                PositionTarget, "mavros/setpoint_raw/local", lambda m: None, qos_profile_sensor_data
+            )
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self.sock.bind(("127.0.0.1", port))
             self.setpoint = bytes(SETPOINT_BYTES)
@@ -182,10 +194,13 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
     class Policy:
         def __init__(self):
             self.n = node("policy", extra_remaps=[("agent/policy", "/agent/policy")])
-            self.cmd = self.n.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+            self.cmd = self.n.create_publisher(
+                TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data
+            )
             self.step = self.n.create_publisher(AgentStep, "agent/step", QoSProfile(depth=100))
-            self.n.create_subscription(State, "mavros/state", lambda m: None,
-                                       QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            self.n.create_subscription(
+                State, "mavros/state", lambda m: None, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            )
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
             self.n.create_subscription(PoseStamped, "sim/goal", lambda m: None, latched)
             self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))

@@ -34,21 +34,30 @@ def benchmark(name):
     def deco(fn):
         BENCHMARKS[name] = fn
         return fn
+
     return deco
 
 
 def machine() -> dict:
     import torch
 
-    info = {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
-            "torch": torch.__version__, "numpy": np.__version__}
+    info = {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+    }
     try:
-        info["cpu_model"] = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
+        info["cpu_model"] = next(
+            l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")
+        )
     except (OSError, StopIteration):
         pass
     try:
         import pybullet  # noqa: F401
         from importlib.metadata import version
+
         info["pybullet"] = version("pybullet")
     except Exception:
         pass
@@ -95,6 +104,7 @@ def bench_env(quick: bool) -> dict:
             _, _, term, trunc, _ = e.step(rng.uniform(-1, 1, 4).astype(np.float32))
             if term or trunc:
                 e.reset()
+
         return step
 
     # a vec-env worker's way: 8 envs stepped together, one LiDAR cast for all (UavNavEnv.step_many), next to the
@@ -113,9 +123,17 @@ def bench_env(quick: bool) -> dict:
 
     sim = env.sim
     # everything in alternating windows (interleaved_rates), so that the ratios share the machine's load
-    rates = interleaved_rates({"env": stepper(env), "bare": lambda: sim.true_distances("pybullet"),
-                               "analytic": lambda: sim.true_distances("analytic"), "pybullet_env": stepper(pb_env),
-                               "batched": step_batch, "one_by_one": lambda: step_batch(False)}, secs)
+    rates = interleaved_rates(
+        {
+            "env": stepper(env),
+            "bare": lambda: sim.true_distances("pybullet"),
+            "analytic": lambda: sim.true_distances("analytic"),
+            "pybullet_env": stepper(pb_env),
+            "batched": step_batch,
+            "one_by_one": lambda: step_batch(False),
+        },
+        secs,
+    )
     out["env_steps_per_s_analytic_lidar"] = rates["env"]
     out["bare_raytestbatch_scans_per_s"] = rates["bare"]
     out["analytic_scans_per_s"] = rates["analytic"]
@@ -137,17 +155,40 @@ def bench_env(quick: bool) -> dict:
     out["ratio_env_pybullet_vs_bare_raycast"] = out["env_steps_per_s_pybullet_lidar"] / ceiling
     out["ratio_analytic_vs_bare_raycast"] = out["analytic_scans_per_s"] / ceiling
     out["ratio_env_batched_vs_bare_raycast"] = out["env_steps_per_s_batched_8_envs"] / ceiling
-    out["ratio_batched_vs_one_by_one"] = (out["env_steps_per_s_batched_8_envs"]
-                                          / out["env_steps_per_s_same_8_envs_one_by_one"])
-    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 4",
-                      "ratio_env_batched_vs_bare_raycast": ">= 4"}
+    out["ratio_batched_vs_one_by_one"] = (
+        out["env_steps_per_s_batched_8_envs"] / out["env_steps_per_s_same_8_envs_one_by_one"]
+    )
+    out["targets"] = {"ratio_env_analytic_vs_bare_raycast": ">= 4", "ratio_env_batched_vs_bare_raycast": ">= 4"}
     return out
 
 
-ENV_STEP_FILES = ("env.py", "simulator.py", "lidar.py", "registration.py", "observation.py", "flight_controller.py",
-                  "reward.py", "vehicle.py", "world.py", "px4_commander.py", "~")
-PPO_UPDATE_FILES = ("ppo.py", "model.py", "gru.py", "adam.py", "optimizer.py", "clip_grad.py", "rnn.py", "linear.py",
-                    "activation.py", "_tensor.py", "__init__.py", "~")
+ENV_STEP_FILES = (
+    "env.py",
+    "simulator.py",
+    "lidar.py",
+    "registration.py",
+    "observation.py",
+    "flight_controller.py",
+    "reward.py",
+    "vehicle.py",
+    "world.py",
+    "px4_commander.py",
+    "~",
+)
+PPO_UPDATE_FILES = (
+    "ppo.py",
+    "model.py",
+    "gru.py",
+    "adam.py",
+    "optimizer.py",
+    "clip_grad.py",
+    "rnn.py",
+    "linear.py",
+    "activation.py",
+    "_tensor.py",
+    "__init__.py",
+    "~",
+)
 
 
 def profile_table(prof: cProfile.Profile, top: int = 12, files: tuple[str, ...] = ENV_STEP_FILES) -> list[dict]:
@@ -185,8 +226,11 @@ def bench_inference(quick: bool) -> dict:
                 model.step(obs, state)
                 times.append(time.perf_counter() - t0)
         times = np.array(times[50:]) * 1e3
-        out[name] = {"median_ms": float(np.median(times)), "p99_ms": float(np.percentile(times, 99)),
-                     "parameters": count_parameters(model)}
+        out[name] = {
+            "median_ms": float(np.median(times)),
+            "p99_ms": float(np.percentile(times, 99)),
+            "parameters": count_parameters(model),
+        }
     out["ratio_gru_vs_lstm_median"] = out["gru"]["median_ms"] / out["lstm"]["median_ms"]
     out["targets"] = {"gru_delta.median_ms": "< 1 ms", "ratio_gru_vs_lstm_median": "<= 0.6"}
     return out
@@ -213,16 +257,35 @@ def _bare_env_rate(num_envs: int, seconds: float, **env_kwargs) -> float:
     return rate
 
 
-def _train_rate(variant: str, steps: int, num_envs: int = 16, workers: int = 2, rollout: int = 512,
-                extra: tuple[str, ...] = ()) -> dict:
+def _train_rate(
+    variant: str, steps: int, num_envs: int = 16, workers: int = 2, rollout: int = 512, extra: tuple[str, ...] = ()
+) -> dict:
     """Run the in-process trainer for ``steps`` env steps and read its measured rate back from progress.csv."""
     import csv
     import tempfile
 
     out = Path(tempfile.mkdtemp(prefix="deltanav-bench-train-"))
-    cmd = [sys.executable, "-m", "ppo_gru_agent.train", "--variant", variant, "--total-steps", str(steps),
-           "--num-envs", str(num_envs), "--workers", str(workers), "--rollout-steps", str(rollout),
-           "--out", str(out), "--eval-every", str(10 ** 9), "--no-progress", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "ppo_gru_agent.train",
+        "--variant",
+        variant,
+        "--total-steps",
+        str(steps),
+        "--num-envs",
+        str(num_envs),
+        "--workers",
+        str(workers),
+        "--rollout-steps",
+        str(rollout),
+        "--out",
+        str(out),
+        "--eval-every",
+        str(10**9),
+        "--no-progress",
+        *extra,
+    ]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
@@ -231,8 +294,12 @@ def _train_rate(variant: str, steps: int, num_envs: int = 16, workers: int = 2, 
     sps = [float(r["sps"]) for r in rows]
     upd = [float(r["update_time_s"]) for r in rows]
     rol = [float(r["rollout_time_s"]) for r in rows]
-    return {"steps_per_s": float(np.median(sps)), "wall_s": wall, "out": out,
-            "update_share": float(np.sum(upd) / (np.sum(upd) + np.sum(rol)))}
+    return {
+        "steps_per_s": float(np.median(sps)),
+        "wall_s": wall,
+        "out": out,
+        "update_share": float(np.sum(upd) / (np.sum(upd) + np.sum(rol))),
+    }
 
 
 @benchmark("train")
@@ -245,14 +312,17 @@ def bench_train(quick: bool) -> dict:
     bare_mean = 0.5 * (bare + bare_after)
     update_s, update_profile = _profile_update(quick)
     gru_ms = _gru_recurrence_ms(quick)
-    return {"bare_env_steps_per_s_one_core": bare_mean, "train_steps_per_s_two_workers": train["steps_per_s"],
-            "ppo_update_share_of_time": train["update_share"],
-            "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
-            "ppo_update_seconds_profiled": update_s,
-            "gru_sequence_fwd_bwd_ms_one_core": gru_ms,
-            "ratio_gru_sequence_vs_aten": gru_ms["ours"] / gru_ms["aten"],
-            "targets": {"ratio_train_vs_bare_env": ">= 0.85"},
-            "profile_update": update_profile}
+    return {
+        "bare_env_steps_per_s_one_core": bare_mean,
+        "train_steps_per_s_two_workers": train["steps_per_s"],
+        "ppo_update_share_of_time": train["update_share"],
+        "ratio_train_vs_bare_env": train["steps_per_s"] / bare_mean,
+        "ppo_update_seconds_profiled": update_s,
+        "gru_sequence_fwd_bwd_ms_one_core": gru_ms,
+        "ratio_gru_sequence_vs_aten": gru_ms["ours"] / gru_ms["aten"],
+        "targets": {"ratio_train_vs_bare_env": ">= 0.85"},
+        "profile_update": update_profile,
+    }
 
 
 def _gru_recurrence_ms(quick: bool) -> dict[str, float]:
@@ -298,8 +368,13 @@ def _profile_update(quick: bool) -> tuple[float, list[dict]]:
     from ppo_gru_agent.vec_env import make_env
 
     n_envs, steps = (4, 128) if quick else (16, 512)
-    cfg = PPOConfig(num_envs=n_envs, num_workers=0, rollout_steps=steps, total_steps=10 ** 7,
-                    update_threads=len(os.sched_getaffinity(0)))
+    cfg = PPOConfig(
+        num_envs=n_envs,
+        num_workers=0,
+        rollout_steps=steps,
+        total_steps=10**7,
+        update_threads=len(os.sched_getaffinity(0)),
+    )
     fns = [functools.partial(make_env, "deltanav/Corridor-v0") for _ in range(n_envs)]
     agent = RecurrentPPO(cfg, ModelConfig(), fns)
     agent.collect_rollout()
@@ -328,8 +403,12 @@ def bench_sb3(quick: bool) -> dict:
     ours = _train_rate("lstm", steps, num_envs=8, workers=2, rollout=256)
     from ppo_gru_agent.checkpoint import LearnedPolicy
 
-    ours_eval = evaluate_policy(LearnedPolicy.from_checkpoint(ours["out"] / "last.safetensors"), episodes=eval_episodes,
-                                seed=1_000_000, keep_trajectories=False)
+    ours_eval = evaluate_policy(
+        LearnedPolicy.from_checkpoint(ours["out"] / "last.safetensors"),
+        episodes=eval_episodes,
+        seed=1_000_000,
+        keep_trajectories=False,
+    )
     # sb3-contrib: SubprocVecEnv over the same 8 envs, RecurrentPPO with matched PPO settings
     code = f"""
 import time, json, sys
@@ -365,11 +444,16 @@ if __name__ == "__main__":
     tmp.write_text(code)
     res = subprocess.run([sys.executable, str(tmp)], check=True, capture_output=True, text=True)
     sb3 = json.loads(res.stdout.strip().splitlines()[-1])
-    return {"deltanav_lstm_steps_per_s": ours["steps_per_s"], "sb3_recurrent_ppo_steps_per_s": sb3["steps_per_s"],
-            "ratio_deltanav_vs_sb3": ours["steps_per_s"] / sb3["steps_per_s"], "env_steps_each": steps,
-            "deltanav_success_rate_at_equal_steps": ours_eval["success_rate"],
-            "sb3_success_rate_at_equal_steps": sb3["success_rate"], "eval_episodes": eval_episodes,
-            "targets": {"ratio_deltanav_vs_sb3": ">= 3.5"}}
+    return {
+        "deltanav_lstm_steps_per_s": ours["steps_per_s"],
+        "sb3_recurrent_ppo_steps_per_s": sb3["steps_per_s"],
+        "ratio_deltanav_vs_sb3": ours["steps_per_s"] / sb3["steps_per_s"],
+        "env_steps_each": steps,
+        "deltanav_success_rate_at_equal_steps": ours_eval["success_rate"],
+        "sb3_success_rate_at_equal_steps": sb3["success_rate"],
+        "eval_episodes": eval_episodes,
+        "targets": {"ratio_deltanav_vs_sb3": ">= 3.5"},
+    }
 
 
 def _group_cpu_seconds(pgid: int) -> float:
@@ -400,6 +484,7 @@ def bench_graph(quick: bool) -> dict:
     policy = "gru_delta"
     try:
         from ppo_gru_agent.evaluate import shipped_checkpoint
+
         shipped_checkpoint(policy)
     except Exception:
         policy = "baseline"
@@ -411,15 +496,30 @@ def bench_graph(quick: bool) -> dict:
         tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-graph-"))
         stats_file = tmp / "sim_stats.json"
         sim_port, bridge_port = mavlink_args(9)
-        vehicle = [("bridge", "offboard_bridge", "bridge_node", ["--ros-args", *bridge_port]),
-                   ("delta", "lidar_delta", "delta_node", []),
-                   ("policy", "ppo_gru_agent", "policy_node", ["--ros-args", "-p", f"policy:={policy}"])]
+        vehicle = [
+            ("bridge", "offboard_bridge", "bridge_node", ["--ros-args", *bridge_port]),
+            ("delta", "lidar_delta", "delta_node", []),
+            ("policy", "ppo_gru_agent", "policy_node", ["--ros-args", "-p", f"policy:={policy}"]),
+        ]
         with Graph(tmp) as g:
-            g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"stats_file:={stats_file}", "-p", "seed:=11",
-                    *sim_port)
+            g.start(
+                "sim",
+                "uav_sim",
+                "sim_node",
+                "--ros-args",
+                "-p",
+                f"stats_file:={stats_file}",
+                "-p",
+                "seed:=11",
+                *sim_port,
+            )
             if compose:  # the three in one process, as `up fly --compose` runs them
-                g.start("vehicle", "uav_bringup", "container",
-                        *[x for _, pkg, exe, args in vehicle for x in ("--node", node_argument(pkg, exe, args))])
+                g.start(
+                    "vehicle",
+                    "uav_bringup",
+                    "container",
+                    *[x for _, pkg, exe, args in vehicle for x in ("--node", node_argument(pkg, exe, args))],
+                )
             else:
                 for name, pkg, exe, args in vehicle:
                     g.start(name, pkg, exe, *args)
@@ -437,15 +537,22 @@ def bench_graph(quick: bool) -> dict:
     stats, cpu, _ = run_graph(probe=False)
     composed, composed_cpu, _ = run_graph(probe=False, compose=True)
     probe_stats, _, hops = run_graph(probe=True)
-    return {"policy": policy, "latency_ms_p50": stats["latency_ms_p50"], "latency_ms_p99": stats["latency_ms_p99"],
-            "latency_samples": stats["latency_samples"],
-            "composed_latency_ms_p50": composed["latency_ms_p50"], "composed_latency_ms_p99": composed["latency_ms_p99"],
-            "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
-            "composed_cpu_share_of_one_core": {k: round(v, 3) for k, v in composed_cpu.items()},
-            "after_scan_ms": hops,
-            "with_probe_latency_ms": {"p50": round(probe_stats["latency_ms_p50"], 2),
-                                      "p99": round(probe_stats["latency_ms_p99"], 2)},
-            "targets": {"latency_ms_p99": "< 10 ms", "composed_latency_ms_p99": "<= 5 ms"}}
+    return {
+        "policy": policy,
+        "latency_ms_p50": stats["latency_ms_p50"],
+        "latency_ms_p99": stats["latency_ms_p99"],
+        "latency_samples": stats["latency_samples"],
+        "composed_latency_ms_p50": composed["latency_ms_p50"],
+        "composed_latency_ms_p99": composed["latency_ms_p99"],
+        "cpu_share_of_one_core": {k: round(v, 3) for k, v in cpu.items()},
+        "composed_cpu_share_of_one_core": {k: round(v, 3) for k, v in composed_cpu.items()},
+        "after_scan_ms": hops,
+        "with_probe_latency_ms": {
+            "p50": round(probe_stats["latency_ms_p50"], 2),
+            "p99": round(probe_stats["latency_ms_p99"], 2),
+        },
+        "targets": {"latency_ms_p99": "< 10 ms", "composed_latency_ms_p99": "<= 5 ms"},
+    }
 
 
 def _graph_hops(window: float) -> dict:
@@ -469,11 +576,15 @@ def _graph_hops(window: float) -> dict:
     def note(kind):
         def cb(msg):
             seen[kind].setdefault(round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 4), time.time())
+
         return cb
 
-    for kind, typ, topic in (("scan", LaserScan, "scan"), ("odom", Odometry, "mavros/local_position/odom"),
-                             ("scan_delta", ScanDelta, "scan_delta"),
-                             ("cmd_vel", TwistStamped, "mavros/setpoint_velocity/cmd_vel")):
+    for kind, typ, topic in (
+        ("scan", LaserScan, "scan"),
+        ("odom", Odometry, "mavros/local_position/odom"),
+        ("scan_delta", ScanDelta, "scan_delta"),
+        ("cmd_vel", TwistStamped, "mavros/setpoint_velocity/cmd_vel"),
+    ):
         node.create_subscription(typ, topic, note(kind), qos_profile_sensor_data)
     ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -493,8 +604,15 @@ def _graph_hops(window: float) -> dict:
         for kind in ("scan_delta", "cmd_vel"):
             if stamp in seen[kind]:
                 after[kind].append(seen[kind][stamp] - t_scan)
-    return {k: {"p50": round(float(np.percentile(v, 50)) * 1e3, 2), "p99": round(float(np.percentile(v, 99)) * 1e3, 2),
-                "samples": len(v)} for k, v in after.items() if v}
+    return {
+        k: {
+            "p50": round(float(np.percentile(v, 50)) * 1e3, 2),
+            "p99": round(float(np.percentile(v, 99)) * 1e3, 2),
+            "samples": len(v),
+        }
+        for k, v in after.items()
+        if v
+    }
 
 
 def _serialisation_costs(n: int = 2000) -> dict:
@@ -507,10 +625,14 @@ def _serialisation_costs(n: int = 2000) -> dict:
     from sensor_msgs.msg import LaserScan
     from uav_interfaces.msg import AgentStep, EpisodeEvent, ScanDelta
 
-    msgs = {"LaserScan": LaserScan(ranges=array.array("f", [1.0] * 360)),
-            "ScanDelta": ScanDelta(ranges=array.array("f", [1.0] * 360), delta=array.array("f", [0.0] * 360)),
-            "AgentStep": AgentStep(observation=array.array("f", [0.5] * 729), action=array.array("f", [0.1] * 4)),
-            "EpisodeEvent": EpisodeEvent(), "Odometry": Odometry(), "TwistStamped": TwistStamped()}
+    msgs = {
+        "LaserScan": LaserScan(ranges=array.array("f", [1.0] * 360)),
+        "ScanDelta": ScanDelta(ranges=array.array("f", [1.0] * 360), delta=array.array("f", [0.0] * 360)),
+        "AgentStep": AgentStep(observation=array.array("f", [0.5] * 729), action=array.array("f", [0.1] * 4)),
+        "EpisodeEvent": EpisodeEvent(),
+        "Odometry": Odometry(),
+        "TwistStamped": TwistStamped(),
+    }
     out = {}
     for name, m in msgs.items():
         data = serialize_message(m)
@@ -528,17 +650,28 @@ def _topic_rate(n_sims: int, window: float, tmp: Path, compose: bool = False) ->
     from uav_bringup.supervisor import Supervisor
 
     out = tmp / f"n{n_sims}{'_composed' if compose else ''}"
-    sup = Supervisor("train", options={"sims": n_sims, "seed": 7, "layout": 0, "compose": compose},
-                     log_dir=str(out / "logs"), echo=False,
-                     overrides=["sim.num_dynamic_obstacles=0", "sim.max_episode_steps=200", f"trainer.out={out}",
-                                "trainer.total_steps=100000000", "trainer.rollout_steps=256", "trainer.seq_len=16",
-                                "trainer.minibatch_sequences=8"])
+    sup = Supervisor(
+        "train",
+        options={"sims": n_sims, "seed": 7, "layout": 0, "compose": compose},
+        log_dir=str(out / "logs"),
+        echo=False,
+        overrides=[
+            "sim.num_dynamic_obstacles=0",
+            "sim.max_episode_steps=200",
+            f"trainer.out={out}",
+            "trainer.total_steps=100000000",
+            "trainer.rollout_steps=256",
+            "trainer.seq_len=16",
+            "trainer.minibatch_sequences=8",
+        ],
+    )
     sup.start()
     try:
         roll = out / "rollouts.jsonl"
 
         def recs():
             return [json.loads(l) for l in roll.read_text().splitlines()] if roll.exists() else []
+
         end = time.monotonic() + 120
         while len(recs()) < 1 and time.monotonic() < end and sup.running():
             time.sleep(0.5)
@@ -561,11 +694,16 @@ def _topic_rate(n_sims: int, window: float, tmp: Path, compose: bool = False) ->
     for label, secs in cpu.items():
         kind = label.split("/")[-1]
         per_kind[kind] = per_kind.get(kind, 0.0) + secs
-    upd = sum(r["update_time_s"] for r in r1[len(r0):])
-    return {"env_steps_per_s": env_steps / wall, "trained_steps_per_s": trained / wall,
-            "stale_share": 1 - trained / max(env_steps, 1), "updates_in_window": len(r1) - len(r0),
-            "cpu_ms_per_env_step": {k: round(v / max(env_steps * dt / wall, 1) * 1e3, 2) for k, v in per_kind.items()},
-            "cpu_cores_used": round(sum(cpu.values()) / dt, 2), "trainer_update_share_of_wall": upd / wall}
+    upd = sum(r["update_time_s"] for r in r1[len(r0) :])
+    return {
+        "env_steps_per_s": env_steps / wall,
+        "trained_steps_per_s": trained / wall,
+        "stale_share": 1 - trained / max(env_steps, 1),
+        "updates_in_window": len(r1) - len(r0),
+        "cpu_ms_per_env_step": {k: round(v / max(env_steps * dt / wall, 1) * 1e3, 2) for k, v in per_kind.items()},
+        "cpu_cores_used": round(sum(cpu.values()) / dt, 2),
+        "trainer_update_share_of_wall": upd / wall,
+    }
 
 
 @benchmark("topics")
@@ -604,12 +742,26 @@ def _floor_rate(layout: list[list[str]], warmup: float, window: float, tmp: Path
     try:
         for names in layout:
             procs["+".join(names)] = subprocess.Popen(
-                [sys.executable, str(HERE / "floor.py"), "--nodes", ",".join(names), "--counter", str(counter),
-                 "--port", str(port), "--obs-dim", str(obs_dim)], start_new_session=True,
-                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                [
+                    sys.executable,
+                    str(HERE / "floor.py"),
+                    "--nodes",
+                    ",".join(names),
+                    "--counter",
+                    str(counter),
+                    "--port",
+                    str(port),
+                    "--obs-dim",
+                    str(obs_dim),
+                ],
+                start_new_session=True,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
 
         def steps():
             return int.from_bytes(counter.read_bytes()[:8], "little")
+
         end = time.monotonic() + 60
         while steps() == 0 and time.monotonic() < end and all(p.poll() is None for p in procs.values()):
             time.sleep(0.2)
@@ -633,8 +785,11 @@ def _floor_rate(layout: list[list[str]], warmup: float, window: float, tmp: Path
     if n <= 0:
         errs = {k: p.stderr.read().decode(errors="replace")[-500:] for k, p in procs.items()}
         return {"error": "no step in the window", "stderr": errs}
-    return {"steps_per_s": round(n / dt, 1), "cpu_ms_per_step": round(sum(cpu.values()) / n * 1e3, 3),
-            "cpu_ms_per_step_by_process": {k: round(v / n * 1e3, 3) for k, v in cpu.items()}}
+    return {
+        "steps_per_s": round(n / dt, 1),
+        "cpu_ms_per_step": round(sum(cpu.values()) / n * 1e3, 3),
+        "cpu_ms_per_step_by_process": {k: round(v / n * 1e3, 3) for k, v in cpu.items()},
+    }
 
 
 @benchmark("floor")
@@ -648,8 +803,10 @@ def bench_floor(quick: bool) -> dict:
 
     tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-floor-"))
     warmup, window = (3.0, 8.0) if quick else (5.0, 20.0)
-    out: dict = {f"floor_{name}": _floor_rate(layout, warmup, window, tmp, 24600 + 10 * i)
-                 for i, (name, layout) in enumerate(LAYOUTS.items())}
+    out: dict = {
+        f"floor_{name}": _floor_rate(layout, warmup, window, tmp, 24600 + 10 * i)
+        for i, (name, layout) in enumerate(LAYOUTS.items())
+    }
     lane_window = 20.0 if quick else 45.0
     for kind, compose in (("separate", False), ("composed", True)):
         lane = out[f"lane_{kind}"] = _topic_rate(1, lane_window, tmp, compose)
@@ -665,13 +822,23 @@ def bench_floor(quick: bool) -> dict:
 
 # ---------------------------------------------------------------------------------------------------------
 def render_markdown(results: dict) -> str:
-    lines = ["# deltanav benchmarks", "",
-             f"Machine: {results.get('machine', {}).get('cpu_model', '?')}, {results.get('machine', {}).get('cpus')} "
-             f"cores; Python {results.get('machine', {}).get('python')}, torch {results.get('machine', {}).get('torch')}. "
-             "Shared, noisy machine: read the ratios (each measured within one run).", ""]
+    lines = [
+        "# deltanav benchmarks",
+        "",
+        f"Machine: {results.get('machine', {}).get('cpu_model', '?')}, {results.get('machine', {}).get('cpus')} "
+        f"cores; Python {results.get('machine', {}).get('python')}, torch {results.get('machine', {}).get('torch')}. "
+        "Shared, noisy machine: read the ratios (each measured within one run).",
+        "",
+    ]
     for name, r in results.get("benchmarks", {}).items():
-        lines += [f"## {name}", "", f"Measured {r.get('when', '?')} with `{r.get('command', '')}`.", "",
-                  "| figure | value |", "| --- | --- |"]
+        lines += [
+            f"## {name}",
+            "",
+            f"Measured {r.get('when', '?')} with `{r.get('command', '')}`.",
+            "",
+            "| figure | value |",
+            "| --- | --- |",
+        ]
         for k, v in r["result"].items():
             if isinstance(v, (int, float)):
                 lines.append(f"| {k} | {v:,.3f} |" if isinstance(v, float) else f"| {k} | {v:,} |")
@@ -683,8 +850,10 @@ def render_markdown(results: dict) -> str:
                         lines.append(f"| {k}.{kk} | " + ", ".join(f"{a}={b:,}" for a, b in vv.items()) + " |")
         if "targets" in r["result"]:
             lines += ["", "Targets: " + "; ".join(f"`{k}` {v}" for k, v in r["result"]["targets"].items())]
-        for key, title in (("profile", "Where one env step's time goes (cProfile, cumulative share of the profiled loop):"),
-                           ("profile_update", "Where one PPO update's time goes (cProfile, cumulative share of one update):")):
+        for key, title in (
+            ("profile", "Where one env step's time goes (cProfile, cumulative share of the profiled loop):"),
+            ("profile_update", "Where one PPO update's time goes (cProfile, cumulative share of one update):"),
+        ):
             if key in r["result"]:
                 lines += ["", title, "", "| function | calls | share |", "| --- | --- | --- |"]
                 lines += [f"| {p['function']} | {p['calls']} | {p['share_of_total']:.1%} |" for p in r["result"][key]]
@@ -719,7 +888,9 @@ def plot_targets(results: dict, path: Path) -> None:
             value = value.get(part) if isinstance(value, dict) else None
         if isinstance(value, (int, float)):
             met = value >= target if kind == "min" else value <= target
-            rows.append((f"{label}\n({bench}, {results['benchmarks'][bench].get('when', '?')})", value, target, kind, met))
+            rows.append(
+                (f"{label}\n({bench}, {results['benchmarks'][bench].get('when', '?')})", value, target, kind, met)
+            )
     if not rows:
         return
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 1.15 * len(rows) + 0.6), squeeze=False)
@@ -774,10 +945,13 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         r = BENCHMARKS[name](args.quick)
         print(f"bench:   {name} done in {time.perf_counter() - t0:.0f} s, {len(names) - i - 1} to go", flush=True)
-        results["benchmarks"][name] = {"result": r, "when": time.strftime("%Y-%m-%d %H:%M"),
-                                       "seconds": round(time.perf_counter() - t0, 1),
-                                       "load_average_1min_at_start": round(load, 2),
-                                       "command": "./deltanav bench " + " ".join(argv if argv is not None else sys.argv[1:])}
+        results["benchmarks"][name] = {
+            "result": r,
+            "when": time.strftime("%Y-%m-%d %H:%M"),
+            "seconds": round(time.perf_counter() - t0, 1),
+            "load_average_1min_at_start": round(load, 2),
+            "command": "./deltanav bench " + " ".join(argv if argv is not None else sys.argv[1:]),
+        }
         for k, v in r.items():
             if isinstance(v, float):
                 print(f"bench:   {k} = {v:,.3f}")

@@ -10,6 +10,7 @@ On the 2-core Intel Xeon (AVX-512) development machine the trajectory hash is 43
 test: numpy's SIMD functions (arctan2 in the registration) round by the CPU's instruction
 set, so another machine may print another hash for the same code.
 """
+
 from __future__ import annotations
 
 import hashlib

@@ -6,7 +6,7 @@ and, where given, the value (``shows``). An accepted value: the process starts (
 while, or it finishes with exit code 0); a node is then stopped with SIGTERM and must exit 0.
 
 ``{tmp}`` in an argument is a fresh folder of the test, ``{port}`` and ``{port2}`` free UDP ports, ``{text}`` a
-file that is not a checkpoint. ``core`` cases run in every ``./deltanav test``; the others are marked slow.
+file that is not a checkpoint, ``{bag}`` a rosbag2 bag of ten LaserScan messages written for the case. ``core`` cases run in every ``./deltanav test``; the others are marked slow.
 
 Regenerate the docs section with ``python tests/bad_input_table.py --write-docs``.
 """
@@ -20,14 +20,22 @@ from dataclasses import dataclass
 from pathlib import Path
 
 NODE_EXECUTABLES = {  # executable -> package (its <package>.parameters.NODES describes the parameters)
-    "sim_node": "uav_sim", "delta_node": "lidar_delta", "bridge_node": "offboard_bridge",
-    "policy_node": "ppo_gru_agent", "trainer_node": "ppo_gru_agent",
+    "sim_node": "uav_sim",
+    "delta_node": "lidar_delta",
+    "bridge_node": "offboard_bridge",
+    "policy_node": "ppo_gru_agent",
+    "trainer_node": "ppo_gru_agent",
 }
 CLI_EXECUTABLES = {  # what the README names -> how it is run (a workspace executable or a module)
-    "train": ("ppo_gru_agent", "train"), "evaluate": ("ppo_gru_agent", "evaluate"),
-    "compare": ("ppo_gru_agent", "compare"), "export_onnx": ("ppo_gru_agent", "export_onnx"),
-    "record": ("uav_bringup", "record"), "replay": ("uav_bringup", "replay"),
-    "up": ("-m", "uav_bringup.supervisor"), "bench": ("script", "bench/run.py"), "demo": ("-m", "uav_bringup.demo"),
+    "train": ("ppo_gru_agent", "train"),
+    "evaluate": ("ppo_gru_agent", "evaluate"),
+    "compare": ("ppo_gru_agent", "compare"),
+    "export_onnx": ("ppo_gru_agent", "export_onnx"),
+    "record": ("uav_bringup", "record"),
+    "replay": ("uav_bringup", "replay"),
+    "up": ("-m", "uav_bringup.supervisor"),
+    "bench": ("script", "bench/run.py"),
+    "demo": ("-m", "uav_bringup.demo"),
 }
 
 
@@ -93,12 +101,23 @@ CASES: list[Case] = [
     bad("bridge_node", *p("fcu_url:=foo://x"), names="fcu_url", shows="foo://x", kind="unknown scheme", core=True),
     bad("bridge_node", *p("system_id:=0"), names="system_id", shows="0", kind="out of range"),
     bad("bridge_node", *p("setpoint_velocity.mav_frame:=XYZ"), names="mav_frame", shows="XYZ", kind="unknown choice"),
-    bad("bridge_node", *p("time.timesync_mode:=SOMETIMES"), names="timesync_mode", shows="SOMETIMES",
-        kind="unknown choice"),
+    bad(
+        "bridge_node",
+        *p("time.timesync_mode:=SOMETIMES"),
+        names="timesync_mode",
+        shows="SOMETIMES",
+        kind="unknown choice",
+    ),
     bad("bridge_node", *p("conn_timeout:=-1.0"), names="conn_timeout", shows="-1.0", kind="out of range"),
     good("bridge_node", *BRIDGE_URL, core=True, ready=r"MAVROS emulation"),
-    bad("policy_node", *p("policy:=/nonexistent.safetensors"), names="policy", shows="/nonexistent.safetensors",
-        kind="no file", core=True),
+    bad(
+        "policy_node",
+        *p("policy:=/nonexistent.safetensors"),
+        names="policy",
+        shows="/nonexistent.safetensors",
+        kind="no file",
+        core=True,
+    ),
     bad("policy_node", *p("policy:={text}"), names="policy", kind="not a checkpoint"),
     bad("policy_node", *p("policy:=topic:foo"), names="policy", shows="topic:foo", kind="unknown variant"),
     bad("policy_node", *p("policy:=''"), names="policy", kind="empty"),
@@ -112,18 +131,48 @@ CASES: list[Case] = [
     bad("trainer_node", *p("namespaces:=['1bad']"), names="namespaces", shows="1bad", kind="not a namespace"),
     good("trainer_node", *p("out:={tmp}/trainer"), core=True, ready=r"trainer_node: gru_delta"),
     # ------------------------------------------------------------------------------------------------- CLIs
-    bad("evaluate", "--policy", "baseline", "--episodes", "-3", names="--episodes", shows="-3", kind="out of range",
-        core=True),
+    bad(
+        "evaluate",
+        "--policy",
+        "baseline",
+        "--episodes",
+        "-3",
+        names="--episodes",
+        shows="-3",
+        kind="out of range",
+        core=True,
+    ),
     bad("evaluate", "--policy", "baseline", "--episodes", "many", names="--episodes", shows="many", kind="wrong type"),
     bad("evaluate", "--policy", "/nonexistent.safetensors", names="--policy", kind="no file", core=True),
     bad("evaluate", "--policy", "{text}", names="--policy", kind="not a checkpoint"),
     bad("evaluate", "--policy", "baseline", "--world", "moon", names="--world", shows="moon", kind="unknown choice"),
-    bad("evaluate", "--policy", "baseline", "--env-arg", "lidar_noise_std=-1", names="lidar_noise_std", shows="-1",
-        kind="out of range"),
-    bad("evaluate", "--policy", "baseline", "--json", "/proc/version/out.json", names="--json", kind="folder is a file"),
+    bad(
+        "evaluate",
+        "--policy",
+        "baseline",
+        "--env-arg",
+        "lidar_noise_std=-1",
+        names="lidar_noise_std",
+        shows="-1",
+        kind="out of range",
+    ),
+    bad(
+        "evaluate", "--policy", "baseline", "--json", "/proc/version/out.json", names="--json", kind="folder is a file"
+    ),
     good("evaluate", "--policy", "baseline", "--episodes", "1", "--env-arg", "max_episode_steps=3", core=True),
-    bad("export_onnx", "--policy", "gru", "--out", "{tmp}/x.onnx", "--opset", "99", names="--opset", shows="99",
-        kind="out of range", core=True),
+    bad(
+        "export_onnx",
+        "--policy",
+        "gru",
+        "--out",
+        "{tmp}/x.onnx",
+        "--opset",
+        "99",
+        names="--opset",
+        shows="99",
+        kind="out of range",
+        core=True,
+    ),
     bad("export_onnx", "--policy", "baseline", "--out", "{tmp}/x.onnx", names="--policy", kind="not a checkpoint"),
     bad("export_onnx", "--policy", "gru", "--out", "{tmp}", names="--out", kind="a folder"),
     good("export_onnx", "--policy", "gru", "--out", "{tmp}/gru.onnx"),
@@ -134,13 +183,64 @@ CASES: list[Case] = [
     bad("train", "--env-arg", "bogus=1", "--out", "{tmp}/train_bogus", names="bogus", kind="unknown env option"),
     bad("train", "--init-from", "/nonexistent.safetensors", names="--init-from", kind="no file"),
     bad("train", "--eval-seed", "5", names="--eval-seed", shows="5", kind="out of range"),
-    good("train", "--total-steps", "64", "--num-envs", "1", "--workers", "0", "--rollout-steps", "64",
-         "--seq-len", "32", "--minibatch-sequences", "2", "--update-epochs", "1", "--eval-every", "0",
-         "--eval-episodes", "1", "--env-arg", "max_episode_steps=5", "--no-tensorboard", "--no-progress",
-         "--out", "{tmp}/train"),
+    good(
+        "train",
+        "--total-steps",
+        "64",
+        "--num-envs",
+        "1",
+        "--workers",
+        "0",
+        "--rollout-steps",
+        "64",
+        "--seq-len",
+        "32",
+        "--minibatch-sequences",
+        "2",
+        "--update-epochs",
+        "1",
+        "--eval-every",
+        "0",
+        "--eval-episodes",
+        "1",
+        "--env-arg",
+        "max_episode_steps=5",
+        "--no-tensorboard",
+        "--no-progress",
+        "--out",
+        "{tmp}/train",
+    ),
     bad("compare", "--total-steps", "0", names="--total-steps", shows="0", kind="out of range", core=True),
     bad("compare", "--test-episodes", "-3", names="--test-episodes", shows="-3", kind="out of range"),
     bad("compare", "--sets", "gpt", names="--sets", shows="gpt", kind="unknown choice"),
+    good(
+        "compare",
+        "--sets",
+        "gru",
+        "--variant-seeds",
+        "1",
+        "--total-steps",
+        "128",
+        "--stages",
+        "train",
+        "--train-arg=--num-envs",
+        "--train-arg=1",
+        "--train-arg=--workers",
+        "--train-arg=0",
+        "--train-arg=--rollout-steps",
+        "--train-arg=64",
+        "--train-arg=--seq-len",
+        "--train-arg=16",
+        "--train-arg=--minibatch-sequences",
+        "--train-arg=2",
+        "--train-arg=--eval-every",
+        "--train-arg=0",
+        "--train-arg=--no-tensorboard",
+        "--runs-dir",
+        "{tmp}/runs",
+        "--out",
+        "{tmp}/out",
+    ),
     bad("record", "-b", "-1", "scan", names="--max-bag-size", shows="-1", kind="out of range", core=True),
     bad("record", "--flush-interval", "0", "scan", names="--flush-interval", shows="0", kind="out of range"),
     bad("record", "-o", "{text}", "scan", names="--output", kind="a file, not a folder"),
@@ -148,6 +248,7 @@ CASES: list[Case] = [
     bad("replay", "/nonexistent/bag", names="bag", shows="/nonexistent/bag", kind="no bag", core=True),
     bad("replay", "{tmp}", "--rate", "0", names="--rate", shows="0", kind="out of range"),
     bad("replay", "{tmp}", "--clock", "-1", names="--clock", shows="-1", kind="out of range"),
+    good("replay", "{bag}", "--rate", "2", core=True),
     bad("up", "fly", "--set", "sim.unknown=1", names="unknown", kind="undeclared parameter", core=True),
     bad("up", "fly", "--set", "delta.max_wait=-5.0", names="max_wait", shows="-5.0", kind="out of range"),
     bad("up", "fly", "--world", "moon", names="--world", shows="moon", kind="unknown choice"),
@@ -156,8 +257,10 @@ CASES: list[Case] = [
     good("up", "fly", "--dry-run", "--log-dir", "{tmp}/logs", core=True),
     bad("bench", "--out", "{tmp}", names="--out", kind="a folder", core=True),
     bad("bench", "--only", "everything", names="--only", shows="everything", kind="unknown choice"),
+    good("bench", "--only", "inference", "--quick", "--out", "{tmp}/bench.json"),
     bad("demo", "--seed", "abc", names="--seed", shows="abc", kind="wrong type"),
     bad("demo", "--world", "moon", names="--world", shows="moon", kind="unknown choice"),
+    good("demo", "--mode", "inprocess", "--world", "tunnel", "--runs-dir", "{tmp}/runs"),
 ]
 
 
@@ -178,8 +281,13 @@ def docs_section() -> str:
     parts = [DOC_BEGIN, ""]
     for exe in NODE_EXECUTABLES:
         parts += [f"`{exe}` ({NODE_EXECUTABLES[exe]}.parameters):", "", markdown_table(node_parameters(exe)), ""]
-    parts += ["What each command-line tool refuses (exit code 2, one line naming the argument), as "
-              "`tests/test_bad_input.py` runs it:", "", "| command | refused | kind |", "|---|---|---|"]
+    parts += [
+        "What each command-line tool refuses (exit code 2, one line naming the argument), as "
+        "`tests/test_bad_input.py` runs it:",
+        "",
+        "| command | refused | kind |",
+        "|---|---|---|",
+    ]
     for c in CASES:
         if not c.valid and not c.node:
             shown = " ".join(a for a in c.args).replace("{tmp}", "DIR").replace("{text}", "README.md")

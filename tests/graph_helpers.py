@@ -21,9 +21,13 @@ class Graph:
 
     def start(self, name: str, pkg: str, exe: str, *args: str) -> subprocess.Popen:
         log = open(self.log_dir / f"{name}.log", "wb")
-        p = subprocess.Popen([str(ROOT / "deltanav"), "run", pkg, exe, *args], stdout=log, stderr=subprocess.STDOUT,
-                             env=dict(os.environ, DELTANAV_NO_SETUP="1", PYTHONUNBUFFERED="1"),
-                             start_new_session=True)
+        p = subprocess.Popen(
+            [str(ROOT / "deltanav"), "run", pkg, exe, *args],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=dict(os.environ, DELTANAV_NO_SETUP="1", PYTHONUNBUFFERED="1"),
+            start_new_session=True,
+        )
         self.procs[name] = p
         return p
 
@@ -120,9 +124,15 @@ def graph_snapshot(node, fq_names: list[str], timeout: float = 60.0) -> dict:
 
         # discovery of a node's endpoints can trail its name by a moment: the lists must be stable for 2 s
         def endpoints():
-            return tuple(sorted((topic, sorted(types)) for topic, types in get(name, ns)) for get in (
-                node.get_publisher_names_and_types_by_node, node.get_subscriber_names_and_types_by_node,
-                node.get_service_names_and_types_by_node))
+            return tuple(
+                sorted((topic, sorted(types)) for topic, types in get(name, ns))
+                for get in (
+                    node.get_publisher_names_and_types_by_node,
+                    node.get_subscriber_names_and_types_by_node,
+                    node.get_service_names_and_types_by_node,
+                )
+            )
+
         last, stable_since = None, time.monotonic()
         while time.monotonic() - stable_since < 2.0:
             now = endpoints()
@@ -132,8 +142,9 @@ def graph_snapshot(node, fq_names: list[str], timeout: float = 60.0) -> dict:
         pubs, subs, services = (dict(x) for x in last)
         params = None
         if f"{fq}/list_parameters" in services:
-            names = sorted(call(node.create_client(ListParameters, f"{fq}/list_parameters"),
-                                ListParameters.Request()).result.names)
+            names = sorted(
+                call(node.create_client(ListParameters, f"{fq}/list_parameters"), ListParameters.Request()).result.names
+            )
             values = call(node.create_client(GetParameters, f"{fq}/get_parameters"), GetParameters.Request(names=names))
             params = {k: parameter_value_to_python(v) for k, v in zip(names, values.values)}
         out[fq] = {"parameters": params, "publishers": pubs, "subscriptions": subs, "services": services}

@@ -28,8 +28,15 @@ from uav_sim.setpoints import FlightSetpoint, VehicleState
 
 
 class KinematicSitl:
-    def __init__(self, *, start_position=(1.5, 0.0, 1.5), params: Px4Params | None = None, rate: float = 100.0,
-                 tau: float = 0.15, **endpoint_kwargs):
+    def __init__(
+        self,
+        *,
+        start_position=(1.5, 0.0, 1.5),
+        params: Px4Params | None = None,
+        rate: float = 100.0,
+        tau: float = 0.15,
+        **endpoint_kwargs,
+    ):
         self.commander = Px4Commander(params)
         self.endpoint = MavlinkEndpoint(self.commander, **endpoint_kwargs)
         self.rate = float(rate)
@@ -109,9 +116,15 @@ class KinematicSitl:
     def snapshot(self) -> VehicleState:
         with self._lock:
             s = self.state
-            return VehicleState(position=s.position.copy(), velocity=s.velocity.copy(), roll=s.roll,
-                                pitch=s.pitch, yaw=s.yaw, angular_velocity=np.array(s.angular_velocity),
-                                time=s.time)
+            return VehicleState(
+                position=s.position.copy(),
+                velocity=s.velocity.copy(),
+                roll=s.roll,
+                pitch=s.pitch,
+                yaw=s.yaw,
+                angular_velocity=np.array(s.angular_velocity),
+                time=s.time,
+            )
 
     def __enter__(self):
         return self.start()

@@ -18,8 +18,16 @@ def note(test: str, kind: str, what: str, count: int, outcome: str, ok: bool = T
     path = os.environ.get("DELTANAV_RELIABILITY_JSONL")
     if not path:
         return
-    rec = dict(test=test, kind=kind, what=what, count=int(count), outcome=outcome, ok=bool(ok),
-               time=time.strftime("%Y-%m-%dT%H:%M:%S"), **extra)
+    rec = dict(
+        test=test,
+        kind=kind,
+        what=what,
+        count=int(count),
+        outcome=outcome,
+        ok=bool(ok),
+        time=time.strftime("%Y-%m-%dT%H:%M:%S"),
+        **extra,
+    )
     with open(path, "a") as f:
         f.write(json.dumps(rec, default=str) + "\n")
 
@@ -78,7 +86,7 @@ def udp_binds(pids: list[int]) -> list[tuple[str, int]]:
             hexaddr, hexport = parts[1].split(":")
             if v6:
                 raw = bytes.fromhex(hexaddr)
-                addr = socket.inet_ntop(socket.AF_INET6, b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4)))
+                addr = socket.inet_ntop(socket.AF_INET6, b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4)))
             else:
                 addr = socket.inet_ntoa(bytes.fromhex(hexaddr)[::-1])
             binds.append((addr, int(hexport, 16)))

@@ -33,9 +33,31 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def write_scan_bag(path: Path, n: int = 10) -> Path:
+    """A real rosbag2 bag (mcap) of ``n`` LaserScan messages on /scan, 20 Hz apart."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import LaserScan
+    from uav_bringup import bag_io
+
+    with bag_io.BagWriter(path) as w:
+        w.add_topic("/scan", "sensor_msgs/msg/LaserScan", [bag_io.make_qos("keep_last", 5, "best_effort")])
+        for i in range(n):
+            scan = LaserScan(angle_increment=0.0174533, range_min=0.1, range_max=30.0, ranges=[5.0 + 0.01 * i] * 360)
+            scan.header.frame_id = "base_link"
+            w.write("/scan", 1_000_000_000_000 + i * 50_000_000, serialize_message(scan))
+    return path
+
+
 def command(case: Case, tmp: Path) -> list[str]:
-    subst = {"{tmp}": str(tmp), "{text}": str(ROOT / "README.md"), "{port}": str(free_udp_port()),
-             "{port2}": str(free_udp_port())}
+    if any("{bag}" in a for a in case.args):
+        write_scan_bag(tmp / "scans")
+    subst = {
+        "{bag}": str(tmp / "scans"),
+        "{tmp}": str(tmp),
+        "{text}": str(ROOT / "README.md"),
+        "{port}": str(free_udp_port()),
+        "{port2}": str(free_udp_port()),
+    }
     args = []
     for a in case.args:
         for k, v in subst.items():
@@ -57,8 +79,9 @@ def run_case(case: Case, tmp: Path) -> str | None:
     tmp.mkdir(parents=True, exist_ok=True)
     cmd = command(case, tmp)
     env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp, env=env,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp, env=env, start_new_session=True
+    )
     lines: list[str] = []
 
     def read():
@@ -131,14 +154,16 @@ def test_table_covers_every_executable_and_parameter():
 
     exes = {c.exe for c in CASES}
     assert set(NODE_EXECUTABLES) | set(CLI_EXECUTABLES) <= exes
+    for exe in [*NODE_EXECUTABLES, *CLI_EXECUTABLES]:
+        assert any(c.exe == exe and c.valid for c in CASES), f"{exe}: no accepted case"
     for exe in NODE_EXECUTABLES:
-        assert any(c.exe == exe and c.valid for c in CASES), exe
         assert any(c.exe == exe and c.core and not c.valid for c in CASES), exe
         declared = {q.name for q in node_parameters(exe)}
         for c in CASES:
             if c.exe == exe and not c.valid:
-                assert any(n in declared for n in (c.names, c.names.split(".")[-1]) if n) or \
-                    any(c.names in d for d in declared), (exe, c.names)
+                assert any(n in declared for n in (c.names, c.names.split(".")[-1]) if n) or any(
+                    c.names in d for d in declared
+                ), (exe, c.names)
 
 
 def test_declared_bounds_are_consistent():
@@ -160,8 +185,9 @@ def test_declared_bounds_are_consistent():
 
 def test_design_doc_matches_the_table():
     text = DESIGN.read_text()
-    assert replace_section(text, docs_section()) == text, \
+    assert replace_section(text, docs_section()) == text, (
         "docs/design.md's parameter section is stale: python tests/bad_input_table.py --write-docs"
+    )
 
 
 def test_a_refused_run_time_change_leaves_the_node_unchanged(tmp_path):
@@ -175,8 +201,13 @@ def test_a_refused_run_time_change_leaves_the_node_unchanged(tmp_path):
 
     ns = f"bad_input_{os.getpid()}"
     exe = INSTALL / "lidar_delta" / "lib" / "lidar_delta" / "delta_node"
-    proc = subprocess.Popen([str(exe), "--ros-args", "-r", f"__ns:=/{ns}"], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [str(exe), "--ros-args", "-r", f"__ns:=/{ns}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("bad_input_client", context=ctx)
@@ -193,8 +224,11 @@ def test_a_refused_run_time_change_leaves_the_node_unchanged(tmp_path):
             return fut.result()
 
         def set_param(name, value):
-            v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value) if isinstance(value, float) \
+            v = (
+                ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+                if isinstance(value, float)
                 else ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+            )
             return call(set_cli, SetParameters.Request(parameters=[ParameterMsg(name=name, value=v)])).results[0]
 
         def get(name):

@@ -25,8 +25,26 @@ sys.path.insert(0, str(SRC / 'uav_bringup'))
 
 from uav_bringup import profiles  # noqa: E402
 
-INSTRUCTIONS = {'FROM', 'RUN', 'CMD', 'LABEL', 'EXPOSE', 'ENV', 'ADD', 'COPY', 'ENTRYPOINT', 'VOLUME', 'USER',
-                'WORKDIR', 'ARG', 'ONBUILD', 'STOPSIGNAL', 'HEALTHCHECK', 'SHELL', 'MAINTAINER'}
+INSTRUCTIONS = {
+    'FROM',
+    'RUN',
+    'CMD',
+    'LABEL',
+    'EXPOSE',
+    'ENV',
+    'ADD',
+    'COPY',
+    'ENTRYPOINT',
+    'VOLUME',
+    'USER',
+    'WORKDIR',
+    'ARG',
+    'ONBUILD',
+    'STOPSIGNAL',
+    'HEALTHCHECK',
+    'SHELL',
+    'MAINTAINER',
+}
 
 
 def parse_dockerfile(text: str) -> list[tuple[int, str, str]]:
@@ -91,16 +109,21 @@ def dockerignored(rel: str, patterns: list[str]) -> bool:
         neg = pat.startswith('!')
         pat = pat[1:] if neg else pat
         pat = pat.strip('/')
-        hit = any(fnmatch.fnmatchcase(c, pat) or (pat.startswith('**/') and fnmatch.fnmatchcase(c.split('/')[-1], pat[3:]))
-                  for c in candidates)
+        hit = any(
+            fnmatch.fnmatchcase(c, pat) or (pat.startswith('**/') and fnmatch.fnmatchcase(c.split('/')[-1], pat[3:]))
+            for c in candidates
+        )
         if hit:
             excluded = not neg
     return excluded
 
 
 def test_copy_sources_exist_and_are_not_dockerignored(dockerfile):
-    patterns = [ln.strip() for ln in (ROOT / '.dockerignore').read_text().splitlines()
-                if ln.strip() and not ln.strip().startswith('#')]
+    patterns = [
+        ln.strip()
+        for ln in (ROOT / '.dockerignore').read_text().splitlines()
+        if ln.strip() and not ln.strip().startswith('#')
+    ]
     copies = [(no, shlex.split(rest)) for no, w, rest in dockerfile if w in ('COPY', 'ADD')]
     assert copies
     for no, args in copies:
@@ -130,8 +153,16 @@ def test_named_workspace_packages_exist_and_apt_names_are_jazzy(dockerfile):
     assert distros == {'jazzy'}, f'apt packages of another distro: {distros}'
     # each workspace package's ROS dependencies come from the image (apt) or the workspace itself
     apt = {m.replace('-', '_') for m in re.findall(r'\bros-jazzy-([a-z0-9-]+)', runs)}
-    base = {'rclpy', 'std_msgs', 'builtin_interfaces', 'rcl_interfaces', 'ament_cmake', 'rosidl_default_runtime',
-            'ament_cmake_pytest', 'launch'}  # in ros-base (rclpy's own dependencies, and ros_core's launch)
+    base = {
+        'rclpy',
+        'std_msgs',
+        'builtin_interfaces',
+        'rcl_interfaces',
+        'ament_cmake',
+        'rosidl_default_runtime',
+        'ament_cmake_pytest',
+        'launch',
+    }  # in ros-base (rclpy's own dependencies, and ros_core's launch)
     for xml in SRC.glob('*/package.xml'):
         for dep in re.findall(r'<(?:exec_|build_|build_export_)?depend>\s*([^<\s]+)\s*<', xml.read_text()):
             if dep.startswith('python3'):
@@ -174,6 +205,7 @@ def test_entrypoint_sources_the_install():
 
 # ----------------------------------------------------------------------------------------- compose
 
+
 @pytest.fixture(scope='module')
 def compose():
     return yaml.safe_load((DOCKER / 'compose.yaml').read_text())
@@ -185,7 +217,7 @@ def launch_of(service) -> tuple[str, dict]:
     assert cmd[:3] == ['ros2', 'launch', 'uav_bringup'], cmd
     assert cmd[3].endswith('.launch.py')
     args = dict(a.split(':=', 1) for a in cmd[4:])
-    return cmd[3][:-len('.launch.py')], args
+    return cmd[3][: -len('.launch.py')], args
 
 
 def test_compose_services_run_existing_launch_files_with_valid_arguments(compose):

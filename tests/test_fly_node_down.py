@@ -41,15 +41,37 @@ def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
     loss_timeout = Px4Params().COM_OF_LOSS_T
     console_path, logs = tmp_path / "up.console", tmp_path / "logs"
     console = open(console_path, "wb")
-    up = subprocess.Popen([str(ROOT / "deltanav"), "up", "fly", "--policy", "baseline", "--seed", "7", "--layout", "2",
-                           "--instance", str(INSTANCE), "--log-dir", str(logs), "--quiet"],
-                          stdout=console, stderr=subprocess.STDOUT, env=dict(os.environ, DELTANAV_NO_SETUP="1"),
-                          start_new_session=True)
+    up = subprocess.Popen(
+        [
+            str(ROOT / "deltanav"),
+            "up",
+            "fly",
+            "--policy",
+            "baseline",
+            "--seed",
+            "7",
+            "--layout",
+            "2",
+            "--instance",
+            str(INSTANCE),
+            "--log-dir",
+            str(logs),
+            "--quiet",
+        ],
+        stdout=console,
+        stderr=subprocess.STDOUT,
+        env=dict(os.environ, DELTANAV_NO_SETUP="1"),
+        start_new_session=True,
+    )
     rclpy.init()
     node = Node("probe_node_down")
     states: list[tuple[float, State]] = []
-    node.create_subscription(State, "mavros/state", lambda m: states.append((time.monotonic(), m)),
-                             QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    node.create_subscription(
+        State,
+        "mavros/state",
+        lambda m: states.append((time.monotonic(), m)),
+        QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    )
 
     def text():
         return console_path.read_text(errors="replace")
@@ -70,7 +92,9 @@ def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
         assert spin_until(node, lambda: left_offboard() is not None, loss_timeout + HEARTBEAT_PERIOD + 3.0), (
             "still OFFBOARD after the kill: "
             + str([(round(t - t_kill, 2), m.mode, m.armed) for t, m in states if t >= t_kill - 0.5][:12])
-            + "\n" + text()[-2500:])
+            + "\n"
+            + text()[-2500:]
+        )
         t_left = left_offboard() - t_kill
         assert t_left <= loss_timeout + HEARTBEAT_PERIOD + SLACK, f"left OFFBOARD {t_left:.2f} s after the kill"
         mode = next(m.mode for t, m in states if t > t_kill and m.mode != "OFFBOARD")

@@ -18,8 +18,17 @@ VEHICLE_NODES = [f"/{NAMESPACE}/{n}" for n in ("bridge", "bridge_commands", "del
 def _profile(compose: bool):
     from uav_bringup.profiles import build
 
-    return build("fly", {"namespace": NAMESPACE, "instance": INSTANCE, "policy": "baseline", "seed": 7, "layout": 2,
-                         "compose": compose})
+    return build(
+        "fly",
+        {
+            "namespace": NAMESPACE,
+            "instance": INSTANCE,
+            "policy": "baseline",
+            "seed": 7,
+            "layout": 2,
+            "compose": compose,
+        },
+    )
 
 
 def _probe(name):
@@ -59,12 +68,17 @@ def test_composed_fly_graph_flies_and_matches_the_separate_one(tmp_path):
         node = _probe("probe_composed")
         seen = {"events": [], "state": []}
         node.create_subscription(EpisodeEvent, f"/{NAMESPACE}/sim/episode", seen["events"].append, 100)
-        node.create_subscription(State, f"/{NAMESPACE}/mavros/state", seen["state"].append,
-                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        node.create_subscription(
+            State,
+            f"/{NAMESPACE}/mavros/state",
+            seen["state"].append,
+            QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+        )
         try:
             got = graph_snapshot(node, VEHICLE_NODES)
-            ok = spin_until(node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD"
-                            and seen["state"][-1].armed, 60)
+            ok = spin_until(
+                node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD" and seen["state"][-1].armed, 60
+            )
             log = g.log(f"{NAMESPACE}.vehicle")
             assert ok, "no OFFBOARD+armed state:\n" + log[-3000:]
             assert spin_until(node, lambda: seen["events"], 5.0), "no sim/episode event after arming"

@@ -9,7 +9,9 @@ from graph_helpers import Graph, mavlink_args, spin_until
 
 pytestmark = pytest.mark.slow
 
-SHIPPED_POLICY_SEED = 3_000_005  # the shipped gru_delta reaches the goal on it in process (0 collisions) and in lockstep
+SHIPPED_POLICY_SEED = (
+    3_000_005  # the shipped gru_delta reaches the goal on it in process (0 collisions) and in lockstep
+)
 # (3,000,000 is one of its five corridor failures there and here)
 
 
@@ -30,14 +32,22 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
         rclpy.init()
         node = Node("probe")
         seen = {"scan": [], "delta": [], "events": [], "steps": [], "state": []}
-        node.create_subscription(LaserScan, "scan", lambda m: seen["scan"].append(time.monotonic()), qos_profile_sensor_data)
+        node.create_subscription(
+            LaserScan, "scan", lambda m: seen["scan"].append(time.monotonic()), qos_profile_sensor_data
+        )
         node.create_subscription(ScanDelta, "scan_delta", lambda m: seen["delta"].append(m), qos_profile_sensor_data)
         node.create_subscription(EpisodeEvent, "sim/episode", lambda m: seen["events"].append(m), 100)
         node.create_subscription(AgentStep, "agent/step", lambda m: seen["steps"].append(m), 100)
-        node.create_subscription(State, "mavros/state", lambda m: seen["state"].append(m),
-                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        node.create_subscription(
+            State,
+            "mavros/state",
+            lambda m: seen["state"].append(m),
+            QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+        )
         try:
-            ok = spin_until(node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD" and seen["state"][-1].armed, 60)
+            ok = spin_until(
+                node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD" and seen["state"][-1].armed, 60
+            )
             assert ok, "no OFFBOARD+armed state:\n" + g.log("policy")[-2000:] + g.log("bridge")[-2000:]
             # the bridge reports armed from the FCU's heartbeat; the sim's first armed step (and event) can come
             # up to a tick later
@@ -52,13 +62,17 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
             assert seen["delta"] and len(seen["delta"][-1].delta) == 360
             assert any(s.active for s in seen["steps"])
             topics = dict(node.get_topic_names_and_types())
-            for name, typ in {"/scan": "sensor_msgs/msg/LaserScan", "/scan_delta": "uav_interfaces/msg/ScanDelta",
-                              "/mavros/state": "mavros_msgs/msg/State",
-                              "/mavros/setpoint_velocity/cmd_vel": "geometry_msgs/msg/TwistStamped",
-                              "/mavros/local_position/odom": "nav_msgs/msg/Odometry",
-                              "/sim/ground_truth/odom": "nav_msgs/msg/Odometry", "/clock": "rosgraph_msgs/msg/Clock",
-                              "/sim/episode": "uav_interfaces/msg/EpisodeEvent",
-                              "/agent/step": "uav_interfaces/msg/AgentStep"}.items():
+            for name, typ in {
+                "/scan": "sensor_msgs/msg/LaserScan",
+                "/scan_delta": "uav_interfaces/msg/ScanDelta",
+                "/mavros/state": "mavros_msgs/msg/State",
+                "/mavros/setpoint_velocity/cmd_vel": "geometry_msgs/msg/TwistStamped",
+                "/mavros/local_position/odom": "nav_msgs/msg/Odometry",
+                "/sim/ground_truth/odom": "nav_msgs/msg/Odometry",
+                "/clock": "rosgraph_msgs/msg/Clock",
+                "/sim/episode": "uav_interfaces/msg/EpisodeEvent",
+                "/agent/step": "uav_interfaces/msg/AgentStep",
+            }.items():
                 assert typ in topics.get(name, []), f"{name}: {topics.get(name)}"
         finally:
             node.destroy_node()
@@ -99,10 +113,31 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
     with Graph(tmp_path) as g:
         # the sim waits up to 5 s for each answer, as the train profile's does: on a loaded CI machine one answer
         # once took longer than the 0.5 s default, and the sim then stepped on with the last setpoint
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "clock_mode:=lockstep", "-p", f"seed:={seed}",
-                "-p", "max_episodes:=1", "-p", "lockstep_timeout:=5.0", *sim_port)
-        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *sim_time,
-                "-p", "time.timesync_mode:=PASSTHROUGH", *bridge_port)
+        g.start(
+            "sim",
+            "uav_sim",
+            "sim_node",
+            "--ros-args",
+            "-p",
+            "clock_mode:=lockstep",
+            "-p",
+            f"seed:={seed}",
+            "-p",
+            "max_episodes:=1",
+            "-p",
+            "lockstep_timeout:=5.0",
+            *sim_port,
+        )
+        g.start(
+            "bridge",
+            "offboard_bridge",
+            "bridge_node",
+            "--ros-args",
+            *sim_time,
+            "-p",
+            "time.timesync_mode:=PASSTHROUGH",
+            *bridge_port,
+        )
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time, *wait)
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, *wait, "-p", f"policy:={policy}")
         rclpy.init()
@@ -121,13 +156,18 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
             assert flown == sorted(flown) and len(flown) == len(set(flown)) and len(flown) > 100
             gaps = sorted(set(range(flown[0], flown[-1] + 1)) - set(flown))
             inactive = [s.step for s in steps if not s.active and s.step in gaps]
-            assert not gaps, (f"steps {gaps[:10]} of the flight were not answered as flying (answered, but not "
-                              f"flying: {inactive[:10]})\n" + g.log("policy")[-3000:] + g.log("sim")[-2000:])
+            assert not gaps, (
+                f"steps {gaps[:10]} of the flight were not answered as flying (answered, but not "
+                f"flying: {inactive[:10]})\n" + g.log("policy")[-3000:] + g.log("sim")[-2000:]
+            )
             ev_steps = [e.step for e in events]
             assert ev_steps == list(range(ev_steps[0], ev_steps[0] + len(ev_steps)))
             # and the sim never had to step without the answer once the policy flew
-            missed = [ln for ln in g.log("sim").splitlines() if "lockstep: no answer to step" in ln
-                      and int(ln.split("no answer to step")[1].split()[0]) >= flown[0]]
+            missed = [
+                ln
+                for ln in g.log("sim").splitlines()
+                if "lockstep: no answer to step" in ln and int(ln.split("no answer to step")[1].split()[0]) >= flown[0]
+            ]
             assert not missed, "\n".join(missed[:5])
         finally:
             node.destroy_node()

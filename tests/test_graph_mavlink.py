@@ -29,8 +29,20 @@ def test_pymavlink_flies_the_sim_node_offboard_and_it_fails_safe(tmp_path):
     from pymavlink import mavutil
 
     with Graph(tmp_path) as g:
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"mavlink_instance:={INSTANCE}",
-                "-p", "num_dynamic_obstacles:=0", "-p", "layout:=0", "-p", "seed:=3")
+        g.start(
+            "sim",
+            "uav_sim",
+            "sim_node",
+            "--ros-args",
+            "-p",
+            f"mavlink_instance:={INSTANCE}",
+            "-p",
+            "num_dynamic_obstacles:=0",
+            "-p",
+            "layout:=0",
+            "-p",
+            "seed:=3",
+        )
         m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{14540 + INSTANCE}", source_system=255, source_component=190)
         hb = m.wait_heartbeat(timeout=30)
         assert hb is not None, g.log("sim")
@@ -47,8 +59,11 @@ def test_pymavlink_flies_the_sim_node_offboard_and_it_fails_safe(tmp_path):
                     return ack.result
             raise AssertionError(f"no COMMAND_ACK for {cmd}")
 
-        set_offboard = (mavutil.mavlink.MAV_CMD_DO_SET_MODE, mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                        OFFBOARD_MAIN_MODE)
+        set_offboard = (
+            mavutil.mavlink.MAV_CMD_DO_SET_MODE,
+            mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            OFFBOARD_MAIN_MODE,
+        )
         # PX4 refuses OFFBOARD while no setpoint stream is running
         assert command(*set_offboard) != mavutil.mavlink.MAV_RESULT_ACCEPTED
 
@@ -58,8 +73,9 @@ def test_pymavlink_flies_the_sim_node_offboard_and_it_fails_safe(tmp_path):
 
         def stream():
             while streaming.is_set():  # vy east = ENU +x, along the corridor; type_mask 1479: velocity + yaw rate
-                m.mav.set_position_target_local_ned_send(0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, 1479,
-                                                         0, 0, 0, 0.0, 1.0, 0.0, 0, 0, 0, 0, 0)
+                m.mav.set_position_target_local_ned_send(
+                    0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, 1479, 0, 0, 0, 0.0, 1.0, 0.0, 0, 0, 0, 0, 0
+                )
                 last_sent[0] = time.monotonic()
                 time.sleep(0.05)
 
@@ -105,7 +121,9 @@ def test_reliable_subscriber_on_the_scan_topic_is_warned_about(tmp_path):
         rclpy.init()
         node = Node("wrong_qos")
         got = []
-        node.create_subscription(LaserScan, "scan", got.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(
+            LaserScan, "scan", got.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        )
         try:
             assert spin_until(node, lambda: "QoS" in g.log("sim"), 30), g.log("sim")
             assert not got  # the classic silent failure: nothing arrives

@@ -1,4 +1,4 @@
-"""ruff over the repository (rules in ruff.toml): any finding fails the test."""
+"""ruff over the repository (rules and layout in ruff.toml): any lint finding or unformatted file fails the test."""
 
 import shutil
 import subprocess
@@ -21,6 +21,22 @@ def ruff_command():
 
 
 def test_ruff_check_passes():
-    res = subprocess.run([*ruff_command(), 'check', '--no-cache', '--output-format', 'concise', '.'],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [*ruff_command(), 'check', '--no-cache', '--output-format', 'concise', '.'],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, f'ruff found problems (ruff check --fix fixes some):\n{res.stdout}{res.stderr}'
+
+
+def test_ruff_format_check_passes():
+    res = subprocess.run(
+        [*ruff_command(), 'format', '--check', '--no-cache', '.'],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, f'files not in ruff format (`ruff format .` rewrites them):\n{res.stdout}{res.stderr}'

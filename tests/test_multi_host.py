@@ -53,11 +53,21 @@ class Hosts:
         _ip("-n", self.ns[host], "link", "set", self.dev[host], "up" if up else "down")
 
     def run(self, host: str, args: list[str], log: Path) -> subprocess.Popen:
-        env = dict(os.environ, DELTANAV_NO_SETUP="1", PYTHONUNBUFFERED="1", ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
-                   FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+        env = dict(
+            os.environ,
+            DELTANAV_NO_SETUP="1",
+            PYTHONUNBUFFERED="1",
+            ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
+            FASTDDS_BUILTIN_TRANSPORTS="UDPv4",
+        )
         env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
-        p = subprocess.Popen(["ip", "netns", "exec", self.ns[host], str(ROOT / "deltanav"), *args],
-                             stdout=open(log, "wb"), stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        p = subprocess.Popen(
+            ["ip", "netns", "exec", self.ns[host], str(ROOT / "deltanav"), *args],
+            stdout=open(log, "wb"),
+            stderr=subprocess.STDOUT,
+            env=env,
+            start_new_session=True,
+        )
         self.procs.append(p)
         return p
 
@@ -111,29 +121,78 @@ def test_training_goes_on_through_a_cut_link_and_the_cut_lane_resyncs(tmp_path):
     if why:
         pytest.skip(f"network namespaces cannot be made here: {why}")
     out, rollouts = tmp_path / "out", tmp_path / "out" / "rollouts.jsonl"
-    common = ["--layout", "0", "--seed", "40", "--set", "sim.obstacle_fraction=0.0", "--set", "sim.max_episode_steps=100"]
+    common = [
+        "--layout",
+        "0",
+        "--seed",
+        "40",
+        "--set",
+        "sim.obstacle_fraction=0.0",
+        "--set",
+        "sim.max_episode_steps=100",
+    ]
     hosts = Hosts()
     try:
         hosts.create()
-        a = hosts.run("a", ["up", "train", "--sims", "1", "--total-sims", "2", *common, "--log-dir", str(tmp_path / "a"),
-                            "--set", f"trainer.out={out}", "--set", "trainer.total_steps=100000000",
-                            "--set", "trainer.rollout_steps=64", "--set", "trainer.seq_len=16",
-                            "--set", "trainer.minibatch_sequences=4", "--set", "trainer.tensorboard=false"],
-                      tmp_path / "a.log")
-        b = hosts.run("b", ["up", "train", "--sims", "1", "--sim-offset", "1", "--no-trainer", *common,
-                            "--log-dir", str(tmp_path / "b")], tmp_path / "b.log")
+        a = hosts.run(
+            "a",
+            [
+                "up",
+                "train",
+                "--sims",
+                "1",
+                "--total-sims",
+                "2",
+                *common,
+                "--log-dir",
+                str(tmp_path / "a"),
+                "--set",
+                f"trainer.out={out}",
+                "--set",
+                "trainer.total_steps=100000000",
+                "--set",
+                "trainer.rollout_steps=64",
+                "--set",
+                "trainer.seq_len=16",
+                "--set",
+                "trainer.minibatch_sequences=4",
+                "--set",
+                "trainer.tensorboard=false",
+            ],
+            tmp_path / "a.log",
+        )
+        b = hosts.run(
+            "b",
+            [
+                "up",
+                "train",
+                "--sims",
+                "1",
+                "--sim-offset",
+                "1",
+                "--no-trainer",
+                *common,
+                "--log-dir",
+                str(tmp_path / "b"),
+            ],
+            tmp_path / "b.log",
+        )
 
         def wait(pred, timeout, what):
             end = time.monotonic() + timeout
             while time.monotonic() < end:
                 if pred():
                     return
-                assert a.poll() is None and b.poll() is None, f"a host's run ended while waiting for {what}:\n" + \
-                    (tmp_path / "a.log").read_text(errors="replace")[-3000:]
+                assert a.poll() is None and b.poll() is None, (
+                    f"a host's run ended while waiting for {what}:\n"
+                    + (tmp_path / "a.log").read_text(errors="replace")[-3000:]
+                )
                 time.sleep(1.0)
-            raise AssertionError(f"timed out waiting for {what}:\n"
-                                 + (tmp_path / "a.log").read_text(errors="replace")[-2000:]
-                                 + (tmp_path / "b.log").read_text(errors="replace")[-2000:])
+            raise AssertionError(
+                f"timed out waiting for {what}:\n"
+                + (tmp_path / "a.log").read_text(errors="replace")[-2000:]
+                + (tmp_path / "b.log").read_text(errors="replace")[-2000:]
+            )
 
         def trained_on(lane):
             return [r for r in _records(rollouts) if r["lane_steps"].get(lane, 0) > 0]
@@ -143,18 +202,33 @@ def test_training_goes_on_through_a_cut_link_and_the_cut_lane_resyncs(tmp_path):
         # --- cut host B off: the trainer goes on with uav0 alone
         hosts.link("b", up=False)
         cut_at = len(_records(rollouts))
-        wait(lambda: sum(1 for r in _records(rollouts)[cut_at + 1:] if r["lane_steps"].get("/uav1", 0) == 0
-                         and r["lane_steps"].get("/uav0", 0) > 0) >= 2, 240, "2 updates on uav0 alone after the cut")
+        wait(
+            lambda: (
+                sum(
+                    1
+                    for r in _records(rollouts)[cut_at + 1 :]
+                    if r["lane_steps"].get("/uav1", 0) == 0 and r["lane_steps"].get("/uav0", 0) > 0
+                )
+                >= 2
+            ),
+            240,
+            "2 updates on uav0 alone after the cut",
+        )
         # --- the link is back: uav1 is trained on again
         hosts.link("b", up=True)
         back_at = len(_records(rollouts))
-        wait(lambda: any(r["lane_steps"].get("/uav1", 0) > 0 for r in _records(rollouts)[back_at:]), 300,
-             "an update with uav1's steps after the link came back")
+        wait(
+            lambda: any(r["lane_steps"].get("/uav1", 0) > 0 for r in _records(rollouts)[back_at:]),
+            300,
+            "an update with uav1's steps after the link came back",
+        )
         recs = _records(rollouts)
         assert all(r["misaligned"] == 0 and r["consecutive_step_ids"] and r["event_is_step_plus_one"] for r in recs)
         assert [r["update"] for r in recs] == list(range(1, len(recs) + 1))
-        print(f"multi-host: {len(recs)} updates; cut after update {cut_at}, link back after update {back_at}; "
-              f"steps per vehicle: {[r['lane_steps'] for r in recs]}")
+        print(
+            f"multi-host: {len(recs)} updates; cut after update {cut_at}, link back after update {back_at}; "
+            f"steps per vehicle: {[r['lane_steps'] for r in recs]}"
+        )
     finally:
         hosts.destroy()
     assert not any(h in _ip("netns", "list").stdout for h in hosts.ns.values())

@@ -20,6 +20,7 @@ class FakeFcu:
 
     def __init__(self, port: int, bridge_port: int):
         from pymavlink.dialects.v20 import common as mav
+
         self.mav = mav
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", port))
@@ -35,8 +36,9 @@ class FakeFcu:
 
     def heartbeat_bytes(self, sysid=1):
         mav = self.mav
-        msg = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 1 | 128 | 8, 6 << 16,
-                                            mav.MAV_STATE_ACTIVE, 3)
+        msg = mav.MAVLink_heartbeat_message(
+            mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 1 | 128 | 8, 6 << 16, mav.MAV_STATE_ACTIVE, 3
+        )
         return msg.pack(self.packer(sysid))
 
     def send(self, data: bytes):
@@ -63,13 +65,21 @@ def bridge_and_probe(g, fcu_port: int, bridge_port: int, probe: str, *params: st
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
-    proc = g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args",
-                   "-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", *params)
+    proc = g.start(
+        "bridge",
+        "offboard_bridge",
+        "bridge_node",
+        "--ros-args",
+        "-p",
+        f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}",
+        *params,
+    )
     rclpy.init()
     node = Node(probe)
     states: list[State] = []
-    node.create_subscription(State, "mavros/state", states.append,
-                             QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    node.create_subscription(
+        State, "mavros/state", states.append, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    )
     cmd = node.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
     return proc, node, states, cmd
 
@@ -138,8 +148,13 @@ def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
             for m in sps:
                 assert all(math.isfinite(v) for v in (m.vx, m.vy, m.vz, m.yaw_rate, m.x, m.y, m.z, m.yaw)), m
             assert sps and all(abs(m.vy) == 1e6 for m in sps), [(m.vx, m.vy, m.vz) for m in sps]
-            note("bridge_node", "setpoint", "cmd_vel / setpoint_raw with NaN or inf", sent_bad,
-                 "dropped, counted, warning; none reached the FCU")
+            note(
+                "bridge_node",
+                "setpoint",
+                "cmd_vel / setpoint_raw with NaN or inf",
+                sent_bad,
+                "dropped, counted, warning; none reached the FCU",
+            )
             log = g.log("bridge")
             assert log.count("with NaN/inf dropped") <= 2, "the NaN warning is rate-limited"
 
@@ -147,8 +162,13 @@ def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
             t0 = time.monotonic()
             ok = spin_until(node, lambda: not states[-1].connected, 5.0)
             assert ok and time.monotonic() - t0 < 4.0, "connected did not go false after the FCU went silent"
-            note("bridge_node", "fault", "FCU heartbeats stop", 1,
-                 f"connected: false after {time.monotonic() - t0:.1f} s (conn_timeout 2 s)")
+            note(
+                "bridge_node",
+                "fault",
+                "FCU heartbeats stop",
+                1,
+                f"connected: false after {time.monotonic() - t0:.1f} s (conn_timeout 2 s)",
+            )
 
             # access: the bridge's MAVLink socket is bound to loopback
             binds = udp_binds(group_pids(proc.pid))
@@ -174,10 +194,12 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
     with Graph(tmp_path) as g:
         # renamed as `./deltanav up` and launch do (a process-wide __node remap): the services' node keeps a name
         # of its own
-        _, node, states, cmd = bridge_and_probe(g, fcu_port, bridge_port, "probe_ack", "-p", "command_ack_timeout:=3.0",
-                                                "-r", "__node:=uav_fcu")
+        _, node, states, cmd = bridge_and_probe(
+            g, fcu_port, bridge_port, "probe_ack", "-p", "command_ack_timeout:=3.0", "-r", "__node:=uav_fcu"
+        )
         arming = node.create_client(CommandBool, "mavros/cmd/arming")
         try:
+
             def spin(until, timeout):
                 end, next_sp, next_hb = time.monotonic() + timeout, 0.0, 0.0
                 while time.monotonic() < end and not until():
@@ -209,9 +231,16 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
             assert asked, "no MAV_CMD_COMPONENT_ARM_DISARM reached the FCU"
             assert not call.result().success and waited >= 2.5, (call.result(), waited)
             # 20 Hz for `waited` s; allow for the probe's own jitter, but not for a stall of the stream
-            assert during >= 0.7 * 20 * waited, f"{during} setpoints reached the FCU in {waited:.1f} s\n" + g.log("bridge")[-3000:]
-            note("bridge_node", "fault", "FCU never acknowledges an arming command", 1,
-                 f"call failed after {waited:.1f} s; {during} setpoints forwarded meanwhile (20 Hz stream)")
+            assert during >= 0.7 * 20 * waited, (
+                f"{during} setpoints reached the FCU in {waited:.1f} s\n" + g.log("bridge")[-3000:]
+            )
+            note(
+                "bridge_node",
+                "fault",
+                "FCU never acknowledges an arming command",
+                1,
+                f"call failed after {waited:.1f} s; {during} setpoints forwarded meanwhile (20 Hz stream)",
+            )
         finally:
             node.destroy_node()
             rclpy.shutdown()

@@ -10,12 +10,12 @@ from graph_helpers import Graph, spin_until
 from reliability_helpers import count_lines, note
 
 
-
 N = 360
 
 
 def _t(sec: float):
     from builtin_interfaces.msg import Time
+
     s = int(math.floor(sec))
     return Time(sec=s, nanosec=int(round((sec - s) * 1e9)) % 1_000_000_000)
 
@@ -146,29 +146,59 @@ def test_delta_node_bad_scans_odometry_and_stamps(tmp_path):
             for m in kept:
                 rr = np.asarray(m.ranges)
                 assert np.all(np.isfinite(rr)) and np.allclose(rr[:20], 5.0) and np.all(np.isfinite(m.delta))
-            note("delta_node", "LaserScan", "NaN ranges", 10 * len(nan_stamps), "beams read as no return (range_max), scan kept")
-            note("delta_node", "LaserScan", "negative ranges", 10 * len(nan_stamps), "beams read as no return (range_max), scan kept")
+            note(
+                "delta_node",
+                "LaserScan",
+                "NaN ranges",
+                10 * len(nan_stamps),
+                "beams read as no return (range_max), scan kept",
+            )
+            note(
+                "delta_node",
+                "LaserScan",
+                "negative ranges",
+                10 * len(nan_stamps),
+                "beams read as no return (range_max), scan kept",
+            )
             for stamps, what in ((odom_nan, "odometry with NaN"), (odom_q, "odometry, quaternion norm 2")):
                 ms = [out[s] for s in stamps if s in out]
                 assert ms, f"{what}: the scans after it were not published"
                 for m in ms:
                     assert all(math.isfinite(v) for v in (m.ego_motion.x, m.ego_motion.y, m.ego_motion.theta))
                     assert abs(m.ego_motion.x) < 0.1
-                note("delta_node", "Odometry", what, len(stamps), "dropped; the scan used the last good pose (within 0.1 s)")
+                note(
+                    "delta_node",
+                    "Odometry",
+                    what,
+                    len(stamps),
+                    "dropped; the scan used the last good pose (within 0.1 s)",
+                )
             if jump in out:
-                assert out[jump].dt == 0.0 and not np.any(np.asarray(out[jump].delta)), \
+                assert out[jump].dt == 0.0 and not np.any(np.asarray(out[jump].delta)), (
                     "after a clock jump back the first delta must be zeros (new stream)"
+                )
             for s in [jump] + after:  # never a delta formed across the jump
                 if s in out:
                     assert 0.0 <= out[s].dt < 5.0, (s, out[s].dt)  # across the 10 s jump it would be negative
-            note("delta_node", "stamps", "scan clock jumps back 10 s", 1, "stream restarted, zero delta, no delta across the jump")
+            note(
+                "delta_node",
+                "stamps",
+                "scan clock jumps back 10 s",
+                1,
+                "stream restarted, zero delta, no delta across the jump",
+            )
             got_after = [s for s in after if s in out]
             assert len(got_after) >= 3 and all(out[s].dt > 0 for s in got_after[1:])
             assert proc.poll() is None, "delta_node died"
             log = g.log("delta")
             assert count_lines(log, "expected 360") == 1, "20 short scans in 1 s: one warning, rate-limited"
-            for needle in ("differ from the expected", "not after the previous one", "no odometry within",
-                           "NaN/negative ranges read as no return", "dropped odometry"):
+            for needle in (
+                "differ from the expected",
+                "not after the previous one",
+                "no odometry within",
+                "NaN/negative ranges read as no return",
+                "dropped odometry",
+            ):
                 assert needle in log, f"no log line for {needle!r}:\n{log[-3000:]}"
         finally:
             node.destroy_node()

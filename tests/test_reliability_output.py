@@ -19,15 +19,42 @@ from graph_helpers import ROOT
 from reliability_helpers import note
 
 CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
-TRAIN = ["--variant", "gru", "--env-id", CUE, "--num-envs", "4", "--rollout-steps", "64", "--seq-len", "16",
-         "--minibatch-sequences", "8", "--eval-every", "100000", "--eval-episodes", "2", "--no-progress",
-         "--no-tensorboard", "--seed", "5", "--workers", "0"]
+TRAIN = [
+    "--variant",
+    "gru",
+    "--env-id",
+    CUE,
+    "--num-envs",
+    "4",
+    "--rollout-steps",
+    "64",
+    "--seq-len",
+    "16",
+    "--minibatch-sequences",
+    "8",
+    "--eval-every",
+    "100000",
+    "--eval-episodes",
+    "2",
+    "--no-progress",
+    "--no-tensorboard",
+    "--seed",
+    "5",
+    "--workers",
+    "0",
+]
 ENV = dict(os.environ, DELTANAV_NO_SETUP="1", PYTHONUNBUFFERED="1")
 
 
 def _run(pkg, exe, *args, preexec=None, timeout=120):
-    return subprocess.run([str(ROOT / "deltanav"), "run", pkg, exe, *args], env=ENV, capture_output=True,
-                          text=True, timeout=timeout, preexec_fn=preexec)
+    return subprocess.run(
+        [str(ROOT / "deltanav"), "run", pkg, exe, *args],
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=preexec,
+    )
 
 
 def _mount(path: Path, opts: str) -> bool:
@@ -70,8 +97,13 @@ def test_train_and_record_refuse_a_bad_output_folder_before_work(tmp_path, kind)
         assert "Traceback" not in r.stderr
         left = [p.name for p in d.rglob("*") if p.is_file()]
         assert not left, f"train left files behind: {left}"
-        note("output", "fault", f"train --out on a {kind} folder ({how})", 1,
-             f"exit 2 after {time.monotonic() - t0:.1f} s with a clear error, no file written")
+        note(
+            "output",
+            "fault",
+            f"train --out on a {kind} folder ({how})",
+            1,
+            f"exit 2 after {time.monotonic() - t0:.1f} s with a clear error, no file written",
+        )
         r = _run("uav_bringup", "record", "-o", str(d / "bag"), "scan", preexec=preexec, timeout=60)
         assert r.returncode == 2, r.stdout + r.stderr
         refused_early = "argument -o/--output" in r.stderr and str(d / "bag") in r.stderr
@@ -104,10 +136,21 @@ def test_trainer_killed_mid_update_resumes_with_nothing_lost(tmp_path):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
     from ppo_gru_agent.checkpoint import load_checkpoint
+
     _, meta = load_checkpoint(out / "last.safetensors")  # loads: never half-written
     killed_at = meta["steps"]
-    r = _run("ppo_gru_agent", "train", "--out", str(out), "--resume", "--no-progress", "--no-tensorboard",
-             "--workers", "0", timeout=240)
+    r = _run(
+        "ppo_gru_agent",
+        "train",
+        "--out",
+        str(out),
+        "--resume",
+        "--no-progress",
+        "--no-tensorboard",
+        "--workers",
+        "0",
+        timeout=240,
+    )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert f"resumed {out / 'last.safetensors'} at step {killed_at}" in r.stdout
     _, meta2 = load_checkpoint(out / "last.safetensors")
@@ -115,5 +158,10 @@ def test_trainer_killed_mid_update_resumes_with_nothing_lost(tmp_path):
     steps = [int(float(row["steps"])) for row in csv.DictReader(open(out / "progress.csv"))]
     assert steps == [256 * i for i in range(1, 17)], steps  # every update once: none lost, none twice
     assert not list(out.glob("*.tmp-*")), "a partial checkpoint file was left behind"
-    note("output", "fault", "kill -9 the trainer mid-update", 1,
-         f"checkpoint at step {killed_at} intact; --resume went on to 4096 with every update logged once")
+    note(
+        "output",
+        "fault",
+        "kill -9 the trainer mid-update",
+        1,
+        f"checkpoint at step {killed_at} intact; --resume went on to 4096 with every update logged once",
+    )

@@ -18,6 +18,7 @@ N = 360
 
 def _t(sec: float):
     from builtin_interfaces.msg import Time
+
     s = int(math.floor(sec))
     return Time(sec=s, nanosec=int(round((sec - s) * 1e9)) % 1_000_000_000)
 
@@ -38,20 +39,38 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
     from uav_interfaces.msg import AgentStep
 
     with Graph(tmp_path) as g:
-        proc = g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", "policy:=baseline",
-                       "-p", "use_sim_time:=true", "-p", "state_timeout:=2.0")
+        proc = g.start(
+            "policy",
+            "ppo_gru_agent",
+            "policy_node",
+            "--ros-args",
+            "-p",
+            "policy:=baseline",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "state_timeout:=2.0",
+        )
         rclpy.init()
         node = Node("probe_policy")
         cmds: list[tuple[float, TwistStamped]] = []
         steps: list[AgentStep] = []
-        node.create_subscription(TwistStamped, "mavros/setpoint_velocity/cmd_vel",
-                                 lambda m: cmds.append((_sec(m.header.stamp), m)), qos_profile_sensor_data)
+        node.create_subscription(
+            TwistStamped,
+            "mavros/setpoint_velocity/cmd_vel",
+            lambda m: cmds.append((_sec(m.header.stamp), m)),
+            qos_profile_sensor_data,
+        )
         node.create_subscription(AgentStep, "agent/step", steps.append, 100)
         clock_pub = node.create_publisher(Clock, "/clock", 10)
         scan_pub = node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
         odom_pub = node.create_publisher(Odometry, "mavros/local_position/odom", qos_profile_sensor_data)
-        state_pub = node.create_publisher(State, "mavros/state", QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        goal_pub = node.create_publisher(PoseStamped, "sim/goal", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        state_pub = node.create_publisher(
+            State, "mavros/state", QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        )
+        goal_pub = node.create_publisher(
+            PoseStamped, "sim/goal", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        )
         sim = {"t": 500.0, "x": 1.5, "state": True}
 
         def state():
@@ -128,7 +147,10 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
             assert not answered(round(last - 0.02, 3)), "an out-of-order scan was answered"
             note("policy_node", "stamps", "out-of-order scan", 1, "dropped and counted")
             # odometry with NaN / a non-unit quaternion: dropped, the last good one is used
-            for what, kw in (("odometry with NaN", dict(x=float("nan"))), ("odometry, quaternion norm 3", dict(q=(0, 0, 0, 3.0)))):
+            for what, kw in (
+                ("odometry with NaN", dict(x=float("nan"))),
+                ("odometry, quaternion norm 3", dict(q=(0, 0, 0, 3.0))),
+            ):
                 sim["t"] += 0.05
                 odom(sim["t"] - 0.04)
                 odom(sim["t"], **kw)
@@ -152,7 +174,9 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
             [tick(with_scan=False) for _ in range(30)]  # 1.5 s of sim time
             keep = len(cmds) - n0
             assert keep >= 4, f"keep-alive stalled after /clock jumped back ({keep} setpoints in 1.5 s)"
-            note("policy_node", "stamps", "/clock jumps back 30 s", 1, f"keep-alive went on ({keep} setpoints in 1.5 s)")
+            note(
+                "policy_node", "stamps", "/clock jumps back 30 s", 1, f"keep-alive went on ({keep} setpoints in 1.5 s)"
+            )
             # and after the jump, scans on the new clock are answered again (a clock reset, not out of order)
             ss = [tick() for _ in range(6)]
             assert any(answered(s) for s in ss), "no answer after the clock jump"
@@ -168,7 +192,13 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
             state()
             ok = spin_until(node, lambda: tick() is not None and steps[-1].active, 10)
             assert ok and "mavros/state back" in g.log("policy")
-            note("policy_node", "fault", "mavros/state silent (state_timeout 2 s here, 3 s by default)", 1, "connected: false, hold, no requests; resumes when back")
+            note(
+                "policy_node",
+                "fault",
+                "mavros/state silent (state_timeout 2 s here, 3 s by default)",
+                1,
+                "connected: false, hold, no requests; resumes when back",
+            )
 
             for _, m in cmds:
                 v = m.twist.linear

@@ -30,8 +30,13 @@ quick = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCh
 
 
 @quick
-@given(scans, st.tuples(finite, finite, finite), st.floats(-math.pi, math.pi),
-       st.tuples(st.floats(-20, 20), st.floats(-20, 20), st.floats(-5, 5)), st.tuples(finite, finite, finite))
+@given(
+    scans,
+    st.tuples(finite, finite, finite),
+    st.floats(-math.pi, math.pi),
+    st.tuples(st.floats(-20, 20), st.floats(-20, 20), st.floats(-5, 5)),
+    st.tuples(finite, finite, finite),
+)
 def test_observation_is_finite_and_in_bounds_for_any_scan(ranges, pos, yaw, vel, goal):
     from ppo_gru_agent.onboard import ObservationAssembler, VehicleOdometry
     from uav_sim.observation import OBSERVATION_BOUNDS, observation_layout
@@ -47,7 +52,7 @@ def test_observation_is_finite_and_in_bounds_for_any_scan(ranges, pos, yaw, vel,
         i = 0
         for name, n in observation_layout(delta_lidar):
             lo, hi = OBSERVATION_BOUNDS[name]
-            assert np.all(obs[i:i + n] >= lo - 1e-6) and np.all(obs[i:i + n] <= hi + 1e-6), name
+            assert np.all(obs[i : i + n] >= lo - 1e-6) and np.all(obs[i : i + n] <= hi + 1e-6), name
             i += n
         r = np.asarray(ranges, float)
         bad = np.isnan(r) | (r < 0)
@@ -67,7 +72,9 @@ def test_odometry_parsing_rejects_or_gives_finite_values(vals):
     assert all(math.isfinite(v) for v in (od.roll, od.pitch, od.yaw)) and np.all(np.isfinite(od.velocity_world))
     assert abs(od.yaw) <= math.pi + 1e-9 and abs(od.pitch) <= math.pi / 2 + 1e-9
     # the body -> world rotation keeps the speed
-    assert math.isclose(np.linalg.norm(od.velocity_world), math.sqrt(sum(v * v for v in vals[8:])), rel_tol=1e-6, abs_tol=1e-6)
+    assert math.isclose(
+        np.linalg.norm(od.velocity_world), math.sqrt(sum(v * v for v in vals[8:])), rel_tol=1e-6, abs_tol=1e-6
+    )
 
 
 class _Wire:
@@ -91,8 +98,11 @@ class _Wire:
 
 
 @quick
-@given(st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-10, 10)), st.floats(-20, 20),
-       st.floats(-math.pi, math.pi))
+@given(
+    st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-10, 10)),
+    st.floats(-20, 20),
+    st.floats(-math.pi, math.pi),
+)
 def test_velocity_setpoint_over_mavlink_arrives_in_enu_clipped_to_px4_limits(v, yaw_rate, yaw):
     from uav_sim.setpoints import VehicleState
 
@@ -117,8 +127,11 @@ def test_velocity_setpoint_over_mavlink_arrives_in_enu_clipped_to_px4_limits(v, 
 
 
 @quick
-@given(st.lists(st.tuples(st.floats(-5, 5), st.integers(0, 3), scans,
-                          anyfloat, st.floats(0.5, 1.5)), min_size=1, max_size=8))
+@given(
+    st.lists(
+        st.tuples(st.floats(-5, 5), st.integers(0, 3), scans, anyfloat, st.floats(0.5, 1.5)), min_size=1, max_size=8
+    )
+)
 def test_delta_stream_never_raises_and_outputs_are_finite(steps):
     from lidar_delta.registration import ScanGeometry
     from lidar_delta.stream import DeltaStream
@@ -132,7 +145,11 @@ def test_delta_stream_never_raises_and_outputs_are_finite(steps):
         r = (ranges + ranges)[:n]
         res, _ = s.add_scan(t, r, -math.pi if geom else 0.5, 2 * math.pi / N)
         if res is not None:
-            assert np.all(np.isfinite(res.ranges)) and np.all(np.isfinite(res.delta)) and np.all(np.isfinite(res.ego_motion))
+            assert (
+                np.all(np.isfinite(res.ranges))
+                and np.all(np.isfinite(res.delta))
+                and np.all(np.isfinite(res.ego_motion))
+            )
             assert np.all(np.abs(res.delta) <= 5.0) and np.all((res.ranges >= 0) & (res.ranges <= 5.0))
     assert s.counters["scans"] == len(steps)
 

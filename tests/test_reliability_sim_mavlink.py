@@ -33,9 +33,22 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
     local, remote = free_udp_ports(2)
     stats_path = tmp_path / "sim_stats.json"
     with Graph(tmp_path) as g:
-        proc = g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"mavlink_local_port:={local}",
-                       "-p", f"mavlink_remote_port:={remote}", "-p", "num_dynamic_obstacles:=0", "-p", "layout:=0",
-                       "-p", f"stats_file:={stats_path}")
+        proc = g.start(
+            "sim",
+            "uav_sim",
+            "sim_node",
+            "--ros-args",
+            "-p",
+            f"mavlink_local_port:={local}",
+            "-p",
+            f"mavlink_remote_port:={remote}",
+            "-p",
+            "num_dynamic_obstacles:=0",
+            "-p",
+            "layout:=0",
+            "-p",
+            f"stats_file:={stats_path}",
+        )
         m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{remote}", source_system=255, source_component=190)
         assert m.wait_heartbeat(timeout=40) is not None, g.log("sim")
         rclpy.init()
@@ -74,6 +87,7 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
             def flood():
                 for _ in range(30000):
                     raw.sendto(bytes(bad_crc), target)
+
             th = threading.Thread(target=flood)
             scans.clear()
             th.start()
@@ -101,6 +115,7 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
                 while not stop.is_set():
                     sp(0.0, 0.0, -100.0, 1000.0)
                     time.sleep(0.05)
+
             st = threading.Thread(target=stream, daemon=True)
             st.start()
             time.sleep(0.6)
@@ -116,8 +131,9 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
             # (the sim's altitude band, 1.3-1.7 m, stops the climb early; the yaw rate shows the clip)
             assert vz and max(vz) > 0.3 and max(vz) <= 3.0 + 0.05, f"climb {max(vz):.2f} m/s, MPC_Z_VEL_MAX_UP is 3"
             wmax = max(abs(w) for w in wz)
-            assert 0.5 < wmax <= math.radians(200) + 0.05, \
+            assert 0.5 < wmax <= math.radians(200) + 0.05, (
                 f"yaw rate peaked at {wmax:.2f} rad/s; MC_YAWRATE_MAX is 200 deg/s = 3.49 rad/s"
+            )
             # (the vehicle model's own yaw-rate limit is lower still; the commander's clip counter is checked below)
             for o in odom:
                 assert all(math.isfinite(v) for v in (o.pose.pose.position.x, o.pose.pose.position.z))
@@ -131,8 +147,13 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
             if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "").endswith("fastdds_loopback.xml"):
                 exposed = [b for b in binds if b[0] != "127.0.0.1" and not ipaddress.ip_address(b[0]).is_multicast]
                 assert not exposed, f"sockets off loopback: {exposed} (all: {binds})"
-            note("sim_node", "access", "UDP sockets bound", len(binds),
-                 f"MAVLink on 127.0.0.1:{local} only; the rest are Fast DDS's ({', '.join(dds)})")
+            note(
+                "sim_node",
+                "access",
+                "UDP sockets bound",
+                len(binds),
+                f"MAVLink on 127.0.0.1:{local} only; the rest are Fast DDS's ({', '.join(dds)})",
+            )
             assert proc.poll() is None, "sim_node died"
         finally:
             node.destroy_node()
@@ -149,15 +170,35 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
     assert cm["arm_requests"] == 1, "the wrong-target arm commands must not reach the commander"
     log = g.log("sim")
     assert 0 < log.count("MAVLink flood") <= 8, "the flood warning is rate-limited"
-    note("sim_node", "MAVLink", "bad CRC (50, then 30 000 in the flood)", 50 + 30000,
-         f"dropped: {mv['bad_crc']} parsed and counted as bad CRC, the rest dropped unparsed by the flood limit "
-         "or lost in the socket buffer; nothing armed or flown")
+    note(
+        "sim_node",
+        "MAVLink",
+        "bad CRC (50, then 30 000 in the flood)",
+        50 + 30000,
+        f"dropped: {mv['bad_crc']} parsed and counted as bad CRC, the rest dropped unparsed by the flood limit "
+        "or lost in the socket buffer; nothing armed or flown",
+    )
     note("sim_node", "MAVLink", "target system 42 (not us)", 20, f"dropped, counted ({mv['wrong_target']}); not armed")
     note("sim_node", "MAVLink", "unknown message id", 20, f"ignored, counted ({mv['unknown']})")
     note("sim_node", "MAVLink", "garbage datagrams", 20, "dropped, counted (bad_data)")
-    note("sim_node", "MAVLink", "flood (30 000 datagrams)", 30000,
-         f"{mv['flood_dropped']} dropped unparsed, scans still {rate:.0f} Hz, heartbeat on")
-    note("sim_node", "setpoint", "NaN velocity setpoint", 20,
-         f"rejected ({cm['setpoints_rejected_nan']}), no offboard signal, OFFBOARD refused")
-    note("sim_node", "setpoint", "vz 100 m/s up, yaw rate 1000 rad/s", cm["setpoints_clipped"],
-         f"clipped to PX4 limits: yaw rate peaked {wmax:.2f} rad/s (limit 3.49), climb {max(vz):.2f} m/s (limit 3)")
+    note(
+        "sim_node",
+        "MAVLink",
+        "flood (30 000 datagrams)",
+        30000,
+        f"{mv['flood_dropped']} dropped unparsed, scans still {rate:.0f} Hz, heartbeat on",
+    )
+    note(
+        "sim_node",
+        "setpoint",
+        "NaN velocity setpoint",
+        20,
+        f"rejected ({cm['setpoints_rejected_nan']}), no offboard signal, OFFBOARD refused",
+    )
+    note(
+        "sim_node",
+        "setpoint",
+        "vz 100 m/s up, yaw rate 1000 rad/s",
+        cm["setpoints_clipped"],
+        f"clipped to PX4 limits: yaw rate peaked {wmax:.2f} rad/s (limit 3.49), climb {max(vz):.2f} m/s (limit 3)",
+    )

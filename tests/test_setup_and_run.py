@@ -27,16 +27,33 @@ INTERFACES = ['uav_interfaces', 'mavros_msgs', 'geographic_msgs']
 
 
 def deltanav(*args, env=None, timeout=120):
-    return subprocess.run([str(DELTANAV), *args], cwd=ROOT, env=env, capture_output=True, text=True,
-                          timeout=timeout, stdin=subprocess.DEVNULL)
+    return subprocess.run(
+        [str(DELTANAV), *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
 
 
 def clean_env():
     """The caller's environment without what the deltanav environment sets (as from a fresh shell)."""
     env = dict(os.environ)
-    for key in ('AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'PYTHONPATH',
-                'LD_LIBRARY_PATH', 'VIRTUAL_ENV', 'RMW_IMPLEMENTATION', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                'FASTRTPS_DEFAULT_PROFILES_FILE', 'DELTANAV_ROOT', '_ROS_WHEELS_BOOTSTRAP_COMPLETE'):
+    for key in (
+        'AMENT_PREFIX_PATH',
+        'CMAKE_PREFIX_PATH',
+        'COLCON_PREFIX_PATH',
+        'PYTHONPATH',
+        'LD_LIBRARY_PATH',
+        'VIRTUAL_ENV',
+        'RMW_IMPLEMENTATION',
+        'ROS_AUTOMATIC_DISCOVERY_RANGE',
+        'FASTRTPS_DEFAULT_PROFILES_FILE',
+        'DELTANAV_ROOT',
+        '_ROS_WHEELS_BOOTSTRAP_COMPLETE',
+    ):
         env.pop(key, None)
     venv_bin = str(Path(os.environ.get('DELTANAV_VENV', ROOT / '.venv')) / 'bin')
     env['PATH'] = os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep) if p != venv_bin)
@@ -63,8 +80,9 @@ def test_run_finds_installed_executable_and_passes_args():
         for exe in exes:
             assert f'{pkg} {exe}' in lines, f'{pkg} {exe} missing from:\n{res.stdout}'
     # positional args and --ros-args ... reach the executable unchanged
-    res = deltanav('run', 'uav_bringup', 'list_executables', 'uav_sim', '--ros-args', '-r', '__node:=probe',
-                   env=clean_env())
+    res = deltanav(
+        'run', 'uav_bringup', 'list_executables', 'uav_sim', '--ros-args', '-r', '__node:=probe', env=clean_env()
+    )
     assert res.returncode == 0, res.stderr
     assert res.stdout.split('\n') == ['uav_sim sim_node', '']
 
@@ -96,8 +114,10 @@ def test_run_unknown_package():
 
 def test_environment_variables():
     """Fast DDS by default, on loopback only (the shipped profile); a range or a profile of the user's own wins."""
-    code = ('import os; e = os.environ; print(e["RMW_IMPLEMENTATION"], e["ROS_AUTOMATIC_DISCOVERY_RANGE"], '
-            'e.get("FASTRTPS_DEFAULT_PROFILES_FILE", "-"))')
+    code = (
+        'import os; e = os.environ; print(e["RMW_IMPLEMENTATION"], e["ROS_AUTOMATIC_DISCOVERY_RANGE"], '
+        'e.get("FASTRTPS_DEFAULT_PROFILES_FILE", "-"))'
+    )
     profile = str(ROOT / 'ros2_ws' / 'src' / 'uav_bringup' / 'config' / 'fastdds_loopback.xml')
     res = deltanav('env', 'python', '-c', code, env=clean_env())
     assert res.returncode == 0, res.stderr
@@ -175,8 +195,7 @@ def test_package_xml_is_valid(pkg_dir):
     build_type = root.find('export/build_type').text
     assert build_type in ('ament_cmake', 'ament_python')
     # installed with its ament index entry (what ros2 run and get_package_share_directory need)
-    assert (INSTALL / pkg_dir.name / 'share' / 'ament_index' / 'resource_index' / 'packages'
-            / pkg_dir.name).exists()
+    assert (INSTALL / pkg_dir.name / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg_dir.name).exists()
     if build_type == 'ament_python':
         assert (pkg_dir / 'resource' / pkg_dir.name).is_file()
         assert (pkg_dir / pkg_dir.name / '__init__.py').is_file()

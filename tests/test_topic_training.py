@@ -1,6 +1,7 @@
 """Training over topics, end to end: `train` profile (2 sims in lockstep, a policy each, one trainer) learns,
 versions advance, every trained step is aligned, a killed trainer resumes without losing a completed update and
 a killed sim does not stop the others."""
+
 from __future__ import annotations
 
 import csv
@@ -39,12 +40,25 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     steps_per_update, updates = 512, 30
     overrides = [f"sim.{k}={v}" for k, v in WORLD.items()] + [
         f"uav0/sim.stats_file={tmp_path / 'uav0_sim.json'}",
-        f"trainer.out={out}", "trainer.resume=true", f"trainer.total_steps={steps_per_update * updates}",
-        "trainer.rollout_steps=256", "trainer.seq_len=16", "trainer.minibatch_sequences=8",
-        "trainer.learning_rate=0.001"]
+        f"trainer.out={out}",
+        "trainer.resume=true",
+        f"trainer.total_steps={steps_per_update * updates}",
+        "trainer.rollout_steps=256",
+        "trainer.seq_len=16",
+        "trainer.minibatch_sequences=8",
+        "trainer.learning_rate=0.001",
+    ]
     csv_path, log_dir = out / "progress.csv", tmp_path / "logs"
-    sup = Supervisor("train", options={"sims": 2, "seed": 40, "layout": 0}, overrides=overrides,
-                     restart="on-failure", max_restarts=2, stop_on_exit=True, log_dir=str(log_dir), echo=False)
+    sup = Supervisor(
+        "train",
+        options={"sims": 2, "seed": 40, "layout": 0},
+        overrides=overrides,
+        restart="on-failure",
+        max_restarts=2,
+        stop_on_exit=True,
+        log_dir=str(log_dir),
+        echo=False,
+    )
     sup.start()
     try:
         child = {c.label: c for c in sup.children}
@@ -89,9 +103,16 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     from ppo_gru_agent.checkpoint import LearnedPolicy
     from ppo_gru_agent.evaluation import evaluate_policy
 
-    res = {n: evaluate_policy(LearnedPolicy.from_checkpoint(out / f"{n}.safetensors", deterministic=False),
-                              episodes=8, seed=100, env_kwargs=WORLD, keep_trajectories=False)
-           for n in ("initial", "last")}
+    res = {
+        n: evaluate_policy(
+            LearnedPolicy.from_checkpoint(out / f"{n}.safetensors", deterministic=False),
+            episodes=8,
+            seed=100,
+            env_kwargs=WORLD,
+            keep_trajectories=False,
+        )
+        for n in ("initial", "last")
+    }
     # What 15k steps teach in an empty corridor is to fly towards the goal. Either sign counts: at least 1 m closer
     # on average, or a return at least 5 higher. The return alone failed once (a trained policy touched a wall in
     # at least 4 of 8 episodes, -200 each, while 9 m closer); the distance alone with a 2 m bar failed once too
@@ -99,8 +120,14 @@ def test_topic_training_learns_resumes_and_survives_a_dead_sim(tmp_path):
     # +110. Not calibrated over many runs; the initial policy's 8 episodes there ended 25.9-27.4 m from the goal.
     dist = {n: r["avg_distance_to_goal_m"] for n, r in res.items()}
     ret = {n: r["avg_return"] for n, r in res.items()}
-    print(f"learning signal: distance to goal {dist['initial']:.1f} -> {dist['last']:.1f} m, "
-          f"return {ret['initial']:.1f} -> {ret['last']:.1f}")  # shown with -s, for calibrating the bars
+    print(
+        f"learning signal: distance to goal {dist['initial']:.1f} -> {dist['last']:.1f} m, "
+        f"return {ret['initial']:.1f} -> {ret['last']:.1f}"
+    )  # shown with -s, for calibrating the bars
     assert dist["last"] < dist["initial"] - 1.0 or ret["last"] > ret["initial"] + 5.0, {
-        n: {"distance_m": [round(e["distance_to_goal_m"], 1) for e in r["per_episode"]],
-            "return": [round(e["return"], 1) for e in r["per_episode"]]} for n, r in res.items()}
+        n: {
+            "distance_m": [round(e["distance_to_goal_m"], 1) for e in r["per_episode"]],
+            "return": [round(e["return"], 1) for e in r["per_episode"]],
+        }
+        for n, r in res.items()
+    }

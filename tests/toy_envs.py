@@ -9,6 +9,7 @@ Registered as ``ppo_gru_agent/CueMemory-v0`` when this module is imported, so
 ``gym.make("toy_envs:ppo_gru_agent/CueMemory-v0")`` works in any process that has this folder (``tests/``) on its
 ``PYTHONPATH``; the conftests put it there.
 """
+
 from __future__ import annotations
 
 import gymnasium as gym
@@ -23,8 +24,7 @@ class CueMemoryEnv(gym.Env):
         self.length, self.delay = int(length), int(delay)
         self.observation_space = spaces.Box(-1.0, 1.0, (3 + int(obs_pad),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (int(action_dim),), np.float32)
-        self.observation_layout = [("cue", 1), ("time", 1), ("query", 1)] + (
-            [("pad", int(obs_pad))] if obs_pad else [])
+        self.observation_layout = [("cue", 1), ("time", 1), ("query", 1)] + ([("pad", int(obs_pad))] if obs_pad else [])
         self._t, self._cue = 0, 1.0
 
     def _obs(self) -> np.ndarray:

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 LR0 = 3e-4
-PHASES = [(2_334_720, 3_000_000), (3_407_872, 3_400_000), (10 ** 12, 6_000_000)]  # (last step, annealing total)
+PHASES = [(2_334_720, 3_000_000), (3_407_872, 3_400_000), (10**12, 6_000_000)]  # (last step, annealing total)
 
 
 def lineage_total(steps: int) -> int:
@@ -41,7 +41,10 @@ def main(run: str, out: str) -> None:
             w.writeheader()
             w.writerows(sorted(data, key=lambda r: int(r["steps"])))
     # evaluations: one TensorBoard event file per process, in start order (phase 1, phase 2, phase 3)
-    files = sorted(glob.glob(str(run_dir / "tb" / "events.out.tfevents.*")), key=lambda p: int(p.split("tfevents.")[1].split(".")[0]))
+    files = sorted(
+        glob.glob(str(run_dir / "tb" / "events.out.tfevents.*")),
+        key=lambda p: int(p.split("tfevents.")[1].split(".")[0]),
+    )
     evals = []
     for i, path in enumerate(files):
         ea = EventAccumulator(path)
@@ -63,8 +66,10 @@ def main(run: str, out: str) -> None:
             w = csv.DictWriter(f, fieldnames=fields)
             w.writeheader()
             w.writerows(sorted(data, key=lambda e: e["steps"]))
-    print(f"kept {len(keep)} progress rows of the lineage, {len(other)} of the continued phase 1; "
-          f"{len(lineage)} + {len(continued)} evaluations -> {out_dir}")
+    print(
+        f"kept {len(keep)} progress rows of the lineage, {len(other)} of the continued phase 1; "
+        f"{len(lineage)} + {len(continued)} evaluations -> {out_dir}"
+    )
 
 
 if __name__ == "__main__":
@@ -80,8 +85,10 @@ def plot_eval(out: str) -> None:
 
     out_dir = Path(out)
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
-    for name, style, label in (("eval.csv", "-o", "shipped lineage"),
-                               ("eval_phase1_continued.csv", "--x", "phase 1 continued (no goal curriculum)")):
+    for name, style, label in (
+        ("eval.csv", "-o", "shipped lineage"),
+        ("eval_phase1_continued.csv", "--x", "phase 1 continued (no goal curriculum)"),
+    ):
         path = out_dir / name
         if not path.exists():
             continue
@@ -89,8 +96,9 @@ def plot_eval(out: str) -> None:
         steps = [int(float(r["steps"])) / 1e6 for r in rows]
         axes[0].plot(steps, [100 * float(r["success_rate"]) for r in rows], style, ms=3, label=label)
         axes[1].plot(steps, [float(r["distance_to_goal_m"]) for r in rows], style, ms=3, label=label)
-    for ax, title in zip(axes, ("held-out success (%), 20 episodes, goal radius 0.5 m",
-                                "final distance to the goal (m)")):
+    for ax, title in zip(
+        axes, ("held-out success (%), 20 episodes, goal radius 0.5 m", "final distance to the goal (m)")
+    ):
         for x, name in ((0.0, "1: obstacle curriculum"), (2.33, "2: goal-radius curriculum"), (3.41, "3: full task")):
             ax.axvline(x, color="0.7", lw=0.8)
             ax.text(x + 0.03, ax.get_ylim()[1] * 0.92 if ax.get_ylim()[1] > 0 else 1, name, fontsize=7, color="0.4")

@@ -11,7 +11,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).parent
 RUNS = {  # label: (eval csv, progress csv, wall time already spent before this stage, min)
-    "seed 7, stage 1: guided corridor (validated on the paper corridor)": ("stage1_eval.csv", "stage1_progress.csv", 0.0),
+    "seed 7, stage 1: guided corridor (validated on the paper corridor)": (
+        "stage1_eval.csv",
+        "stage1_progress.csv",
+        0.0,
+    ),
     "seed 7, stage 2: narrowing, from stage 1's 1.25 M": ("stage2_eval.csv", "stage2_progress.csv", 28.1),
     "s8: guided + narrowing from step 0 (the shipped policy)": ("s8_eval.csv", "s8_progress.csv", 0.0),
     "s9: s8 + shorter guide, KL limit, lr to 0": ("s9_eval.csv", "s9_progress.csv", 0.0),

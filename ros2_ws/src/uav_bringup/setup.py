@@ -1,4 +1,5 @@
 """Metadata, entry points and data files are in setup.cfg."""
+
 from setuptools import setup
 
 setup()

@@ -45,8 +45,9 @@ class DeltaNode(Node):
         self._warned: dict[str, float] = {}
         self.pub = self.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
         # sensor QoS (best effort) with a deeper queue: a callback stalled by the machine's load loses no input
-        sensor_in = QoSProfile(depth=20, reliability=qos_profile_sensor_data.reliability,
-                               durability=qos_profile_sensor_data.durability)
+        sensor_in = QoSProfile(
+            depth=20, reliability=qos_profile_sensor_data.reliability, durability=qos_profile_sensor_data.durability
+        )
         self.create_subscription(LaserScan, "scan", self.on_scan, sensor_in)
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
@@ -74,8 +75,7 @@ class DeltaNode(Node):
     def on_odom(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         if not self.stream.add_pose(stamp_seconds(msg.header.stamp), p.x, p.y, q.x, q.y, q.z, q.w):
-            self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion",
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion", throttle_duration_sec=5.0)
         self.flush()
 
     def on_episode(self, msg: EpisodeEvent) -> None:
@@ -85,8 +85,9 @@ class DeltaNode(Node):
 
     def on_scan(self, msg: LaserScan) -> None:
         self._headers[stamp_seconds(msg.header.stamp)] = (msg.header, msg.range_min)
-        self.stream.submit_scan(self._wall_s(), stamp_seconds(msg.header.stamp), msg.ranges, msg.angle_min,
-                                msg.angle_increment)
+        self.stream.submit_scan(
+            self._wall_s(), stamp_seconds(msg.header.stamp), msg.ranges, msg.angle_min, msg.angle_increment
+        )
         self.flush()
 
     def _wall_s(self) -> float:
@@ -120,8 +121,9 @@ class DeltaNode(Node):
         out.range_min, out.range_max = float(range_min), float(g.range_max)
         out.ranges = result.ranges.astype("float32").tolist()
         out.delta = result.delta.astype("float32").tolist()
-        out.ego_motion = Pose2D(x=float(result.ego_motion[0]), y=float(result.ego_motion[1]),
-                                theta=float(result.ego_motion[2]))
+        out.ego_motion = Pose2D(
+            x=float(result.ego_motion[0]), y=float(result.ego_motion[1]), theta=float(result.ego_motion[2])
+        )
         out.dt = float(result.dt)
         self.pub.publish(out)
 

@@ -128,14 +128,16 @@ def _clip_ranges(r, range_max, out):
         out[i] = _clip(np.float64(r[i]), range_max)
 
 
-def scan_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
-               geometry: ScanGeometry) -> np.ndarray:
+def scan_delta(
+    current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray, geometry: ScanGeometry
+) -> np.ndarray:
     """``clip(current) - clip(registered previous)`` in metres; zeros when there is no previous scan."""
     return clipped_scan_and_delta(current_ranges, previous_ranges, increment, geometry)[1]
 
 
-def clipped_scan_and_delta(current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray,
-                           geometry: ScanGeometry) -> tuple[np.ndarray, np.ndarray]:
+def clipped_scan_and_delta(
+    current_ranges: np.ndarray, previous_ranges: np.ndarray | None, increment: np.ndarray, geometry: ScanGeometry
+) -> tuple[np.ndarray, np.ndarray]:
     """``(clip(current), scan_delta(...))``: the two halves of a delta observation, the current scan clipped once.
     Both are float64 in metres, whatever the float type of the scans (a LaserScan's float32 widens exactly)."""
     cur = _beam_ranges(current_ranges, geometry)

@@ -64,10 +64,23 @@ class DeltaStream:
     """m between consecutive scans beyond which the vehicle was moved (an episode reset), not flown."""
     max_wait: float = 0.05
     """s of wall time a scan may wait for the odometry of its own instant."""
-    counters: dict = field(default_factory=lambda: {
-        "scans": 0, "published": 0, "dropped_beam_count": 0, "dropped_angles": 0, "invalid_beams": 0,
-        "dropped_out_of_order": 0, "clock_resets": 0, "dropped_no_pose": 0, "dropped_bad_odom": 0, "poses": 0, "teleports": 0,
-        "pose_timeouts": 0, "episode_resets": 0})
+    counters: dict = field(
+        default_factory=lambda: {
+            "scans": 0,
+            "published": 0,
+            "dropped_beam_count": 0,
+            "dropped_angles": 0,
+            "invalid_beams": 0,
+            "dropped_out_of_order": 0,
+            "clock_resets": 0,
+            "dropped_no_pose": 0,
+            "dropped_bad_odom": 0,
+            "poses": 0,
+            "teleports": 0,
+            "pose_timeouts": 0,
+            "episode_resets": 0,
+        }
+    )
 
     def __post_init__(self):
         self.validate()
@@ -133,8 +146,10 @@ class DeltaStream:
             return f"scan has {n} ranges, expected {g.num_beams}"
         if abs(angle_min - g.angle_min) > 1e-3 or abs(angle_increment - g.angle_increment) > 1e-5:
             self.counters["dropped_angles"] += 1
-            return (f"scan angles (min {angle_min:.4f}, increment {angle_increment:.6f}) differ from the expected "
-                    f"({g.angle_min:.4f}, {g.angle_increment:.6f})")
+            return (
+                f"scan angles (min {angle_min:.4f}, increment {angle_increment:.6f}) differ from the expected "
+                f"({g.angle_min:.4f}, {g.angle_increment:.6f})"
+            )
         return None
 
     def submit_scan(self, wall: float, stamp: float, ranges, angle_min: float, angle_increment: float) -> None:
@@ -154,12 +169,16 @@ class DeltaStream:
             result, note = self.add_scan(*args)
             if result is not None and newest_pose < args[0] - 1e-6:
                 self.counters["pose_timeouts"] += 1
-                note = note or (f"no odometry stamped at or after the scan {args[0]:.3f} within {self.max_wait} s: "
-                                "pose of the nearest odometry used")
+                note = note or (
+                    f"no odometry stamped at or after the scan {args[0]:.3f} within {self.max_wait} s: "
+                    "pose of the nearest odometry used"
+                )
             out.append((result, note))
         return out
 
-    def add_scan(self, stamp: float, ranges, angle_min: float, angle_increment: float) -> tuple[DeltaResult | None, str | None]:
+    def add_scan(
+        self, stamp: float, ranges, angle_min: float, angle_increment: float
+    ) -> tuple[DeltaResult | None, str | None]:
         """Process one scan now. Returns (result, note) or (None, reason it was dropped)."""
         self.counters["scans"] += 1
         r = np.asarray(ranges, dtype=np.float64)
@@ -197,7 +216,8 @@ class DeltaStream:
         self._prev = (stamp, r, pose)
         self.counters["published"] += 1
         return DeltaResult(stamp, clipped, d, inc, dt), (
-            f"{int(invalid.sum())} NaN/negative ranges read as no return" if invalid.any() else None)
+            f"{int(invalid.sum())} NaN/negative ranges read as no return" if invalid.any() else None
+        )
 
     def reset(self) -> None:
         self._prev = None

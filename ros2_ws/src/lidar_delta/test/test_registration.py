@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from lidar_delta.registration import (ScanGeometry, clip_ranges, ego_motion, register_previous_scan, scan_delta)
+from lidar_delta.registration import ScanGeometry, clip_ranges, ego_motion, register_previous_scan, scan_delta
 from uav_sim.lidar import LidarConfig
 from uav_sim.setpoints import FlightSetpoint
 from uav_sim.simulator import SimConfig, Simulator
@@ -50,6 +50,7 @@ def test_moving_obstacle_shows_a_clear_delta_at_its_bearing():
     # hover 2 m before the mover's line, on its path's centre, so it crosses in front of the vehicle
     p = np.array([mover.shape.center[0] - 2.0, 0.5 * (mover.y_low + mover.y_high), 1.5])
     import pybullet as pb
+
     pb.resetBasePositionAndOrientation(sim.vehicle_id, p.tolist(), (0, 0, 0, 1), physicsClientId=sim.client)
     sim.state.position = p
     prev, prev_pose = sim.scan(None), pose(sim)
@@ -113,8 +114,8 @@ def test_no_previous_scan_gives_zeros():
 
 def test_nearest_return_wins_when_points_share_a_beam():
     prev = np.full(360, np.inf)
-    prev[180] = 1.0   # a near point straight ahead (bearing 0)...
-    prev[181] = 3.0   # ...and a far one 1 degree to the left
+    prev[180] = 1.0  # a near point straight ahead (bearing 0)...
+    prev[181] = 3.0  # ...and a far one 1 degree to the left
     # the vehicle moves 1.75 cm to the right: the near point's bearing grows by about 1 degree, the far one's by
     # about a third of that, so both land in beam 181, where the near one must win (it occludes the far one)
     reg = register_previous_scan(prev, np.array([0.0, -math.tan(math.radians(1.0)), 0.0]), GEOM)
@@ -123,7 +124,9 @@ def test_nearest_return_wins_when_points_share_a_beam():
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.floats(-5, 5), st.floats(-5, 5), st.floats(-3.1, 3.1), st.floats(-5, 5), st.floats(-5, 5), st.floats(-3.1, 3.1))
+@given(
+    st.floats(-5, 5), st.floats(-5, 5), st.floats(-3.1, 3.1), st.floats(-5, 5), st.floats(-5, 5), st.floats(-3.1, 3.1)
+)
 def test_ego_motion_round_trip(x0, y0, t0, x1, y1, t1):
     inc = ego_motion(np.array([x0, y0, t0]), np.array([x1, y1, t1]))
     c, s = math.cos(t0), math.sin(t0)

@@ -35,7 +35,7 @@ def _run(events, reset=None):
 def test_arrival_order_does_not_matter():
     scans, poses = _inputs()
     early = [('pose', p[0] - 0.003, p) for p in poses] + [('scan', s[0], s) for s in scans]  # odometry first
-    late = [('scan', s[0], s) for s in scans] + [('pose', p[0] + 0.02, p) for p in poses]    # odometry 20 ms late
+    late = [('scan', s[0], s) for s in scans] + [('pose', p[0] + 0.02, p) for p in poses]  # odometry 20 ms late
     a, sa = _run(sorted(early, key=lambda e: e[1]))
     b, sb = _run(sorted(late, key=lambda e: e[1]))
     assert a == b and len(a) == len(scans)

@@ -45,12 +45,23 @@ from sensor_msgs.msg import Imu
 from uav_common.node import config_check, declare_parameters, run_node, wanted
 
 from . import frames
-from .fcu_link import (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED, FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FcuLink,
-                       FcuState, parse_fcu_url)
+from .fcu_link import (
+    FRAME_BODY_NED,
+    FRAME_BODY_OFFSET_NED,
+    FRAME_LOCAL_NED,
+    FRAME_LOCAL_OFFSET_NED,
+    FcuLink,
+    FcuState,
+    parse_fcu_url,
+)
 from .parameters import BRIDGE_NODE
 
-_FRAMES = {"LOCAL_NED": FRAME_LOCAL_NED, "LOCAL_OFFSET_NED": FRAME_LOCAL_OFFSET_NED, "BODY_NED": FRAME_BODY_NED,
-           "BODY_OFFSET_NED": FRAME_BODY_OFFSET_NED}
+_FRAMES = {
+    "LOCAL_NED": FRAME_LOCAL_NED,
+    "LOCAL_OFFSET_NED": FRAME_LOCAL_OFFSET_NED,
+    "BODY_NED": FRAME_BODY_NED,
+    "BODY_OFFSET_NED": FRAME_BODY_OFFSET_NED,
+}
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 
@@ -105,11 +116,17 @@ class BridgeNode(Node):
         with config_check(self):
             try:
                 parse_fcu_url(fcu_url)
-                self.link = FcuLink(fcu_url, system_id=v["system_id"], component_id=v["component_id"],
-                                    target_system_id=tgt_sys, target_component_id=tgt_comp,
-                                    conn_timeout=v["conn_timeout"], heartbeat_rate=v["heartbeat_rate"],
-                                    command_ack_timeout=v["command_ack_timeout"],
-                                    logger=_RosLogAdapter(self.get_logger()))
+                self.link = FcuLink(
+                    fcu_url,
+                    system_id=v["system_id"],
+                    component_id=v["component_id"],
+                    target_system_id=tgt_sys,
+                    target_component_id=tgt_comp,
+                    conn_timeout=v["conn_timeout"],
+                    heartbeat_rate=v["heartbeat_rate"],
+                    command_ack_timeout=v["command_ack_timeout"],
+                    logger=_RosLogAdapter(self.get_logger()),
+                )
             except (ValueError, OSError) as e:
                 reason = getattr(e, "strerror", None) or str(e)
                 raise ValueError(reason if fcu_url in reason else f"fcu_url {fcu_url!r}: {reason}") from None
@@ -119,19 +136,27 @@ class BridgeNode(Node):
         self.pub_ext = self.create_publisher(ExtendedState, "mavros/extended_state", STATE_QOS)
         self.pub_pose = self.create_publisher(PoseStamped, "mavros/local_position/pose", qos_profile_sensor_data)
         self.pub_odom = self.create_publisher(Odometry, "mavros/local_position/odom", qos_profile_sensor_data)
-        self.pub_vel_local = self.create_publisher(TwistStamped, "mavros/local_position/velocity_local",
-                                                   qos_profile_sensor_data)
-        self.pub_vel_body = self.create_publisher(TwistStamped, "mavros/local_position/velocity_body",
-                                                  qos_profile_sensor_data)
+        self.pub_vel_local = self.create_publisher(
+            TwistStamped, "mavros/local_position/velocity_local", qos_profile_sensor_data
+        )
+        self.pub_vel_body = self.create_publisher(
+            TwistStamped, "mavros/local_position/velocity_body", qos_profile_sensor_data
+        )
         self.pub_imu = self.create_publisher(Imu, "mavros/imu/data", qos_profile_sensor_data)
 
         srv_group = ReentrantCallbackGroup()
-        self.create_subscription(TwistStamped, "mavros/setpoint_velocity/cmd_vel",
-                                 lambda m: self.on_cmd_vel(m.twist), qos_profile_sensor_data)
-        self.create_subscription(Twist, "mavros/setpoint_velocity/cmd_vel_unstamped", self.on_cmd_vel,
-                                 qos_profile_sensor_data)
-        self.create_subscription(PositionTarget, "mavros/setpoint_raw/local", self.on_raw_local,
-                                 qos_profile_sensor_data)
+        self.create_subscription(
+            TwistStamped,
+            "mavros/setpoint_velocity/cmd_vel",
+            lambda m: self.on_cmd_vel(m.twist),
+            qos_profile_sensor_data,
+        )
+        self.create_subscription(
+            Twist, "mavros/setpoint_velocity/cmd_vel_unstamped", self.on_cmd_vel, qos_profile_sensor_data
+        )
+        self.create_subscription(
+            PositionTarget, "mavros/setpoint_raw/local", self.on_raw_local, qos_profile_sensor_data
+        )
         # The services block until the FCU's COMMAND_ACK, so they live on a node of their own that main() spins
         # in another thread: the setpoint path stays on a fast single-threaded executor and is never held up.
         # Same namespace and remaps; its own name even under a process-wide `-r __node:=x` (as `./deltanav up` and
@@ -139,15 +164,20 @@ class BridgeNode(Node):
         # In a container this node's own arguments (parameters, remaps) are local ones: the command node gets them
         # too, after its name (rcl applies the first matching name rule), as it would get a process's global ones.
         commands_name = f"{self.get_name()}_commands"
-        self.command_node = Node(commands_name, namespace=self.get_namespace(), context=self.context,
-                                 cli_args=["--ros-args", "-r", f"__node:={commands_name}"]
-                                 + list(kwargs.get("cli_args") or []),
-                                 start_parameter_services=False)
-        for srv_type, name, callback in ((CommandBool, "mavros/cmd/arming", self.on_arming),
-                                         (SetMode, "mavros/set_mode", self.on_set_mode),
-                                         (CommandLong, "mavros/cmd/command", self.on_command),
-                                         (CommandTOL, "mavros/cmd/takeoff", self.on_takeoff),
-                                         (CommandTOL, "mavros/cmd/land", self.on_land)):
+        self.command_node = Node(
+            commands_name,
+            namespace=self.get_namespace(),
+            context=self.context,
+            cli_args=["--ros-args", "-r", f"__node:={commands_name}"] + list(kwargs.get("cli_args") or []),
+            start_parameter_services=False,
+        )
+        for srv_type, name, callback in (
+            (CommandBool, "mavros/cmd/arming", self.on_arming),
+            (SetMode, "mavros/set_mode", self.on_set_mode),
+            (CommandLong, "mavros/cmd/command", self.on_command),
+            (CommandTOL, "mavros/cmd/takeoff", self.on_takeoff),
+            (CommandTOL, "mavros/cmd/land", self.on_land),
+        ):
             self.command_node.create_service(srv_type, name, callback, callback_group=srv_group)
 
         self.link.on_state.append(self.publish_state)
@@ -244,8 +274,9 @@ class BridgeNode(Node):
 
     def _drop(self, what: str) -> None:
         self.dropped_setpoints += 1
-        self.get_logger().warning(f"{what} with NaN/inf dropped ({self.dropped_setpoints} so far)",
-                                  throttle_duration_sec=5.0)
+        self.get_logger().warning(
+            f"{what} with NaN/inf dropped ({self.dropped_setpoints} so far)", throttle_duration_sec=5.0
+        )
 
     def on_cmd_vel(self, twist: Twist) -> None:
         lin, az = twist.linear, twist.angular.z
@@ -267,8 +298,15 @@ class BridgeNode(Node):
         if not _finite(*used):
             return self._drop("setpoint_raw/local")
         p, v, a = msg.position, msg.velocity, msg.acceleration_or_force
-        self.link.send_position_target(int(msg.coordinate_frame), tm, [p.x, p.y, p.z], [v.x, v.y, v.z],
-                                       [a.x, a.y, a.z], float(msg.yaw), float(msg.yaw_rate))
+        self.link.send_position_target(
+            int(msg.coordinate_frame),
+            tm,
+            [p.x, p.y, p.z],
+            [v.x, v.y, v.z],
+            [a.x, a.y, a.z],
+            float(msg.yaw),
+            float(msg.yaw_rate),
+        )
 
     def on_arming(self, req, resp):
         resp.success, resp.result = self.link.arming(bool(req.value))
@@ -280,18 +318,28 @@ class BridgeNode(Node):
 
     def on_command(self, req, resp):
         resp.success, resp.result = self.link.command_long(
-            int(req.command), req.param1, req.param2, req.param3, req.param4, req.param5, req.param6, req.param7,
-            confirmation=int(req.confirmation))
+            int(req.command),
+            req.param1,
+            req.param2,
+            req.param3,
+            req.param4,
+            req.param5,
+            req.param6,
+            req.param7,
+            confirmation=int(req.confirmation),
+        )
         return resp
 
     def on_takeoff(self, req, resp):
         resp.success, resp.result = self.link.command_long(
-            MAV_CMD_NAV_TAKEOFF, req.min_pitch, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
+            MAV_CMD_NAV_TAKEOFF, req.min_pitch, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude
+        )
         return resp
 
     def on_land(self, req, resp):
         resp.success, resp.result = self.link.command_long(
-            MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
+            MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude
+        )
         return resp
 
     def start_helpers(self):

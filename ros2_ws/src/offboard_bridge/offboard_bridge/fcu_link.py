@@ -54,10 +54,22 @@ FRAME_BODY_OFFSET_NED = 9
 
 # PX4 custom modes as MAVROS names them: (main, sub) -> name
 _PX4_MODES = {
-    (1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (5, 0): "ACRO", (6, 0): "OFFBOARD",
-    (7, 0): "STABILIZED", (8, 0): "RATTITUDE", (4, 1): "AUTO.READY", (4, 2): "AUTO.TAKEOFF",
-    (4, 3): "AUTO.LOITER", (4, 4): "AUTO.MISSION", (4, 5): "AUTO.RTL", (4, 6): "AUTO.LAND",
-    (4, 7): "AUTO.RTGS", (4, 8): "AUTO.FOLLOW_TARGET", (4, 9): "AUTO.PRECLAND",
+    (1, 0): "MANUAL",
+    (2, 0): "ALTCTL",
+    (3, 0): "POSCTL",
+    (5, 0): "ACRO",
+    (6, 0): "OFFBOARD",
+    (7, 0): "STABILIZED",
+    (8, 0): "RATTITUDE",
+    (4, 1): "AUTO.READY",
+    (4, 2): "AUTO.TAKEOFF",
+    (4, 3): "AUTO.LOITER",
+    (4, 4): "AUTO.MISSION",
+    (4, 5): "AUTO.RTL",
+    (4, 6): "AUTO.LAND",
+    (4, 7): "AUTO.RTGS",
+    (4, 8): "AUTO.FOLLOW_TARGET",
+    (4, 9): "AUTO.PRECLAND",
 }
 _PX4_MODE_VALUES = {name: (main << 16) | (sub << 24) for (main, sub), name in _PX4_MODES.items()}
 
@@ -78,12 +90,13 @@ def px4_custom_mode(name: str) -> int | None:
 
 # ------------------------------------------------------------------ fcu_url
 
+
 @dataclass(frozen=True)
 class FcuUrl:
-    scheme: str                      # udp, udp-b, udp-pb, tcp, tcp-l, serial, serial-hwfc
+    scheme: str  # udp, udp-b, udp-pb, tcp, tcp-l, serial, serial-hwfc
     bind_host: str = ""
     bind_port: int = 0
-    remote_host: str = ""            # udp: "" = learn from the first packet; tcp: server host
+    remote_host: str = ""  # udp: "" = learn from the first packet; tcp: server host
     remote_port: int = 0
     device: str = ""
     baudrate: int = 0
@@ -128,8 +141,7 @@ def parse_fcu_url(url: str) -> FcuUrl:
             bcast = proto != "udp"
             if bcast:
                 rh = "255.255.255.255"
-            return FcuUrl(proto, bind_host=bh, bind_port=bp, remote_host=rh, remote_port=rp, ids=ids,
-                          broadcast=bcast)
+            return FcuUrl(proto, bind_host=bh, bind_port=bp, remote_host=rh, remote_port=rp, ids=ids, broadcast=bcast)
         if proto == "tcp":
             h, p = _host_port(host, "localhost", 5760)
             return FcuUrl(proto, remote_host=h, remote_port=p, ids=ids)
@@ -145,6 +157,7 @@ def parse_fcu_url(url: str) -> FcuUrl:
 
 
 # ------------------------------------------------------------------ transports
+
 
 class _UdpTransport:
     """libmavconn-like UDP: bound socket, remote = configured, then the last sender."""
@@ -191,6 +204,7 @@ class _MavutilTransport:
 
     def __init__(self, url: FcuUrl):
         from pymavlink import mavutil
+
         if url.scheme == "tcp":
             self.conn = mavutil.mavlink_connection(f"tcp:{url.remote_host}:{url.remote_port}")
         elif url.scheme == "tcp-l":
@@ -228,6 +242,7 @@ class _Writer:
 
 # ------------------------------------------------------------------ state records (ENU / FLU)
 
+
 @dataclass
 class FcuState:
     """mavros_msgs/State fields (+ extended state)."""
@@ -245,8 +260,8 @@ class FcuState:
 
 @dataclass
 class LocalPosition:
-    position: np.ndarray = field(default_factory=lambda: np.zeros(3))   # ENU m (map frame)
-    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))   # ENU m/s
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))  # ENU m (map frame)
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # ENU m/s
     stamp: float = 0.0
 
 
@@ -259,10 +274,21 @@ class Attitude:
 
 # ------------------------------------------------------------------ the link
 
+
 class FcuLink:
-    def __init__(self, fcu_url: str, *, system_id: int = 1, component_id: int = 240, target_system_id: int = 1,
-                 target_component_id: int = 1, conn_timeout: float = 10.0, heartbeat_rate: float = 1.0,
-                 command_ack_timeout: float = 5.0, logger: logging.Logger | None = None):
+    def __init__(
+        self,
+        fcu_url: str,
+        *,
+        system_id: int = 1,
+        component_id: int = 240,
+        target_system_id: int = 1,
+        target_component_id: int = 1,
+        conn_timeout: float = 10.0,
+        heartbeat_rate: float = 1.0,
+        command_ack_timeout: float = 5.0,
+        logger: logging.Logger | None = None,
+    ):
         self.url = parse_fcu_url(fcu_url)
         if self.url.ids is not None:
             system_id, component_id = self.url.ids
@@ -285,10 +311,10 @@ class FcuLink:
         self.local_position: LocalPosition | None = None
         self.attitude: Attitude | None = None
         self.stats = {"messages": 0, "bad_data": 0, "other_system": 0, "heartbeats": 0, "setpoints_sent": 0}
-        self.on_state: list = []             # callbacks(FcuState): every FCU heartbeat and on disconnect
-        self.on_local_position: list = []    # callbacks(LocalPosition)
-        self.on_attitude: list = []          # callbacks(Attitude)
-        self.on_extended_state: list = []    # callbacks(FcuState): every EXTENDED_SYS_STATE
+        self.on_state: list = []  # callbacks(FcuState): every FCU heartbeat and on disconnect
+        self.on_local_position: list = []  # callbacks(LocalPosition)
+        self.on_attitude: list = []  # callbacks(Attitude)
+        self.on_extended_state: list = []  # callbacks(FcuState): every EXTENDED_SYS_STATE
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._next_hb = 0.0
@@ -320,8 +346,9 @@ class FcuLink:
         now = time.monotonic()
         if self.heartbeat_rate > 0 and now >= self._next_hb:
             self._next_hb = now + 1.0 / self.heartbeat_rate
-            self._tx.heartbeat_send(mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
-                                    mavlink2.MAV_STATE_ACTIVE)
+            self._tx.heartbeat_send(
+                mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, mavlink2.MAV_STATE_ACTIVE
+            )
         data = self._transport.recv()
         if data:
             self._parse(data)
@@ -416,8 +443,11 @@ class FcuLink:
                 s.armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
                 s.guided = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED)
                 s.manual_input = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED)
-                s.mode = px4_mode_name(msg.custom_mode) if msg.autopilot == mavlink2.MAV_AUTOPILOT_PX4 \
+                s.mode = (
+                    px4_mode_name(msg.custom_mode)
+                    if msg.autopilot == mavlink2.MAV_AUTOPILOT_PX4
                     else f"CMODE({msg.custom_mode})"
+                )
                 s.system_status = int(msg.system_status)
                 s.stamp = now
                 self._last_hb = now
@@ -438,8 +468,11 @@ class FcuLink:
                 self._acks.append((self._ack_seq, msg))
                 self._cond.notify_all()
         elif t == "LOCAL_POSITION_NED":
-            lp = LocalPosition(position=frames.ned_to_enu([msg.x, msg.y, msg.z]),
-                               velocity=frames.ned_to_enu([msg.vx, msg.vy, msg.vz]), stamp=msg.time_boot_ms / 1e3)
+            lp = LocalPosition(
+                position=frames.ned_to_enu([msg.x, msg.y, msg.z]),
+                velocity=frames.ned_to_enu([msg.vx, msg.vy, msg.vz]),
+                stamp=msg.time_boot_ms / 1e3,
+            )
             with self._lock:
                 self.local_position = lp
             self._emit(self.on_local_position, lp)
@@ -449,12 +482,16 @@ class FcuLink:
             self._set_attitude(q, [msg.rollspeed, msg.pitchspeed, msg.yawspeed], msg.time_boot_ms)
         elif t == "ATTITUDE" and not self._have_att_q:
             r, p, y = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
-            self._set_attitude(frames.quat_from_euler(r, p, y), [msg.rollspeed, msg.pitchspeed, msg.yawspeed],
-                               msg.time_boot_ms)
+            self._set_attitude(
+                frames.quat_from_euler(r, p, y), [msg.rollspeed, msg.pitchspeed, msg.yawspeed], msg.time_boot_ms
+            )
 
     def _set_attitude(self, q_enu_flu, rates_frd, time_boot_ms) -> None:
-        att = Attitude(orientation=np.asarray(q_enu_flu, dtype=float), angular_velocity=frames.frd_to_flu(rates_frd),
-                       stamp=time_boot_ms / 1e3)
+        att = Attitude(
+            orientation=np.asarray(q_enu_flu, dtype=float),
+            angular_velocity=frames.frd_to_flu(rates_frd),
+            stamp=time_boot_ms / 1e3,
+        )
         with self._lock:
             self.attitude = att
         self._emit(self.on_attitude, att)
@@ -473,8 +510,9 @@ class FcuLink:
 
     # ------------------------------------------------------------------ commands
 
-    def command_long(self, command: int, *params: float, timeout: float | None = None,
-                     confirmation: int = 0) -> tuple[bool, int]:
+    def command_long(
+        self, command: int, *params: float, timeout: float | None = None, confirmation: int = 0
+    ) -> tuple[bool, int]:
         """Send COMMAND_LONG to the target and wait for its COMMAND_ACK. -> (success, MAV_RESULT);
         (False, MAV_RESULT_FAILED) on timeout."""
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
@@ -528,14 +566,36 @@ class FcuLink:
         else:
             v = frames.enu_to_ned(lin)
         yr = frames.yaw_rate_enu_to_ned(angular_z)
-        self._tx.set_position_target_local_ned_send(self._time_ms(), self.target_system_id, self.target_component_id,
-                                                    int(frame), TYPE_MASK_VELOCITY_YAW_RATE, 0.0, 0.0, 0.0,
-                                                    float(v[0]), float(v[1]), float(v[2]), 0.0, 0.0, 0.0, 0.0,
-                                                    float(yr))
+        self._tx.set_position_target_local_ned_send(
+            self._time_ms(),
+            self.target_system_id,
+            self.target_component_id,
+            int(frame),
+            TYPE_MASK_VELOCITY_YAW_RATE,
+            0.0,
+            0.0,
+            0.0,
+            float(v[0]),
+            float(v[1]),
+            float(v[2]),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            float(yr),
+        )
         self.stats["setpoints_sent"] += 1
 
-    def send_position_target(self, coordinate_frame: int, type_mask: int, position=(0, 0, 0), velocity=(0, 0, 0),
-                             acceleration=(0, 0, 0), yaw: float = 0.0, yaw_rate: float = 0.0) -> None:
+    def send_position_target(
+        self,
+        coordinate_frame: int,
+        type_mask: int,
+        position=(0, 0, 0),
+        velocity=(0, 0, 0),
+        acceleration=(0, 0, 0),
+        yaw: float = 0.0,
+        yaw_rate: float = 0.0,
+    ) -> None:
         """setpoint_raw/local (mavros_msgs/PositionTarget): inputs ENU/FLU, converted as MAVROS does."""
         if coordinate_frame in (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED):
             conv = frames.flu_to_frd
@@ -544,12 +604,29 @@ class FcuLink:
             conv = frames.enu_to_ned
             yaw_out = frames.yaw_enu_to_ned(yaw) if math.isfinite(yaw) else float(yaw)
         p, v, a = conv(position), conv(velocity), conv(acceleration)
-        self._tx.set_position_target_local_ned_send(self._time_ms(), self.target_system_id, self.target_component_id,
-                                                    int(coordinate_frame), int(type_mask), *map(float, p),
-                                                    *map(float, v), *map(float, a), float(yaw_out),
-                                                    frames.yaw_rate_enu_to_ned(yaw_rate))
+        self._tx.set_position_target_local_ned_send(
+            self._time_ms(),
+            self.target_system_id,
+            self.target_component_id,
+            int(coordinate_frame),
+            int(type_mask),
+            *map(float, p),
+            *map(float, v),
+            *map(float, a),
+            float(yaw_out),
+            frames.yaw_rate_enu_to_ned(yaw_rate),
+        )
         self.stats["setpoints_sent"] += 1
 
 
-__all__ = ["FcuLink", "FcuUrl", "FcuState", "LocalPosition", "Attitude", "parse_fcu_url", "px4_mode_name",
-           "px4_custom_mode", "TYPE_MASK_VELOCITY_YAW_RATE"]
+__all__ = [
+    "FcuLink",
+    "FcuUrl",
+    "FcuState",
+    "LocalPosition",
+    "Attitude",
+    "parse_fcu_url",
+    "px4_mode_name",
+    "px4_custom_mode",
+    "TYPE_MASK_VELOCITY_YAW_RATE",
+]

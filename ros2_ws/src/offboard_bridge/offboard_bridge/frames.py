@@ -36,6 +36,7 @@ def wrap_pi(angle: float) -> float:
 
 # ---------------------------------------------------------------- vectors
 
+
 def enu_to_ned(v) -> np.ndarray:
     """World vector ENU -> NED (works on (..., 3) arrays)."""
     v = np.asarray(v, dtype=float)
@@ -60,6 +61,7 @@ def frd_to_flu(v) -> np.ndarray:
 
 # ---------------------------------------------------------------- yaw
 
+
 def yaw_enu_to_ned(yaw_enu: float) -> float:
     return wrap_pi(math.pi / 2.0 - yaw_enu)
 
@@ -78,6 +80,7 @@ def yaw_rate_ned_to_enu(rate: float) -> float:
 
 # ---------------------------------------------------------------- quaternions (w, x, y, z)
 
+
 def quat_normalize(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     n = np.linalg.norm(q)
@@ -89,21 +92,25 @@ def quat_normalize(q) -> np.ndarray:
 def quat_multiply(a, b) -> np.ndarray:
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
 
 
 def quat_to_matrix(q) -> np.ndarray:
     w, x, y, z = quat_normalize(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def matrix_to_quat(m) -> np.ndarray:
@@ -133,12 +140,14 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ])
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
 
 
 def quat_to_euler(q) -> tuple[float, float, float]:

@@ -14,8 +14,13 @@ MAV_FRAMES = ("LOCAL_NED", "LOCAL_OFFSET_NED", "BODY_NED", "BODY_OFFSET_NED")
 TIMESYNC_MODES = ("NONE", "PASSTHROUGH")
 
 BRIDGE_NODE = (
-    Param("fcu_url", DEFAULT_FCU_URL, "the autopilot's MAVLink endpoint, MAVROS syntax (udp://, udp-b://, udp-pb://, "
-          "tcp://, tcp-l://, serial://, serial-hwfc://)", nonempty=True),
+    Param(
+        "fcu_url",
+        DEFAULT_FCU_URL,
+        "the autopilot's MAVLink endpoint, MAVROS syntax (udp://, udp-b://, udp-pb://, "
+        "tcp://, tcp-l://, serial://, serial-hwfc://)",
+        nonempty=True,
+    ),
     Param("gcs_url", "", "accepted for MAVROS compatibility; no GCS bridge"),
     Param("system_id", 1, "this end's MAVLink system id", min=1, max=255),
     Param("component_id", 240, "this end's MAVLink component id", min=1, max=255),
@@ -24,12 +29,20 @@ BRIDGE_NODE = (
     Param("conn_timeout", 10.0, "s without a heartbeat before the FCU counts as disconnected", min=0.1, max=3600.0),
     Param("command_ack_timeout", 5.0, "s a command waits for its COMMAND_ACK", min=0.1, max=600.0),
     Param("heartbeat_rate", 1.0, "Hz of this end's heartbeat to the FCU; 0: none", min=0.0, max=100.0),
-    Param("setpoint_velocity.mav_frame", "LOCAL_NED", "MAVLink frame of mavros/setpoint_velocity/cmd_vel",
-          choices=MAV_FRAMES),
+    Param(
+        "setpoint_velocity.mav_frame",
+        "LOCAL_NED",
+        "MAVLink frame of mavros/setpoint_velocity/cmd_vel",
+        choices=MAV_FRAMES,
+    ),
     Param("frame_id", "map", "frame of the local position and velocity", nonempty=True),
     Param("child_frame_id", "base_link", "body frame of the odometry and the IMU", nonempty=True),
-    Param("time.timesync_mode", "NONE", "NONE: stamps are the receive time; PASSTHROUGH: the FCU's time_boot_ms",
-          choices=TIMESYNC_MODES),
+    Param(
+        "time.timesync_mode",
+        "NONE",
+        "NONE: stamps are the receive time; PASSTHROUGH: the FCU's time_boot_ms",
+        choices=TIMESYNC_MODES,
+    ),
 )
 
 NODES = {"bridge_node": BRIDGE_NODE}

@@ -38,8 +38,9 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     ns = f"/bridge_test_{port}"
-    bridge = BridgeNode(context=ctx, namespace=ns,
-                        parameter_overrides=[Parameter("fcu_url", value=f"udp://:{port}@127.0.0.1:14557")])
+    bridge = BridgeNode(
+        context=ctx, namespace=ns, parameter_overrides=[Parameter("fcu_url", value=f"udp://:{port}@127.0.0.1:14557")]
+    )
     client = rclpy.create_node("client", namespace=ns, context=ctx)
     ex = MultiThreadedExecutor(num_threads=4, context=ctx)
     ex.add_node(bridge)
@@ -49,8 +50,9 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
     th.start()
     got = {"state": None, "odom": None}
     client.create_subscription(State, "mavros/state", lambda m: got.__setitem__("state", m), STATE_QOS)
-    client.create_subscription(Odometry, "mavros/local_position/odom", lambda m: got.__setitem__("odom", m),
-                               qos_profile_sensor_data)
+    client.create_subscription(
+        Odometry, "mavros/local_position/odom", lambda m: got.__setitem__("odom", m), qos_profile_sensor_data
+    )
     pub = client.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
     arming = client.create_client(CommandBool, "mavros/cmd/arming")
     set_mode = client.create_client(SetMode, "mavros/set_mode")

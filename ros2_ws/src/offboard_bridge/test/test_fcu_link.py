@@ -11,8 +11,13 @@ from offboard_bridge.fcu_link import FcuLink, parse_fcu_url, px4_custom_mode, px
 
 def test_parse_fcu_url_mavros_syntax():
     u = parse_fcu_url("udp://:14540@127.0.0.1:14557")
-    assert (u.scheme, u.bind_host, u.bind_port, u.remote_host, u.remote_port) == \
-        ("udp", "0.0.0.0", 14540, "127.0.0.1", 14557)
+    assert (u.scheme, u.bind_host, u.bind_port, u.remote_host, u.remote_port) == (
+        "udp",
+        "0.0.0.0",
+        14540,
+        "127.0.0.1",
+        14557,
+    )
     u = parse_fcu_url("udp://@")
     assert (u.bind_host, u.bind_port, u.remote_host, u.remote_port) == ("0.0.0.0", 14555, "", 14550)
     u = parse_fcu_url("udp://127.0.0.1:14540@/?ids=2,191")

@@ -12,8 +12,11 @@ from offboard_bridge import frames as F
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 vec3 = st.tuples(finite, finite, finite).map(np.array)
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
-unit_quat = st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)).filter(
-    lambda q: np.linalg.norm(q) > 0.1).map(lambda q: np.array(q) / np.linalg.norm(q))
+unit_quat = (
+    st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+    .filter(lambda q: np.linalg.norm(q) > 0.1)
+    .map(lambda q: np.array(q) / np.linalg.norm(q))
+)
 
 
 def same_rotation(a, b, tol=1e-9):
@@ -21,14 +24,14 @@ def same_rotation(a, b, tol=1e-9):
 
 
 def test_known_vectors():
-    assert np.allclose(F.enu_to_ned([1, 2, 3]), [2, 1, -3])   # east 1, north 2, up 3
-    assert np.allclose(F.ned_to_enu([0, 1, 0]), [1, 0, 0])    # NED east = ENU x
+    assert np.allclose(F.enu_to_ned([1, 2, 3]), [2, 1, -3])  # east 1, north 2, up 3
+    assert np.allclose(F.ned_to_enu([0, 1, 0]), [1, 0, 0])  # NED east = ENU x
     assert np.allclose(F.flu_to_frd([1, 2, 3]), [1, -2, -3])
 
 
 def test_known_yaw():
-    assert F.yaw_enu_to_ned(0.0) == pytest.approx(math.pi / 2)   # facing east
-    assert F.yaw_enu_to_ned(math.pi / 2) == pytest.approx(0.0)   # facing north
+    assert F.yaw_enu_to_ned(0.0) == pytest.approx(math.pi / 2)  # facing east
+    assert F.yaw_enu_to_ned(math.pi / 2) == pytest.approx(0.0)  # facing north
     assert abs(F.yaw_enu_to_ned(math.pi)) == pytest.approx(math.pi / 2)  # west = NED -90
     assert F.yaw_enu_to_ned(math.pi) == pytest.approx(-math.pi / 2)
     assert F.yaw_rate_enu_to_ned(0.3) == pytest.approx(-0.3)

@@ -57,7 +57,7 @@ class FollowTheGapPolicy:
         i = 0
         for n, size in self.layout:
             if n == name:
-                return obs[i:i + size]
+                return obs[i : i + size]
             i += size
         raise KeyError(name)
 
@@ -82,7 +82,10 @@ class FollowTheGapPolicy:
         goal_dist = math.hypot(goal[0], goal[1])
         free = self.free_distance(ranges)
         ok = free >= min(c.min_free_distance, goal_dist)
-        score = c.goal_weight * np.cos(self.angles - goal_bearing) + c.clearance_weight * np.minimum(free, c.lookahead) / c.lookahead
+        score = (
+            c.goal_weight * np.cos(self.angles - goal_bearing)
+            + c.clearance_weight * np.minimum(free, c.lookahead) / c.lookahead
+        )
         if not ok.any():
             # boxed in: back away from the nearest return
             nearest = self.angles[int(np.argmin(ranges))]
@@ -94,8 +97,14 @@ class FollowTheGapPolicy:
         vx, vy = speed * math.cos(heading), speed * math.sin(heading)
         vz = goal[2] * c.climb_gain  # goal[2] is the goal's height above the vehicle; the action's vz is up
         yaw_rate = -c.yaw_gain * yaw
-        a = np.array([vx / self.limits.max_speed_xy, vy / self.limits.max_speed_xy, vz / self.limits.max_speed_z,
-                      yaw_rate / self.limits.max_yaw_rate])
+        a = np.array(
+            [
+                vx / self.limits.max_speed_xy,
+                vy / self.limits.max_speed_xy,
+                vz / self.limits.max_speed_z,
+                yaw_rate / self.limits.max_yaw_rate,
+            ]
+        )
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 

@@ -11,6 +11,7 @@
 * Atomic save: write ``<path>.tmp-<pid>``, flush + fsync, ``os.replace`` onto the target, fsync the directory; the
   next save deletes the temporary file of a writer that was killed (SIGKILL) before its rename.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -124,13 +125,16 @@ def check_output_dir(path: str | os.PathLike, need_bytes: int = 16 << 20) -> Non
             chunk = b"\0" * (1 << 20)
             left = int(need_bytes)
             while left > 0:
-                f.write(chunk[:min(left, len(chunk))])
+                f.write(chunk[: min(left, len(chunk))])
                 left -= len(chunk)
             f.flush()
             os.fsync(f.fileno())
     except OSError as exc:
-        raise OSError(exc.errno, f"output folder {path} cannot take {need_bytes / 2**20:.0f} MiB of output "
-                                 f"({exc.strerror or exc}); nothing was started") from exc
+        raise OSError(
+            exc.errno,
+            f"output folder {path} cannot take {need_bytes / 2**20:.0f} MiB of output "
+            f"({exc.strerror or exc}); nothing was started",
+        ) from exc
     finally:
         try:
             os.unlink(probe)
@@ -138,8 +142,13 @@ def check_output_dir(path: str | os.PathLike, need_bytes: int = 16 << 20) -> Non
             pass
 
 
-def save_checkpoint(path: str | os.PathLike, model: RecurrentActorCritic, obs_norm: RunningNormalizer,
-                    meta: dict[str, Any], optimizer: torch.optim.Optimizer | None = None) -> None:
+def save_checkpoint(
+    path: str | os.PathLike,
+    model: RecurrentActorCritic,
+    obs_norm: RunningNormalizer,
+    meta: dict[str, Any],
+    optimizer: torch.optim.Optimizer | None = None,
+) -> None:
     """Atomically save a policy (and optionally the optimiser state for ``--resume``)."""
     tensors: dict[str, torch.Tensor] = {f"model.{k}": v for k, v in model.state_dict().items()}
     arr = obs_norm.arrays()
@@ -163,7 +172,7 @@ def save_checkpoint(path: str | os.PathLike, model: RecurrentActorCritic, obs_no
 
 def st_meta_of(data: bytes) -> str:
     n = int.from_bytes(data[:8], "little")
-    return json.loads(data[8:8 + n])["__metadata__"][META_KEY]
+    return json.loads(data[8 : 8 + n])["__metadata__"][META_KEY]
 
 
 def from_bytes(data: bytes, source: str = "<bytes>") -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
@@ -174,7 +183,7 @@ def from_bytes(data: bytes, source: str = "<bytes>") -> tuple[dict[str, torch.Te
     if n <= 0 or 8 + n > len(data):
         raise CheckpointError(f"{source}: truncated or corrupt checkpoint header (header {n} B, file {len(data)} B)")
     try:
-        header = json.loads(data[8:8 + n])
+        header = json.loads(data[8 : 8 + n])
         meta = json.loads(header["__metadata__"][META_KEY])
     except Exception as e:
         raise CheckpointError(f"{source}: not a deltanav checkpoint (bad header: {e})") from None
@@ -182,8 +191,9 @@ def from_bytes(data: bytes, source: str = "<bytes>") -> tuple[dict[str, torch.Te
         raise CheckpointError(f"{source}: unknown checkpoint format {meta.get('format')!r} (want {FORMAT})")
     ends = [v["data_offsets"][1] for k, v in header.items() if k != "__metadata__"]
     if 8 + n + (max(ends) if ends else 0) != len(data):
-        raise CheckpointError(f"{source}: truncated checkpoint: expected {8 + n + max(ends or [0])} bytes, "
-                              f"found {len(data)}")
+        raise CheckpointError(
+            f"{source}: truncated checkpoint: expected {8 + n + max(ends or [0])} bytes, found {len(data)}"
+        )
     try:
         tensors = st_load(data)
     except Exception as e:
@@ -202,8 +212,9 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], d
     return from_bytes(data, str(path))
 
 
-def build_model(tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: str = "checkpoint"
-                ) -> tuple[RecurrentActorCritic, RunningNormalizer]:
+def build_model(
+    tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: str = "checkpoint"
+) -> tuple[RecurrentActorCritic, RunningNormalizer]:
     """Instantiate the model and normaliser a verified checkpoint describes; refuse any shape mismatch."""
     try:
         cfg = ModelConfig.from_dict(meta["model"])
@@ -211,7 +222,7 @@ def build_model(tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: 
     except Exception as e:
         raise CheckpointError(f"{source}: bad model description: {e}") from None
     want = model.state_dict()
-    got = {k[len("model."):]: v for k, v in tensors.items() if k.startswith("model.")}
+    got = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
     missing, extra = sorted(set(want) - set(got)), sorted(set(got) - set(want))
     if missing or extra:
         raise CheckpointError(f"{source}: tensors do not match the model (missing {missing}, unexpected {extra})")
@@ -235,8 +246,9 @@ def build_model(tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: 
     return model, norm
 
 
-def load_optimizer_state(optimizer: torch.optim.Optimizer, tensors: dict[str, torch.Tensor],
-                         meta: dict[str, Any]) -> None:
+def load_optimizer_state(
+    optimizer: torch.optim.Optimizer, tensors: dict[str, torch.Tensor], meta: dict[str, Any]
+) -> None:
     """Restore Adam state saved by :func:`save_checkpoint` (raises CheckpointError if absent/mismatched)."""
     if "optim_param_groups" not in meta:
         raise CheckpointError("checkpoint has no optimiser state (not a training checkpoint)")
@@ -246,8 +258,10 @@ def load_optimizer_state(optimizer: torch.optim.Optimizer, tensors: dict[str, to
             _, pid, name = k.split(".", 2)
             state.setdefault(int(pid), {})[name] = v.reshape(()) if name == "step" else v.clone()
     # hyper-parameters and state from the checkpoint; how the step runs (fused, foreach) stays this optimiser's
-    groups = [{**saved, **{k: own[k] for k in ("fused", "foreach") if k in own}}
-              for saved, own in zip(meta["optim_param_groups"], optimizer.param_groups)]
+    groups = [
+        {**saved, **{k: own[k] for k in ("fused", "foreach") if k in own}}
+        for saved, own in zip(meta["optim_param_groups"], optimizer.param_groups)
+    ]
     try:
         optimizer.load_state_dict({"state": state, "param_groups": groups})
     except Exception as e:
@@ -261,8 +275,14 @@ class LearnedPolicy:
     start. ``act`` returns the deterministic action ``clip(mean, -1, 1)`` unless ``deterministic=False``
     (then a Gaussian sample, clipped). ``step`` also returns value and log-prob (for the ROS policy node)."""
 
-    def __init__(self, model: RecurrentActorCritic, obs_norm: RunningNormalizer, meta: dict[str, Any],
-                 deterministic: bool = True, source: str = ""):
+    def __init__(
+        self,
+        model: RecurrentActorCritic,
+        obs_norm: RunningNormalizer,
+        meta: dict[str, Any],
+        deterministic: bool = True,
+        source: str = "",
+    ):
         self.model, self.obs_norm, self.meta = model.eval(), obs_norm, meta
         self.deterministic = deterministic
         self.variant: str = meta.get("variant", "unknown")
@@ -307,8 +327,10 @@ class LearnedPolicy:
         ``AgentStep.action``; the in-process PPO stores the same)."""
         obs = np.asarray(obs, np.float32).reshape(-1)
         if obs.shape[0] != self.obs_dim:
-            raise ValueError(f"observation has {obs.shape[0]} values, policy {self.name!r} expects {self.obs_dim}"
-                             f" (env kwargs {self.env_kwargs})")
+            raise ValueError(
+                f"observation has {obs.shape[0]} values, policy {self.name!r} expects {self.obs_dim}"
+                f" (env kwargs {self.env_kwargs})"
+            )
         x = torch.as_tensor(self.obs_norm(obs)).unsqueeze(0)
         mean, value, self._state = self.model.step(x, self._state)
         dist = self.model.distribution(mean)
@@ -317,8 +339,12 @@ class LearnedPolicy:
         else:
             a = mean + dist.stddev * torch.randn(mean.shape, generator=self._gen)
         logp = float(dist.log_prob(a).sum())
-        return (a.clamp(-1.0, 1.0)[0].numpy().astype(np.float32), float(value[0]), logp,
-                a[0].numpy().astype(np.float32))
+        return (
+            a.clamp(-1.0, 1.0)[0].numpy().astype(np.float32),
+            float(value[0]),
+            logp,
+            a[0].numpy().astype(np.float32),
+        )
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.step(obs)[0]

@@ -50,8 +50,9 @@ def policy_spec(text: str) -> str:
     try:
         return existing_file(text)
     except argparse.ArgumentTypeError as e:
-        raise argparse.ArgumentTypeError(f"{e} (expected a checkpoint path, baseline or one of "
-                                         f"{', '.join(VARIANTS)})") from None
+        raise argparse.ArgumentTypeError(
+            f"{e} (expected a checkpoint path, baseline or one of {', '.join(VARIANTS)})"
+        ) from None
 
 
 def _range_types(ranges: dict[str, tuple], defaults: dict) -> dict:
@@ -71,10 +72,20 @@ def ppo_types() -> dict:
     return _range_types(PPO_RANGES, {f.name: f.default for f in dataclasses.fields(PPOConfig)})
 
 
-MODEL_TYPES = {"rnn_hidden": int_range(1, 4096), "log_std_init": float_range(-20.0, 5.0),
-               "log_std_min": float_range(-20.0, 5.0), "log_std_max": float_range(-20.0, 5.0)}
+MODEL_TYPES = {
+    "rnn_hidden": int_range(1, 4096),
+    "log_std_init": float_range(-20.0, 5.0),
+    "log_std_min": float_range(-20.0, 5.0),
+    "log_std_max": float_range(-20.0, 5.0),
+}
 """``train``'s ModelConfig options."""
 
-TRAIN_TYPES = {"seed": int_range(0), "out": output_dir, "init_from": existing_file, "eval_every": int_range(0),
-               "eval_episodes": int_range(1, 100_000), "eval_seed": int_range(1_000_000)}
+TRAIN_TYPES = {
+    "seed": int_range(0),
+    "out": output_dir,
+    "init_from": existing_file,
+    "eval_every": int_range(0),
+    "eval_episodes": int_range(1, 100_000),
+    "eval_seed": int_range(1_000_000),
+}
 """``train``'s run options (eval_seed: the held-out seeds start at 1_000_000, train.EVAL_SEED_BASE)."""

@@ -11,6 +11,7 @@ corridor and the unseen tunnel, copies the run's record into ``--out``, and rewr
 update and the episode in progress. Stages: ``train`` (with the per-run tests and report), ``test``, ``report``,
 ``figures``, ``sweep`` (robustness), ``ship`` (copy the selected checkpoints into the package).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,14 +35,51 @@ WORLDS = ("corridor", "tunnel")
 CHECKPOINTS = ("best", "last")
 """``best``: the validation-selected checkpoint; ``last``: the run's final one."""
 
-RECIPE = ("--num-envs", "16", "--workers", "2", "--guide", "baseline", "--guide-coef", "10",
-          "--guide-steps", "1250000", "--log-std-init", "-1.6", "--ent-coef", "0",
-          "--env-arg", "lidar_noise_std=0.01", "--env-arg", "corridor_narrowing=1.0",
-          "--eval-every", "1000000", "--eval-episodes", "100", "--eval-seed", "6000000")
+RECIPE = (
+    "--num-envs",
+    "16",
+    "--workers",
+    "2",
+    "--guide",
+    "baseline",
+    "--guide-coef",
+    "10",
+    "--guide-steps",
+    "1250000",
+    "--log-std-init",
+    "-1.6",
+    "--ent-coef",
+    "0",
+    "--env-arg",
+    "lidar_noise_std=0.01",
+    "--env-arg",
+    "corridor_narrowing=1.0",
+    "--eval-every",
+    "1000000",
+    "--eval-episodes",
+    "100",
+    "--eval-seed",
+    "6000000",
+)
 """The one training recipe of every run (PROTOCOL.md); the budget comes from --total-steps."""
-NO_GUIDE = ("--num-envs", "16", "--workers", "2", "--ent-coef", "0.01",
-            "--env-arg", "lidar_noise_std=0.01", "--env-arg", "corridor_narrowing=1.0",
-            "--eval-every", "1000000", "--eval-episodes", "100", "--eval-seed", "6000000")
+NO_GUIDE = (
+    "--num-envs",
+    "16",
+    "--workers",
+    "2",
+    "--ent-coef",
+    "0.01",
+    "--env-arg",
+    "lidar_noise_std=0.01",
+    "--env-arg",
+    "corridor_narrowing=1.0",
+    "--eval-every",
+    "1000000",
+    "--eval-episodes",
+    "100",
+    "--eval-seed",
+    "6000000",
+)
 """The guide ablation: pure PPO with the paper's Table 1 entropy and the default initial std."""
 
 
@@ -63,13 +101,26 @@ RUN_SETS = (
     RunSet("gru", "gru", "PPO-GRU", RECIPE),
     RunSet("lstm", "lstm", "PPO-LSTM", RECIPE),
     RunSet("gru_delta_noguide", "gru_delta", "GRU-Delta, no guide", NO_GUIDE, ablation=True),
-    RunSet("gru_delta_raw", "gru_delta", "GRU-Delta, raw delta", RECIPE + ("--env-arg", "delta_registration=False"),
-           ablation=True),
+    RunSet(
+        "gru_delta_raw",
+        "gru_delta",
+        "GRU-Delta, raw delta",
+        RECIPE + ("--env-arg", "delta_registration=False"),
+        ablation=True,
+    ),
 )
 SETS_BY_NAME = {s.name: s for s in RUN_SETS}
 BASELINE = "baseline"
-PAIRS = (("gru_delta", "gru"), ("gru_delta", "lstm"), ("gru", "lstm"), ("gru_delta", "gru_delta_noguide"),
-         ("gru_delta", "gru_delta_raw"), ("gru_delta", BASELINE), ("gru", BASELINE), ("lstm", BASELINE))
+PAIRS = (
+    ("gru_delta", "gru"),
+    ("gru_delta", "lstm"),
+    ("gru", "lstm"),
+    ("gru_delta", "gru_delta_noguide"),
+    ("gru_delta", "gru_delta_raw"),
+    ("gru_delta", BASELINE),
+    ("gru", BASELINE),
+    ("lstm", BASELINE),
+)
 """The paired differences the report gives (A - B on the same test episodes)."""
 METRICS = (  # (summary key, per-episode key, label, scale, format)
     ("success_rate", "success", "success %", 100.0, "{:.1f}"),
@@ -115,9 +166,23 @@ def run_finished(run_dir: Path, total_steps: int) -> bool:
 
 
 def train_command(run: Run, total_steps: int, run_dir: Path, extra: list[str]) -> list[str]:
-    return [sys.executable, "-m", "ppo_gru_agent.train", "--variant", run.run_set.variant, "--seed", str(run.seed),
-            "--total-steps", str(total_steps), *run.run_set.train_args, *extra, "--out", str(run_dir), "--resume",
-            "--no-progress"]
+    return [
+        sys.executable,
+        "-m",
+        "ppo_gru_agent.train",
+        "--variant",
+        run.run_set.variant,
+        "--seed",
+        str(run.seed),
+        "--total-steps",
+        str(total_steps),
+        *run.run_set.train_args,
+        *extra,
+        "--out",
+        str(run_dir),
+        "--resume",
+        "--no-progress",
+    ]
 
 
 def _die_with_parent() -> None:
@@ -127,6 +192,7 @@ def _die_with_parent() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     try:
         import ctypes
+
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:
         pass
@@ -147,8 +213,9 @@ def fmt_duration(seconds: float) -> str:
     return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min" if seconds >= 3600 else f"{seconds // 60} min"
 
 
-def train_run(run: Run, index: int, runs: list[Run], total_steps: int, run_dir: Path, extra: list[str],
-              report_every: float) -> None:
+def train_run(
+    run: Run, index: int, runs: list[Run], total_steps: int, run_dir: Path, extra: list[str], report_every: float
+) -> None:
     """Train one run to its budget in a child process, printing progress with an ETA for the whole plan."""
     run_dir.mkdir(parents=True, exist_ok=True)
     cmd = train_command(run, total_steps, run_dir, extra)
@@ -170,8 +237,11 @@ def train_run(run: Run, index: int, runs: list[Run], total_steps: int, run_dir: 
                     later = len(runs) - index - 1
                     plan_left = left + later * total_steps / rate if rate > 0 else float("nan")
                     eta = "?" if np.isnan(plan_left) else fmt_duration(plan_left)
-                    print(f"compare: [{index + 1}/{len(runs)}] {run.name}: {steps:,}/{total_steps:,} steps, "
-                          f"{rate:,.0f} steps/s, {fmt_duration(wall)} trained; plan ETA {eta}", flush=True)
+                    print(
+                        f"compare: [{index + 1}/{len(runs)}] {run.name}: {steps:,}/{total_steps:,} steps, "
+                        f"{rate:,.0f} steps/s, {fmt_duration(wall)} trained; plan ETA {eta}",
+                        flush=True,
+                    )
         except BaseException:  # Ctrl-C or SIGTERM of compare: the child saves its last update and stops
             proc.send_signal(signal.SIGINT)
             try:
@@ -181,8 +251,10 @@ def train_run(run: Run, index: int, runs: list[Run], total_steps: int, run_dir: 
             raise
     if proc.returncode != 0:
         tail = (run_dir / "train.log").read_text().splitlines()[-15:]
-        raise SystemExit(f"compare: training {run.name} failed (exit {proc.returncode}); "
-                         f"{run_dir / 'train.log'} ends:\n" + "\n".join(tail))
+        raise SystemExit(
+            f"compare: training {run.name} failed (exit {proc.returncode}); "
+            f"{run_dir / 'train.log'} ends:\n" + "\n".join(tail)
+        )
     print(f"compare: [{index + 1}/{len(runs)}] {run.name} trained in {fmt_duration(time.time() - t0)}", flush=True)
 
 
@@ -210,11 +282,18 @@ def test_file(out: Path, name: str, ckpt: str | None, world: str) -> Path:
 
 def checkpoint_digest(path: Path) -> str:
     from .checkpoint import load_checkpoint
+
     return load_checkpoint(path)[1]["sha256"]
 
 
-def fly_test(policy, world: str, spec: TestSpec, env_kwargs: dict[str, Any] | None = None,
-             keep_trajectories: int = KEEP_TRAJECTORIES, label: str = "") -> dict[str, Any]:
+def fly_test(
+    policy,
+    world: str,
+    spec: TestSpec,
+    env_kwargs: dict[str, Any] | None = None,
+    keep_trajectories: int = KEEP_TRAJECTORIES,
+    label: str = "",
+) -> dict[str, Any]:
     """``spec.episodes`` test episodes, with progress; the paths of the first ``keep_trajectories`` kept."""
     from .evaluation import evaluate_policy
 
@@ -224,20 +303,34 @@ def fly_test(policy, world: str, spec: TestSpec, env_kwargs: dict[str, Any] | No
     def progress(i: int, m: dict) -> None:
         if (i + 1) % step == 0 and i + 1 < spec.episodes:
             dt = time.perf_counter() - t0
-            print(f"compare:     {label} {world}: {i + 1}/{spec.episodes} episodes, "
-                  f"ETA {dt / (i + 1) * (spec.episodes - i - 1):.0f} s", flush=True)
+            print(
+                f"compare:     {label} {world}: {i + 1}/{spec.episodes} episodes, "
+                f"ETA {dt / (i + 1) * (spec.episodes - i - 1):.0f} s",
+                flush=True,
+            )
 
     kwargs = {"lidar_noise_std": spec.lidar_noise_std, **(env_kwargs or {})}
-    r = evaluate_policy(policy, world=world, episodes=spec.episodes, seed=spec.seed, env_kwargs=kwargs,
-                        keep_trajectories=True, progress=progress)
+    r = evaluate_policy(
+        policy,
+        world=world,
+        episodes=spec.episodes,
+        seed=spec.seed,
+        env_kwargs=kwargs,
+        keep_trajectories=True,
+        progress=progress,
+    )
     r["trajectories"] = r["trajectories"][:keep_trajectories]
-    print(f"compare:     {label} {world}: success {r['success_rate']:.1%}, "
-          f"{r['avg_collisions']:.2f} collisions/episode ({time.perf_counter() - t0:.0f} s)", flush=True)
+    print(
+        f"compare:     {label} {world}: success {r['success_rate']:.1%}, "
+        f"{r['avg_collisions']:.2f} collisions/episode ({time.perf_counter() - t0:.0f} s)",
+        flush=True,
+    )
     return r
 
 
 def write_json(path: Path, obj: Any) -> None:
     from .checkpoint import atomic_write
+
     atomic_write(path, json.dumps(obj, indent=1, default=str).encode())
 
 
@@ -262,9 +355,14 @@ def test_policy(out: Path, name: str, ckpt_name: str | None, ckpt_path: Path | N
         r["protocol"] = want
         if ckpt_path:
             from .checkpoint import load_checkpoint
+
             meta = load_checkpoint(ckpt_path)[1]
-            r["checkpoint"] = {"kind": ckpt_name, "steps": meta.get("steps"), "wall_time_s": meta.get("wall_time_s"),
-                               "validation": meta.get("eval")}
+            r["checkpoint"] = {
+                "kind": ckpt_name,
+                "steps": meta.get("steps"),
+                "wall_time_s": meta.get("wall_time_s"),
+                "validation": meta.get("eval"),
+            }
         write_json(path, r)
 
 
@@ -297,8 +395,11 @@ def world_statistics(recs: list[dict], seeds: list[int]) -> dict[str, Any]:
 
     per_ep = [r["per_episode"] for r in recs]
     n = min(len(e) for e in per_ep)
-    res: dict[str, Any] = {"episodes": n * len(recs), "episodes_per_seed": n,
-                           "test_seed_start": recs[0]["protocol"]["seed"]}
+    res: dict[str, Any] = {
+        "episodes": n * len(recs),
+        "episodes_per_seed": n,
+        "test_seed_start": recs[0]["protocol"]["seed"],
+    }
     for key, field, *_ in METRICS:
         vals = [[float(e[field]) for e in eps[:n]] for eps in per_ep]
         mean, lo, hi = bootstrap_mean(vals)
@@ -311,13 +412,20 @@ def world_statistics(recs: list[dict], seeds: list[int]) -> dict[str, Any]:
     res["per_seed"] = []
     for seed, eps in zip(seeds, per_ep):
         k = sum(bool(e["success"]) for e in eps[:n])
-        res["per_seed"].append({"seed": seed, "success_rate": k / n, "success_ci95": list(wilson_interval(k, n)),
-                                "avg_collisions": float(np.mean([e["collisions"] for e in eps[:n]]))})
+        res["per_seed"].append(
+            {
+                "seed": seed,
+                "success_rate": k / n,
+                "success_ci95": list(wilson_interval(k, n)),
+                "avg_collisions": float(np.mean([e["collisions"] for e in eps[:n]])),
+            }
+        )
     return res
 
 
-def episode_matrix(out: Path, name: str, seeds: list[int] | None, ckpt: str, world: str, field: str
-                   ) -> list[list[float]] | None:
+def episode_matrix(
+    out: Path, name: str, seeds: list[int] | None, ckpt: str, world: str, field: str
+) -> list[list[float]] | None:
     if name == BASELINE:
         p = test_file(out, BASELINE, None, world)
         recs = [json.loads(p.read_text())] if p.exists() else []
@@ -328,33 +436,55 @@ def episode_matrix(out: Path, name: str, seeds: list[int] | None, ckpt: str, wor
     return [[float(e[field]) for e in r["per_episode"]] for r in recs]
 
 
-def build_report(out: Path, runs: list[Run], total_steps: int, planned: dict[str, int],
-                 command: str) -> dict[str, Any]:
+def build_report(out: Path, runs: list[Run], total_steps: int, planned: dict[str, int], command: str) -> dict[str, Any]:
     from .statistics import paired_bootstrap_difference
 
-    report: dict[str, Any] = {"protocol": "PROTOCOL.md", "command": command, "budget_env_steps": total_steps,
-                              "sets": {}, "paired": {}}
+    report: dict[str, Any] = {
+        "protocol": "PROTOCOL.md",
+        "command": command,
+        "budget_env_steps": total_steps,
+        "sets": {},
+        "paired": {},
+    }
     seeds_of: dict[str, list[int]] = {}
     for s in [r.run_set for r in runs]:
         if s.name in report["sets"]:
             continue
-        done = [r for r in runs if r.run_set == s and test_file(out, r.name, "best", WORLDS[-1]).exists()
-                and test_file(out, r.name, "last", WORLDS[-1]).exists()]
+        done = [
+            r
+            for r in runs
+            if r.run_set == s
+            and test_file(out, r.name, "best", WORLDS[-1]).exists()
+            and test_file(out, r.name, "last", WORLDS[-1]).exists()
+        ]
         if not done:
             continue
         seeds = [r.seed for r in done]
         seeds_of[s.name] = seeds
-        entry: dict[str, Any] = {"label": s.label, "variant": s.variant, "ablation": s.ablation, "seeds": seeds,
-                                 "seeds_planned": planned[s.name], "complete": len(seeds) >= planned[s.name],
-                                 "train_args": list(s.train_args), "runs": []}
+        entry: dict[str, Any] = {
+            "label": s.label,
+            "variant": s.variant,
+            "ablation": s.ablation,
+            "seeds": seeds,
+            "seeds_planned": planned[s.name],
+            "complete": len(seeds) >= planned[s.name],
+            "train_args": list(s.train_args),
+            "runs": [],
+        }
         for r in done:
             summ = json.loads((out / "runs" / r.name / "summary.json").read_text())
             sel = json.loads(test_file(out, r.name, "best", WORLDS[0]).read_text())["checkpoint"]
-            entry["runs"].append({"seed": r.seed, "env_steps": summ["env_steps"],
-                                  "training_time_min": summ["training_time_min"],
-                                  "selected_steps": sel["steps"],
-                                  "wall_time_to_selected_min": round(sel["wall_time_s"] / 60.0, 2),
-                                  "validation": sel["validation"], "machine": summ.get("machine")})
+            entry["runs"].append(
+                {
+                    "seed": r.seed,
+                    "env_steps": summ["env_steps"],
+                    "training_time_min": summ["training_time_min"],
+                    "selected_steps": sel["steps"],
+                    "wall_time_to_selected_min": round(sel["wall_time_s"] / 60.0, 2),
+                    "validation": sel["validation"],
+                    "machine": summ.get("machine"),
+                }
+            )
         entry["env_steps"] = [x["env_steps"] for x in entry["runs"]]
         for world in WORLDS:
             w = world_statistics(load_tests(out, s.name, seeds, "best", world), seeds)
@@ -364,8 +494,10 @@ def build_report(out: Path, runs: list[Run], total_steps: int, planned: dict[str
     for world in WORLDS:
         p = test_file(out, BASELINE, None, world)
         if p.exists():
-            b = report["sets"].setdefault(BASELINE, {"label": "follow-the-gap", "variant": BASELINE, "seeds": [],
-                                                     "env_steps": [0], "complete": True})
+            b = report["sets"].setdefault(
+                BASELINE,
+                {"label": "follow-the-gap", "variant": BASELINE, "seeds": [], "env_steps": [0], "complete": True},
+            )
             b[world] = world_statistics([json.loads(p.read_text())], [0])
             b[world].pop("per_seed")
     for kind in CHECKPOINTS:
@@ -396,8 +528,10 @@ def _cell(w: dict, key: str, scale: float, fmt: str) -> str:
 def table2(report: dict, kind: str) -> list[str]:
     """The paper's Table 2: one column per set, both worlds, with 95 % intervals."""
     sets = [k for k in list(SETS_BY_NAME) + [BASELINE] if k in report["sets"]]
-    head = ["| world | metric | " + " | ".join(report["sets"][k]["label"] for k in sets) + " |",
-            "| --- | --- |" + " --- |" * len(sets)]
+    head = [
+        "| world | metric | " + " | ".join(report["sets"][k]["label"] for k in sets) + " |",
+        "| --- | --- |" + " --- |" * len(sets),
+    ]
     lines = head
     for world in WORLDS:
         for key, _, label, scale, fmt in METRICS:
@@ -408,39 +542,73 @@ def table2(report: dict, kind: str) -> list[str]:
                     w = w["last"]
                 cells.append(_cell(w, key, scale, fmt) if w else "-")
             lines.append(f"| {world} | {label} | " + " | ".join(cells) + " |")
-    lines.append("| | seeds x test episodes per world | " + " | ".join(
-        f"{max(1, len(report['sets'][k]['seeds']))} x {report['sets'][k]['corridor']['episodes_per_seed']}"
-        + ("" if report["sets"][k].get("complete", True) else " (incomplete)") for k in sets) + " |")
-    lines.append("| | env steps per run | " + " | ".join(
-        f"{int(np.mean(report['sets'][k]['env_steps'])):,}" for k in sets) + " |")
+    lines.append(
+        "| | seeds x test episodes per world | "
+        + " | ".join(
+            f"{max(1, len(report['sets'][k]['seeds']))} x {report['sets'][k]['corridor']['episodes_per_seed']}"
+            + ("" if report["sets"][k].get("complete", True) else " (incomplete)")
+            for k in sets
+        )
+        + " |"
+    )
+    lines.append(
+        "| | env steps per run | "
+        + " | ".join(f"{int(np.mean(report['sets'][k]['env_steps'])):,}" for k in sets)
+        + " |"
+    )
     return lines
 
 
 def report_markdown(report: dict) -> str:
-    lines = ["# Paper comparison: results", "",
-             f"Protocol: [PROTOCOL.md](PROTOCOL.md). Budget {report['budget_env_steps']:,} env steps per run. "
-             "Cells: pooled over seeds and test episodes, with the 95 % interval (success: Wilson; the rest: "
-             "bootstrap over seeds, then episodes). Generated by `" + report["command"] + "`.", "",
-             "## Validation-selected checkpoints", ""] + table2(report, "best")
+    lines = [
+        "# Paper comparison: results",
+        "",
+        f"Protocol: [PROTOCOL.md](PROTOCOL.md). Budget {report['budget_env_steps']:,} env steps per run. "
+        "Cells: pooled over seeds and test episodes, with the 95 % interval (success: Wilson; the rest: "
+        "bootstrap over seeds, then episodes). Generated by `" + report["command"] + "`.",
+        "",
+        "## Validation-selected checkpoints",
+        "",
+    ] + table2(report, "best")
     lines += ["", f"## Last checkpoints ({report['budget_env_steps']:,} steps)", ""] + table2(report, "last")
-    lines += ["", "## Paired differences (A - B on the same test episodes, selected checkpoints)", "",
-              "| world | A - B | success (points) | collisions / episode | real? |", "| --- | --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "## Paired differences (A - B on the same test episodes, selected checkpoints)",
+        "",
+        "| world | A - B | success (points) | collisions / episode | real? |",
+        "| --- | --- | --- | --- | --- |",
+    ]
     for world, pairs in report["paired"].get("best", {}).items():
         for name, p in pairs.items():
             s, sc = p["success_difference"] * 100, [v * 100 for v in p["success_difference_ci95"]]
             c, cc = p["collisions_difference"], p["collisions_difference_ci95"]
-            real = ", ".join(k for k, f in (("success", "success_difference_real"),
-                                            ("collisions", "collisions_difference_real")) if p[f]) or "no"
-            lines.append(f"| {world} | {name} | {s:+.1f} [{sc[0]:+.1f}, {sc[1]:+.1f}] | "
-                         f"{c:+.2f} [{cc[0]:+.2f}, {cc[1]:+.2f}] | {real} |")
-    lines += ["", "## Runs", "", "| run | env steps | training (min) | selected at | wall time to selected (min) "
-              "| validation success |", "| --- | --- | --- | --- | --- | --- |"]
+            real = (
+                ", ".join(
+                    k
+                    for k, f in (("success", "success_difference_real"), ("collisions", "collisions_difference_real"))
+                    if p[f]
+                )
+                or "no"
+            )
+            lines.append(
+                f"| {world} | {name} | {s:+.1f} [{sc[0]:+.1f}, {sc[1]:+.1f}] | "
+                f"{c:+.2f} [{cc[0]:+.2f}, {cc[1]:+.2f}] | {real} |"
+            )
+    lines += [
+        "",
+        "## Runs",
+        "",
+        "| run | env steps | training (min) | selected at | wall time to selected (min) | validation success |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for k, s in report["sets"].items():
         for r in s.get("runs", []):
             v = (r.get("validation") or {}).get("success_rate")
-            lines.append(f"| {k}_s{r['seed']} | {r['env_steps']:,} | {r['training_time_min']:.1f} | "
-                         f"{r['selected_steps']:,} | {r['wall_time_to_selected_min']:.1f} | "
-                         f"{'-' if v is None else f'{v:.0%}'} |")
+            lines.append(
+                f"| {k}_s{r['seed']} | {r['env_steps']:,} | {r['training_time_min']:.1f} | "
+                f"{r['selected_steps']:,} | {r['wall_time_to_selected_min']:.1f} | "
+                f"{'-' if v is None else f'{v:.0%}'} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -450,14 +618,18 @@ README_BEGIN, README_END = "<!-- paper-comparison-table -->", "<!-- /paper-compa
 def readme_table(report: dict) -> list[str]:
     """The short form of Table 2 for the README: success and collisions per world, and the key paired differences
     (success points, then collisions per episode)."""
-    lines = ["| policy | seeds x episodes | corridor success % | collisions | tunnel success % | collisions |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| policy | seeds x episodes | corridor success % | collisions | tunnel success % | collisions |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for k in [k for k in list(SETS_BY_NAME) + [BASELINE] if k in report["sets"]]:
         e = report["sets"][k]
         cells = []
         for world in WORLDS:
-            cells += [_cell(e[world], "success_rate", 100.0, "{:.1f}"),
-                      _cell(e[world], "avg_collisions", 1.0, "{:.2f}")]
+            cells += [
+                _cell(e[world], "success_rate", 100.0, "{:.1f}"),
+                _cell(e[world], "avg_collisions", 1.0, "{:.2f}"),
+            ]
         seeds = f"{max(1, len(e['seeds']))} x {e['corridor']['episodes_per_seed']}"
         if not e.get("complete", True):
             seeds += f" (of {e['seeds_planned']})"
@@ -471,8 +643,10 @@ def readme_table(report: dict) -> list[str]:
                 c, (clo, chi) = p["collisions_difference"], p["collisions_difference_ci95"]
                 diffs.append(f"{name}, {world}: {s:+.1f} [{slo:+.1f}, {shi:+.1f}] / {c:+.2f} [{clo:+.2f}, {chi:+.2f}]")
     if diffs:
-        lines += ["", "Paired differences on the same episodes, success points / collisions (95 %): "
-                  + "; ".join(diffs) + "."]
+        lines += [
+            "",
+            "Paired differences on the same episodes, success points / collisions (95 %): " + "; ".join(diffs) + ".",
+        ]
     return lines
 
 
@@ -488,8 +662,11 @@ def update_readme(path: Path, report: dict) -> None:
 
 
 # ------------------------------------------------------------------------------------------- sweep
-SWEEP = {"lidar_noise_std": (0.0, 0.01, 0.03, 0.05, 0.1), "obstacle_speed_scale": (0.5, 1.0, 1.5, 2.0),
-         "num_dynamic_obstacles": (0, 3, 5, 7, 10)}
+SWEEP = {
+    "lidar_noise_std": (0.0, 0.01, 0.03, 0.05, 0.1),
+    "obstacle_speed_scale": (0.5, 1.0, 1.5, 2.0),
+    "num_dynamic_obstacles": (0, 3, 5, 7, 10),
+}
 """One factor at a time, the others at the test conditions (PROTOCOL.md)."""
 
 
@@ -498,8 +675,14 @@ def selected_checkpoint(report: dict, set_name: str, out: Path) -> tuple[int, Pa
     runs = report["sets"].get(set_name, {}).get("runs", [])
     if not runs:
         return None
-    best = max(runs, key=lambda r: ((r["validation"] or {}).get("success_rate", -1.0),
-                                    (r["validation"] or {}).get("ep_reward_mean", -1e9), -r["seed"]))
+    best = max(
+        runs,
+        key=lambda r: (
+            (r["validation"] or {}).get("success_rate", -1.0),
+            (r["validation"] or {}).get("ep_reward_mean", -1e9),
+            -r["seed"],
+        ),
+    )
     return best["seed"], out / "runs" / f"{set_name}_s{best['seed']}" / "best.safetensors"
 
 
@@ -531,21 +714,39 @@ def run_sweep(out: Path, report: dict, sets: list[str], episodes: int, seed: int
                     pass
                 if rec is None:
                     spec = TestSpec(episodes, seed, noise if factor != "lidar_noise_std" else float(value))
-                    r = fly_test(policy, world, spec, {factor: value}, keep_trajectories=0,
-                                 label=f"sweep {name} {factor}={value}")
+                    r = fly_test(
+                        policy,
+                        world,
+                        spec,
+                        {factor: value},
+                        keep_trajectories=0,
+                        label=f"sweep {name} {factor}={value}",
+                    )
                     k = sum(bool(e["success"]) for e in r["per_episode"])
-                    rec = {"protocol": want, "success_rate": k / episodes,
-                           "success_ci95": list(wilson_interval(k, episodes)),
-                           "avg_collisions": r["avg_collisions"]}
+                    rec = {
+                        "protocol": want,
+                        "success_rate": k / episodes,
+                        "success_ci95": list(wilson_interval(k, episodes)),
+                        "avg_collisions": r["avg_collisions"],
+                    }
                     write_json(f, rec)
                 done += 1
                 results.setdefault(name, {}).setdefault(world, {}).setdefault(factor, []).append(
-                    {"value": value, **{k: rec[k] for k in ("success_rate", "success_ci95", "avg_collisions")}})
+                    {"value": value, **{k: rec[k] for k in ("success_rate", "success_ci95", "avg_collisions")}}
+                )
                 print(f"compare: sweep {done}/{total} ({fmt_duration(time.time() - t0)})", flush=True)
-    write_json(out / "robustness.json", {"episodes": episodes, "seed": seed, "base_lidar_noise_std": noise,
-                                         "policies": {k: str(v) if v else BASELINE for k, v in policies.items()},
-                                         "results": results})
+    write_json(
+        out / "robustness.json",
+        {
+            "episodes": episodes,
+            "seed": seed,
+            "base_lidar_noise_std": noise,
+            "policies": {k: str(v) if v else BASELINE for k, v in policies.items()},
+            "results": results,
+        },
+    )
     from .plots import plot_robustness
+
     plot_robustness(results, out / "figures" / "robustness.png", {k: label_of(k) for k in results})
     return results
 
@@ -557,26 +758,37 @@ def label_of(name: str) -> str:
 # -------------------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="compare", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sets", nargs="+", default=[s.name for s in RUN_SETS], choices=list(SETS_BY_NAME),
-                    help="run sets of the plan")
+    ap.add_argument(
+        "--sets", nargs="+", default=[s.name for s in RUN_SETS], choices=list(SETS_BY_NAME), help="run sets of the plan"
+    )
     ap.add_argument("--variant-seeds", type=int_range(1, 1000), default=3, help="seeds per variant set (0, 1, ...)")
     ap.add_argument("--ablation-seeds", type=int_range(0, 1000), default=2, help="seeds per ablation set")
     ap.add_argument("--total-steps", type=int_range(1), default=6_000_000, help="env-step budget of every run")
-    ap.add_argument("--train-arg", action="append", default=[],
-                    help="extra argument appended to every run's train command (repeatable; tests use it)")
+    ap.add_argument(
+        "--train-arg",
+        action="append",
+        default=[],
+        help="extra argument appended to every run's train command (repeatable; tests use it)",
+    )
     ap.add_argument("--test-episodes", type=int_range(1), default=200, help="test episodes per world and checkpoint")
     ap.add_argument("--test-seed", type=int_range(0), default=7_000_000, help="first test episode seed")
-    ap.add_argument("--test-noise", type=float_range(0.0), default=0.03,
-                    help="LiDAR noise sigma (m) of the test worlds")
+    ap.add_argument(
+        "--test-noise", type=float_range(0.0), default=0.03, help="LiDAR noise sigma (m) of the test worlds"
+    )
     ap.add_argument("--sweep-episodes", type=int_range(1), default=100)
     ap.add_argument("--sweep-seed", type=int_range(0), default=8_000_000)
-    ap.add_argument("--stages", nargs="+", default=["train", "test", "report", "figures", "sweep"],
-                    choices=["train", "test", "report", "figures", "sweep", "ship"])
+    ap.add_argument(
+        "--stages",
+        nargs="+",
+        default=["train", "test", "report", "figures", "sweep"],
+        choices=["train", "test", "report", "figures", "sweep", "ship"],
+    )
     ap.add_argument("--runs-dir", default="runs/paper_comparison", help="training runs (checkpoints, logs)")
     ap.add_argument("--out", default="results/paper_comparison", help="results (tests, report, figures)")
     ap.add_argument("--resume", action="store_true", help="continue a comparison whose runs folder exists")
-    ap.add_argument("--report-every", type=float_range(0.0, lo_open=True), default=60.0,
-                    help="seconds between progress lines")
+    ap.add_argument(
+        "--report-every", type=float_range(0.0, lo_open=True), default=60.0, help="seconds between progress lines"
+    )
     ap.add_argument("--readme", default="", help="also rewrite this README's paper-comparison table block")
     return ap
 
@@ -600,12 +812,16 @@ def run_plan(args: argparse.Namespace, argv: list[str]) -> int:
         return 2
     spec = TestSpec(args.test_episodes, args.test_seed, args.test_noise)
     command = "compare " + " ".join(argv)
+
     def done(run: Run) -> bool:  # trained here, or recorded in the results (what a fresh clone has of it)
         return any(run_finished(d / run.name, args.total_steps) for d in (runs_dir, out / "runs"))
 
     finished = [r for r in runs if done(r)]
-    print(f"compare: plan of {len(runs)} runs x {args.total_steps:,} steps, {len(finished)} finished; "
-          f"runs in {runs_dir}, results in {out}", flush=True)
+    print(
+        f"compare: plan of {len(runs)} runs x {args.total_steps:,} steps, {len(finished)} finished; "
+        f"runs in {runs_dir}, results in {out}",
+        flush=True,
+    )
     out.mkdir(parents=True, exist_ok=True)
 
     def after_run(run: Run) -> None:
@@ -631,10 +847,17 @@ def run_plan(args: argparse.Namespace, argv: list[str]) -> int:
             update_readme(Path(args.readme), report)
         if "figures" in args.stages:
             from .plots import plot_comparison_figures
+
             plot_comparison_figures(out, report, runs, {s.name: s.label for s in sets})
         if "sweep" in args.stages:
-            run_sweep(out, report, [s.name for s in sets if not s.ablation], args.sweep_episodes,
-                      args.sweep_seed, args.test_noise)
+            run_sweep(
+                out,
+                report,
+                [s.name for s in sets if not s.ablation],
+                args.sweep_episodes,
+                args.sweep_seed,
+                args.test_noise,
+            )
         if "ship" in args.stages:
             ship(out, report)
     except KeyboardInterrupt:

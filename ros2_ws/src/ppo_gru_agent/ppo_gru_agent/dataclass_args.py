@@ -1,4 +1,5 @@
 """argparse options generated from a dataclass whose fields carry attribute docstrings (CleanRL style)."""
+
 from __future__ import annotations
 
 import argparse
@@ -19,8 +20,13 @@ def field_docs(cls) -> dict[str, str]:
     body = tree.body[0].body  # type: ignore[attr-defined]
     docs = {}
     for a, b in zip(body, body[1:]):
-        if isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name) and isinstance(b, ast.Expr) \
-                and isinstance(b.value, ast.Constant) and isinstance(b.value.value, str):
+        if (
+            isinstance(a, ast.AnnAssign)
+            and isinstance(a.target, ast.Name)
+            and isinstance(b, ast.Expr)
+            and isinstance(b.value, ast.Constant)
+            and isinstance(b.value.value, str)
+        ):
             docs[a.target.id] = " ".join(b.value.value.split())
     return docs
 
@@ -34,9 +40,14 @@ def _base_type(tp):
     return tp, False
 
 
-def add_dataclass_args(parser: argparse.ArgumentParser, cls, skip: set[str] = frozenset(),
-                       aliases: dict[str, list[str]] | None = None,
-                       choices: dict[str, list] | None = None, types: dict[str, Callable] | None = None) -> None:
+def add_dataclass_args(
+    parser: argparse.ArgumentParser,
+    cls,
+    skip: set[str] = frozenset(),
+    aliases: dict[str, list[str]] | None = None,
+    choices: dict[str, list] | None = None,
+    types: dict[str, Callable] | None = None,
+) -> None:
     """Add ``--field-name`` for every field of ``cls`` with ``default=SUPPRESS`` (so only the options the
     user gave appear in the namespace; see :func:`given_fields`). ``types``: a field's argparse ``type=`` (a
     range check, say) instead of its annotation's."""
@@ -49,15 +60,24 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls, skip: set[str] = fr
         tp, optional = _base_type(f.type)
         help_ = f"{docs.get(f.name, '')} (default: {f.default})"
         if tp is bool:
-            group.add_argument(*names, dest=f.name, action=argparse.BooleanOptionalAction,
-                               default=argparse.SUPPRESS, help=help_)
+            group.add_argument(
+                *names, dest=f.name, action=argparse.BooleanOptionalAction, default=argparse.SUPPRESS, help=help_
+            )
         else:
             conv = (types or {}).get(f.name) or (tp if tp in (int, float, str) else str)
             if optional:
+
                 def conv(x, _t=conv):  # noqa: E306
                     return None if x.lower() == "none" else _t(x)
-            group.add_argument(*names, dest=f.name, type=conv, default=argparse.SUPPRESS, help=help_,
-                               choices=(choices or {}).get(f.name))
+
+            group.add_argument(
+                *names,
+                dest=f.name,
+                type=conv,
+                default=argparse.SUPPRESS,
+                help=help_,
+                choices=(choices or {}).get(f.name),
+            )
 
 
 def given_fields(ns: argparse.Namespace, cls) -> dict:

@@ -7,6 +7,7 @@
 beside this module) or ``baseline`` (follow-the-gap).
 The episodes are run by ``ppo_gru_agent.evaluation.evaluate_policy``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,6 +39,7 @@ def load_policy(spec: str, env_kwargs: dict[str, Any] | None = None):
     ``env_kwargs`` only matter to the baseline (it reads the observation layout the env will produce)."""
     if spec == "baseline":
         from .baseline import FollowTheGapPolicy
+
         return FollowTheGapPolicy(delta_lidar=bool((env_kwargs or {}).get("delta_lidar", False)))
     if spec in VARIANTS and not Path(spec).exists():
         path = shipped_checkpoint(spec)
@@ -48,17 +50,28 @@ def load_policy(spec: str, env_kwargs: dict[str, Any] | None = None):
 
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="evaluate", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, type=policy_spec,
-                   help="checkpoint path, shipped name (gru_delta, gru, lstm) or 'baseline'")
+    p.add_argument(
+        "--policy",
+        required=True,
+        type=policy_spec,
+        help="checkpoint path, shipped name (gru_delta, gru, lstm) or 'baseline'",
+    )
     p.add_argument("--world", choices=["corridor", "tunnel"], default="corridor")
     p.add_argument("--episodes", type=int_range(1, 1_000_000), default=50)
     p.add_argument("--seed", type=int_range(0), default=0, help="seed of the first episode (episode i uses seed+i)")
-    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", type=env_arg,
-                   help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval")
+    p.add_argument(
+        "--env-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        type=env_arg,
+        help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval",
+    )
     p.add_argument("--json", dest="json_path", default=None, type=output_file, help="write the metrics here")
     p.add_argument("--plot", default=None, type=output_file, help="write a trajectory plot (PNG) here")
-    p.add_argument("--no-progress", dest="progress", action="store_false",
-                   help="no progress bar (episodes done, ETA) on stderr")
+    p.add_argument(
+        "--no-progress", dest="progress", action="store_false", help="no progress bar (episodes done, ETA) on stderr"
+    )
     return p
 
 
@@ -107,8 +120,9 @@ def main(argv: list[str] | None = None) -> int:
 
     bar, progress = episode_progress(args.episodes) if args.progress else (None, None)
     try:
-        result = evaluate_policy(policy, world=args.world, episodes=args.episodes, seed=args.seed,
-                                 env_kwargs=env_kwargs, progress=progress)
+        result = evaluate_policy(
+            policy, world=args.world, episodes=args.episodes, seed=args.seed, env_kwargs=env_kwargs, progress=progress
+        )
     finally:
         if bar is not None:
             bar.close()
@@ -118,8 +132,14 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json_path).write_text(json.dumps(result, indent=2, default=str))
     if args.plot:
         plot_trajectories(result, args.plot)
-    keys = ["success_rate", "avg_distance_to_goal_m", "avg_collisions", "trajectory_length_m", "smoothness",
-            "frac_high_curvature"]
+    keys = [
+        "success_rate",
+        "avg_distance_to_goal_m",
+        "avg_collisions",
+        "trajectory_length_m",
+        "smoothness",
+        "frac_high_curvature",
+    ]
     print(f"evaluate: policy={result.get('policy')} world={args.world} episodes={args.episodes} seed={args.seed}")
     for k in keys:
         if k in result:

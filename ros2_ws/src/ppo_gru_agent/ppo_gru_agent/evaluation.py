@@ -13,8 +13,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-METRIC_KEYS = ("success_rate", "avg_distance_to_goal_m", "avg_collisions", "trajectory_length_m", "smoothness",
-               "frac_high_curvature")
+METRIC_KEYS = (
+    "success_rate",
+    "avg_distance_to_goal_m",
+    "avg_collisions",
+    "trajectory_length_m",
+    "smoothness",
+    "frac_high_curvature",
+)
 HIGH_CURVATURE = 0.5
 """1/m: the paper's threshold between smooth and not smooth (section 3.6)."""
 CURVATURE_SPACING = 0.1
@@ -65,12 +71,19 @@ def episode_metrics(positions: np.ndarray, info: dict[str, Any], episode_return:
 
 def summarize(per_episode: list[dict[str, Any]]) -> dict[str, Any]:
     """Means over episodes with the contract's keys, each with a ``*_std``."""
+
     def col(k):
         return np.array([e[k] for e in per_episode], dtype=np.float64)
 
-    pairs = {"success_rate": "success", "avg_distance_to_goal_m": "distance_to_goal_m",
-             "avg_collisions": "collisions", "trajectory_length_m": "trajectory_length_m",
-             "smoothness": "smoothness", "frac_high_curvature": "frac_high_curvature", "avg_return": "return"}
+    pairs = {
+        "success_rate": "success",
+        "avg_distance_to_goal_m": "distance_to_goal_m",
+        "avg_collisions": "collisions",
+        "trajectory_length_m": "trajectory_length_m",
+        "smoothness": "smoothness",
+        "frac_high_curvature": "frac_high_curvature",
+        "avg_return": "return",
+    }
     out: dict[str, Any] = {}
     for key, field in pairs.items():
         v = col(field)
@@ -79,9 +92,15 @@ def summarize(per_episode: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def evaluate_policy(policy, world: str = "corridor", episodes: int = 50, seed: int = 0,
-                    env_kwargs: dict[str, Any] | None = None, keep_trajectories: bool = True,
-                    progress: Callable[[int, dict[str, Any]], None] | None = None) -> dict[str, Any]:
+def evaluate_policy(
+    policy,
+    world: str = "corridor",
+    episodes: int = 50,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    keep_trajectories: bool = True,
+    progress: Callable[[int, dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
     """Fly ``policy`` for ``episodes`` episodes (seeds seed, seed+1, ...) and return the section-6 metrics."""
     from uav_sim.env import UavNavEnv
 
@@ -108,17 +127,30 @@ def evaluate_policy(policy, world: str = "corridor", episodes: int = 50, seed: i
             m.update(seed=seed + i, layout=int(info["layout"]))
             per_episode.append(m)
             if keep_trajectories:
-                trajectories.append({"seed": seed + i, "xy": pos[:, :2].round(3).tolist(), "success": m["success"],
-                                     "goal": list(env.spec_world.goal), "layout": int(info["layout"]),
-                                     "movers": [[m.shape.center[0], m.y_low, m.y_high] for m in env.spec_world.movers]})
+                trajectories.append(
+                    {
+                        "seed": seed + i,
+                        "xy": pos[:, :2].round(3).tolist(),
+                        "success": m["success"],
+                        "goal": list(env.spec_world.goal),
+                        "layout": int(info["layout"]),
+                        "movers": [[m.shape.center[0], m.y_low, m.y_high] for m in env.spec_world.movers],
+                    }
+                )
             if progress:
                 progress(i, m)
     finally:
         env.close()
     result = summarize(per_episode)
-    result.update(episodes=episodes, seed=seed, world=world, policy=getattr(policy, "name", type(policy).__name__),
-                  env_kwargs={k: v for k, v in kwargs.items()}, wall_time_s=time.perf_counter() - t0,
-                  per_episode=per_episode)
+    result.update(
+        episodes=episodes,
+        seed=seed,
+        world=world,
+        policy=getattr(policy, "name", type(policy).__name__),
+        env_kwargs={k: v for k, v in kwargs.items()},
+        wall_time_s=time.perf_counter() - t0,
+        per_episode=per_episode,
+    )
     if keep_trajectories:
         result["trajectories"] = trajectories
     return result
@@ -135,8 +167,10 @@ def draw_static_layout(ax, world: str, layout: int) -> None:
         if isinstance(s, Box):
             c, sn = math.cos(s.yaw), math.sin(s.yaw)
             hx, hy = s.half_extents[:2]
-            corners = [(s.center[0] + c * x - sn * y, s.center[1] + sn * x + c * y)
-                       for x, y in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
+            corners = [
+                (s.center[0] + c * x - sn * y, s.center[1] + sn * x + c * y)
+                for x, y in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
+            ]
             ax.add_patch(Polygon(corners, color="0.55"))
         elif isinstance(s, Cylinder):
             ax.add_patch(Circle(s.center[:2], s.radius, color="0.55"))
@@ -169,11 +203,15 @@ def plot_trajectories(result: dict[str, Any], path: str, max_episodes: int = 30)
         ax.set_ylim(-3.5, 3.5)
         ax.set_aspect("equal")
         ax.set_ylabel("y (m)")
-        ax.set_title(f"{world} layout {layout}: {sum(t['success'] for t in mine)}/{len(mine)} reached the goal",
-                     fontsize=9)
+        ax.set_title(
+            f"{world} layout {layout}: {sum(t['success'] for t in mine)}/{len(mine)} reached the goal", fontsize=9
+        )
     axes[-1, 0].set_xlabel("x (m)")
-    fig.suptitle(f"{result.get('policy')} on the {world}: success {result.get('success_rate', 0):.0%} over "
-                 f"{result.get('episodes')} episodes (green: goal reached; dashed: mover paths)", fontsize=10)
+    fig.suptitle(
+        f"{result.get('policy')} on the {world}: success {result.get('success_rate', 0):.0%} over "
+        f"{result.get('episodes')} episodes (green: goal reached; dashed: mover paths)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

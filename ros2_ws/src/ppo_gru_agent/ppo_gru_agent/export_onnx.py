@@ -9,6 +9,7 @@ The observation normaliser is folded into the graph (feed raw env observations),
 deterministic action already clipped to [-1, 1], and the zero state starts an episode. The checkpoint's
 metadata (variant, observation layout, ...) is copied into the model's ``metadata_props``.
 """
+
 from __future__ import annotations
 
 import json
@@ -76,12 +77,38 @@ def export(policy: LearnedPolicy, path: str | Path, opset: int = 17) -> Path:
     dyn = {n: {0: "batch"} for n in in_names + out_names}
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # legacy-exporter deprecation and the GRU batch-size note
-        torch.onnx.export(wrapper, inputs, str(path), input_names=in_names, output_names=out_names,
-                          dynamic_axes=dyn, opset_version=opset, dynamo=False)
+        torch.onnx.export(
+            wrapper,
+            inputs,
+            str(path),
+            input_names=in_names,
+            output_names=out_names,
+            dynamic_axes=dyn,
+            opset_version=opset,
+            dynamo=False,
+        )
     m = onnx.load(str(path))
-    props = {"deltanav_meta": json.dumps({k: policy.meta.get(k) for k in (
-        "variant", "rnn_type", "obs_dim", "observation_layout", "action_layout", "policy_env_kwargs", "steps",
-        "seed", "policy_version")}, default=str), "rnn_type": policy.rnn_type, "rnn_hidden": str(H)}
+    props = {
+        "deltanav_meta": json.dumps(
+            {
+                k: policy.meta.get(k)
+                for k in (
+                    "variant",
+                    "rnn_type",
+                    "obs_dim",
+                    "observation_layout",
+                    "action_layout",
+                    "policy_env_kwargs",
+                    "steps",
+                    "seed",
+                    "policy_version",
+                )
+            },
+            default=str,
+        ),
+        "rnn_type": policy.rnn_type,
+        "rnn_hidden": str(H),
+    }
     for k, v in props.items():
         e = m.metadata_props.add()
         e.key, e.value = k, v
@@ -90,8 +117,9 @@ def export(policy: LearnedPolicy, path: str | Path, opset: int = 17) -> Path:
     return path
 
 
-def check_parity(policy: LearnedPolicy, onnx_path: str | Path, steps: int = 50, seed: int = 0,
-                 observations: np.ndarray | None = None) -> float:
+def check_parity(
+    policy: LearnedPolicy, onnx_path: str | Path, steps: int = 50, seed: int = 0, observations: np.ndarray | None = None
+) -> float:
     """Roll ``steps`` steps through PyTorch (LearnedPolicy) and onnxruntime side by side, feeding each its own
     recurrent state back; returns the largest absolute difference of action / value / state."""
     import onnxruntime as ort
@@ -116,21 +144,31 @@ def check_parity(policy: LearnedPolicy, onnx_path: str | Path, steps: int = 50, 
             c = outs[3]
         state_pt = policy._state.numpy()
         state_onnx = np.concatenate([h, c], -1) if lstm else h
-        worst = max(worst, float(np.abs(a_onnx[0] - a_pt).max()), abs(float(v_onnx[0]) - v_pt),
-                    float(np.abs(state_onnx - state_pt).max()))
+        worst = max(
+            worst,
+            float(np.abs(a_onnx[0] - a_pt).max()),
+            abs(float(v_onnx[0]) - v_pt),
+            float(np.abs(state_onnx - state_pt).max()),
+        )
     return worst
 
 
 def main(argv: list[str] | None = None) -> int:
     p = ArgumentParser(prog="export_onnx", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, type=policy_spec,
-                   help="checkpoint path or shipped name (gru_delta, gru, lstm)")
+    p.add_argument(
+        "--policy", required=True, type=policy_spec, help="checkpoint path or shipped name (gru_delta, gru, lstm)"
+    )
     p.add_argument("--out", required=True, type=output_file, help="output .onnx path")
-    p.add_argument("--opset", type=int_range(MIN_OPSET, MAX_OPSET), default=17,
-                   help=f"ONNX opset ({MIN_OPSET}-{MAX_OPSET}: what the exporter writes and onnxruntime runs)")
+    p.add_argument(
+        "--opset",
+        type=int_range(MIN_OPSET, MAX_OPSET),
+        default=17,
+        help=f"ONNX opset ({MIN_OPSET}-{MAX_OPSET}: what the exporter writes and onnxruntime runs)",
+    )
     p.add_argument("--check", action="store_true", help="verify parity with PyTorch over a 50-step rollout")
     args = p.parse_args(argv)
     from .evaluate import load_policy
+
     try:
         policy = load_policy(args.policy)
     except (CheckpointError, OSError) as e:

@@ -19,6 +19,7 @@ faster than this module's five ops. Both compute PyTorch's equations in float32;
 module to ATen's outputs and gradients, and ``nn.GRU`` keeps the parameters (checkpoints and the ONNX export are
 unchanged).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -68,8 +69,8 @@ class _GRUSequence(torch.autograd.Function):
         for t in range(T):
             torch.mul(h, keep_col[t], out=h_used[t])
             torch.addmm(b_hh, h_used[t], w_hh_t, out=gh[t])
-            torch.add(gi[t, :, :2 * H], gh[t, :, :2 * H], out=rz[t]).sigmoid_()
-            torch.addcmul(gi[t, :, 2 * H:], rz[t, :, :H], gh[t, :, 2 * H:], out=n[t]).tanh_()
+            torch.add(gi[t, :, : 2 * H], gh[t, :, : 2 * H], out=rz[t]).sigmoid_()
+            torch.addcmul(gi[t, :, 2 * H :], rz[t, :, :H], gh[t, :, 2 * H :], out=n[t]).tanh_()
             torch.lerp(n[t], h_used[t], rz[t, :, H:], out=out[t])
             h = out[t]
         ctx.save_for_backward(w_hh, keep, h_used, gh, rz, n)
@@ -85,7 +86,7 @@ class _GRUSequence(torch.autograd.Function):
         dgh = torch.empty(T, B, 3 * H, dtype=dtype)
         dh_used = torch.zeros(T + 1, B, H, dtype=dtype)
         keep_next = torch.ones(T, B, dtype=dtype)  # step t + 1's keep (the last step has no next: dh_used[T] is 0)
-        keep_next[:T - 1] = keep[1:]
+        keep_next[: T - 1] = keep[1:]
         if d_last is not None:  # h_T is out[T - 1]: its gradient joins that step's output gradient
             d_out = d_out.clone()
             d_out[T - 1] += d_last
@@ -93,16 +94,28 @@ class _GRUSequence(torch.autograd.Function):
         arrays = [a.numpy() for a in (d_out, keep_next, dh_used, h_used, gh, r, z, n, dgi, dgh)]
         d_out_np, keep_np, dh_used_np, h_used_np, gh_np, r_np, z_np, n_np, dgi_np, dgh_np = arrays
         for t in range(T - 1, -1, -1):
-            _step_back(d_out_np[t], keep_np[t], dh_used_np[t + 1], h_used_np[t], gh_np[t], r_np[t], z_np[t], n_np[t],
-                       dgi_np[t], dgh_np[t], dh_used_np[t])
+            _step_back(
+                d_out_np[t],
+                keep_np[t],
+                dh_used_np[t + 1],
+                h_used_np[t],
+                gh_np[t],
+                r_np[t],
+                z_np[t],
+                n_np[t],
+                dgi_np[t],
+                dgh_np[t],
+                dh_used_np[t],
+            )
             dh_used[t].addmm_(dgh[t], w_hh)
         dgh_flat = dgh.reshape(T * B, 3 * H)
         d_w_hh = dgh_flat.t() @ h_used.reshape(T * B, H)
         return dgi, dh_used[0] * keep[0].unsqueeze(-1), d_w_hh, dgh_flat.sum(0), None
 
 
-def gru_sequence(gi: torch.Tensor, h0: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor,
-                 keep: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def gru_sequence(
+    gi: torch.Tensor, h0: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor, keep: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Run the recurrence over ``T`` steps: ``gi [T, B, 3H]`` (the input projection, ``x W_ih^T + b_ih``),
     ``h0 [B, H]`` the state before step 0, ``keep [T, B]`` (0 where the state is zeroed before that step).
     Returns ``(out [T, B, H], h_T [B, H])``. Float32 or float64 on CPU."""

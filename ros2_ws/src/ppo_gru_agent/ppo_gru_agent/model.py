@@ -20,6 +20,7 @@ Conventions used everywhere in ``ppo_gru_agent``:
   step is followed by an in-place projection of the parameter into the range (``project_log_std``), so the
   parameter can never sit beyond the clamp where its gradient would be zero.
 """
+
 from __future__ import annotations
 
 import math
@@ -206,7 +207,7 @@ class DiagGaussian:
             return torch.normal(self.mean, self.stddev, generator=generator)
 
     def log_prob(self, value: torch.Tensor) -> torch.Tensor:
-        return gaussian_log_density(value, self.mean, self.stddev ** 2, self.stddev.log())
+        return gaussian_log_density(value, self.mean, self.stddev**2, self.stddev.log())
 
     def entropy(self) -> torch.Tensor:
         return 0.5 + 0.5 * math.log(2 * math.pi) + torch.log(self.stddev)
@@ -220,7 +221,7 @@ class RolloutSampler:
     def __init__(self, model: RecurrentActorCritic, generator: torch.Generator | None = None):
         with torch.no_grad():
             std = model.log_std().exp()  # model.distribution's std
-            self.std, self.var, self.log_std = std.numpy(), (std ** 2).numpy(), std.log().numpy()
+            self.std, self.var, self.log_std = std.numpy(), (std**2).numpy(), std.log().numpy()
         self.generator = generator
 
     def sample(self, mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -233,6 +234,7 @@ class RolloutSampler:
 
 def count_parameters(model: nn.Module) -> dict[str, int]:
     """Trainable parameter counts: total and per block (encoder, rnn, actor, critic)."""
+
     def n(mod) -> int:
         return sum(p.numel() for p in mod.parameters() if p.requires_grad)
 

@@ -5,6 +5,7 @@ about [-1, 1]; some channels have almost no variance (out-of-range beams are a c
 beams are sensor noise only), so the divisor is floored at ``std_floor``: a channel is amplified at most
 ``1 / std_floor`` times and sensor noise is not blown up to unit variance.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -55,8 +56,13 @@ class RunningNormalizer:
         return np.clip(y, -self.clip, self.clip).astype(np.float32)
 
     def state_dict(self) -> dict:
-        return {"dim": self.dim, "clip": self.clip, "std_floor": self.std_floor, "enabled": self.enabled,
-                "count": float(self.count)}
+        return {
+            "dim": self.dim,
+            "clip": self.clip,
+            "std_floor": self.std_floor,
+            "enabled": self.enabled,
+            "count": float(self.count),
+        }
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"mean": self.mean.copy(), "var": self.var.copy()}

@@ -46,10 +46,21 @@ def rpy_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, 
 
 def body_to_world(v_body: np.ndarray, roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Rotate a FLU body vector (the MAVROS odometry twist) into the ENU world frame."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
-    R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                  [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
+    R = np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
     return R @ np.asarray(v_body, dtype=np.float64)
 
 
@@ -99,9 +110,19 @@ class ObservationAssembler:
             delta = np.nan_to_num(np.asarray(delta, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
         else:
             delta = None
-        return build_observation(lidar_clipped=clip_ranges(r, self.range_max), delta=delta, range_max=self.range_max,
-                                 velocity_world=odom.velocity_world, roll=odom.roll, pitch=odom.pitch, yaw=odom.yaw,
-                                 position=odom.position, goal=goal, goal_scale=self.goal_scale, limits=self.limits)
+        return build_observation(
+            lidar_clipped=clip_ranges(r, self.range_max),
+            delta=delta,
+            range_max=self.range_max,
+            velocity_world=odom.velocity_world,
+            roll=odom.roll,
+            pitch=odom.pitch,
+            yaw=odom.yaw,
+            position=odom.position,
+            goal=goal,
+            goal_scale=self.goal_scale,
+            limits=self.limits,
+        )
 
 
 @dataclass

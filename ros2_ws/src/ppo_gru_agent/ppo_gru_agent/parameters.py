@@ -16,19 +16,39 @@ from .ppo_config import GUIDES, PPO_RANGES, PPOConfig
 WORLDS = ("corridor", "tunnel")
 
 POLICY_NODE = (
-    Param("policy", "gru_delta", "a shipped policy (gru_delta, gru, lstm), baseline, a checkpoint path, or "
-          "topic:<variant> (hold until a trainer's weights arrive on agent/policy)", nonempty=True),
-    Param("world", "corridor", "the world the sim flies (reported only: the observation is the same in every world)",
-          choices=WORLDS),
-    Param("control_period", 0.05, "s per control step: the step id of a scan is its stamp / this",
-          min=0.001, max=10.0),
-    Param("max_odom_age", 0.2, "s: a scan whose odometry is further off than this gets a hold",
-          min=0.001, max=10.0, read_only=False),
+    Param(
+        "policy",
+        "gru_delta",
+        "a shipped policy (gru_delta, gru, lstm), baseline, a checkpoint path, or "
+        "topic:<variant> (hold until a trainer's weights arrive on agent/policy)",
+        nonempty=True,
+    ),
+    Param(
+        "world",
+        "corridor",
+        "the world the sim flies (reported only: the observation is the same in every world)",
+        choices=WORLDS,
+    ),
+    Param("control_period", 0.05, "s per control step: the step id of a scan is its stamp / this", min=0.001, max=10.0),
+    Param(
+        "max_odom_age",
+        0.2,
+        "s: a scan whose odometry is further off than this gets a hold",
+        min=0.001,
+        max=10.0,
+        read_only=False,
+    ),
     Param("deterministic", True, "act with the mean action (false: sample, as in training)", read_only=False),
     Param("offboard_handshake", True, "request OFFBOARD and arming through mavros/set_mode and mavros/cmd/arming"),
     Param("torch_threads", 1, "torch threads for inference", min=1, max=256),
-    Param("state_timeout", 3.0, "s without mavros/state (wall and node clock) before the FCU link counts as lost",
-          min=0.1, max=3600.0, read_only=False),
+    Param(
+        "state_timeout",
+        3.0,
+        "s without mavros/state (wall and node clock) before the FCU link counts as lost",
+        min=0.1,
+        max=3600.0,
+        read_only=False,
+    ),
     Param("max_wait", 0.05, "s of wall time a scan waits for the odometry of its instant", min=0.0, max=10.0),
 )
 
@@ -62,10 +82,20 @@ TRAINER_NODE = (
     Param("out", "", "output folder; '': runs/train_topics/<variant>_s<seed>"),
     Param("resume", False, "continue from <out>/last.safetensors"),
     Param("tensorboard", True, "write TensorBoard event files under <out>/tb"),
-    Param("max_policy_lag", 0, "policy versions a transition may lag behind the learner (0: drop older ones)",
-          min=0, max=1000),
-    Param("queue_depth", 20000, "depth of each subscription (the DDS reader buffers while an update runs)",
-          min=1, max=10_000_000),
+    Param(
+        "max_policy_lag",
+        0,
+        "policy versions a transition may lag behind the learner (0: drop older ones)",
+        min=0,
+        max=1000,
+    ),
+    Param(
+        "queue_depth",
+        20000,
+        "depth of each subscription (the DDS reader buffers while an update runs)",
+        min=1,
+        max=10_000_000,
+    ),
 ) + _ppo_params()
 
 NODES = {"policy_node": POLICY_NODE, "trainer_node": TRAINER_NODE}

@@ -7,6 +7,7 @@ Panels: episode reward (fig. 6), collisions per episode (7), trajectory length (
 value loss (10), smoothness (11: total absolute curvature of the path, rad; when the env gives no positions
 the smoothness penalty is plotted instead). Written: one PNG per metric plus ``learning_curves.png``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,7 +41,7 @@ def read_progress(path: str | Path) -> tuple[str, dict[str, np.ndarray]]:
             pass
     rows = list(csv.DictReader(open(csv_path)))
     cols: dict[str, np.ndarray] = {}
-    for k in (rows[0].keys() if rows else []):
+    for k in rows[0].keys() if rows else []:
         vals = []
         for r in rows:
             try:
@@ -55,7 +56,7 @@ def smooth(y: np.ndarray, window: int) -> np.ndarray:
     """Trailing moving average that skips NaNs (updates without finished episodes)."""
     out = np.full_like(y, np.nan)
     for i in range(len(y)):
-        seg = y[max(0, i - window + 1):i + 1]
+        seg = y[max(0, i - window + 1) : i + 1]
         seg = seg[~np.isnan(seg)]
         if len(seg):
             out[i] = seg.mean()
@@ -64,6 +65,7 @@ def smooth(y: np.ndarray, window: int) -> np.ndarray:
 
 def plot_runs(runs: list[str | Path], out_dir: str | Path, window: int = 10) -> list[Path]:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -129,18 +131,26 @@ COMPARISON_PANELS = [
     ("smoothness", "Smoothness, rad (fig. 11)", "progress"),
     ("success_rate", "Validation success (100 episodes)", "eval"),
 ]
-SET_COLORS = {"gru_delta": "tab:red", "gru": "tab:blue", "lstm": "tab:green", "gru_delta_noguide": "tab:orange",
-              "gru_delta_raw": "tab:purple", "baseline": "0.3"}
+SET_COLORS = {
+    "gru_delta": "tab:red",
+    "gru": "tab:blue",
+    "lstm": "tab:green",
+    "gru_delta_noguide": "tab:orange",
+    "gru_delta_raw": "tab:purple",
+    "baseline": "0.3",
+}
 
 
 def _columns(path: Path) -> dict[str, np.ndarray]:
     return read_progress(path)[1] if path.exists() else {}
 
 
-def plot_learning_bands(set_runs: dict[str, list[Path]], labels: dict[str, str], path: Path, x_axis: str,
-                        window: int = 10) -> Path:
+def plot_learning_bands(
+    set_runs: dict[str, list[Path]], labels: dict[str, str], path: Path, x_axis: str, window: int = 10
+) -> Path:
     """Mean over seeds (line) and min-max over seeds (band) of each run set, against env steps or wall time."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -157,11 +167,26 @@ def plot_learning_bands(set_runs: dict[str, list[Path]], labels: dict[str, str],
                 x = cols[0]["steps"][:n]
             else:  # wall time: eval rows carry no time, so they take their steps' time in progress.csv
                 prog = [_columns(d / "progress.csv") for d in dirs]
-                x = np.mean([np.interp(c["steps"][:n] if source == "eval" else p["steps"][:n], p["steps"], p["time_s"])
-                             for c, p in zip(cols, prog)], axis=0) / 60.0
+                x = (
+                    np.mean(
+                        [
+                            np.interp(c["steps"][:n] if source == "eval" else p["steps"][:n], p["steps"], p["time_s"])
+                            for c, p in zip(cols, prog)
+                        ],
+                        axis=0,
+                    )
+                    / 60.0
+                )
             color = SET_COLORS.get(name)
-            ax.plot(x, np.nanmean(ys, axis=0), color=color, lw=1.6, label=f"{labels[name]} ({len(cols)} seeds)",
-                    marker="o" if source == "eval" else None, ms=3)
+            ax.plot(
+                x,
+                np.nanmean(ys, axis=0),
+                color=color,
+                lw=1.6,
+                label=f"{labels[name]} ({len(cols)} seeds)",
+                marker="o" if source == "eval" else None,
+                ms=3,
+            )
             if len(cols) > 1:
                 ax.fill_between(x, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), color=color, alpha=0.2, lw=0)
         ax.set_title(title)
@@ -179,6 +204,7 @@ def plot_learning_bands(set_runs: dict[str, list[Path]], labels: dict[str, str],
 def plot_trajectory_comparison(tests: dict[str, dict], labels: dict[str, str], path: Path, episodes: int = 4) -> Path:
     """Each policy's path in the same test episodes (the paper's figure 13), one panel per episode."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -197,8 +223,14 @@ def plot_trajectory_comparison(tests: dict[str, dict], labels: dict[str, str], p
             if tr is None:
                 continue
             xy = np.asarray(tr["xy"])
-            ax.plot(xy[:, 0], xy[:, 1], color=SET_COLORS.get(name), lw=1.3,
-                    ls="-" if tr["success"] else ":", label=labels.get(name, name))
+            ax.plot(
+                xy[:, 0],
+                xy[:, 1],
+                color=SET_COLORS.get(name),
+                lw=1.3,
+                ls="-" if tr["success"] else ":",
+                label=labels.get(name, name),
+            )
         ax.plot(*ref["goal"][:2], marker="*", color="gold", ms=12, mec="k")
         ax.set_xlim(-0.5, 30.5)
         ax.set_ylim(-3.5, 3.5)
@@ -216,11 +248,15 @@ def plot_trajectory_comparison(tests: dict[str, dict], labels: dict[str, str], p
 def plot_robustness(results: dict, path: Path, labels: dict[str, str]) -> Path:
     """Success against LiDAR noise, obstacle speed and mover count, per world, with 95 % Wilson bands."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    factors = [("lidar_noise_std", "LiDAR noise sigma (m)"), ("obstacle_speed_scale", "obstacle speed x"),
-               ("num_dynamic_obstacles", "moving obstacles")]
+    factors = [
+        ("lidar_noise_std", "LiDAR noise sigma (m)"),
+        ("obstacle_speed_scale", "obstacle speed x"),
+        ("num_dynamic_obstacles", "moving obstacles"),
+    ]
     worlds = sorted({w for r in results.values() for w in r})
     fig, axes = plt.subplots(len(worlds), 3, figsize=(15, 4 * len(worlds)), squeeze=False)
     for i, world in enumerate(worlds):
@@ -231,10 +267,21 @@ def plot_robustness(results: dict, path: Path, labels: dict[str, str]) -> Path:
                 if not pts:
                     continue
                 x = [p["value"] for p in pts]
-                ax.plot(x, [p["success_rate"] for p in pts], marker="o", color=SET_COLORS.get(name),
-                        label=labels.get(name, name))
-                ax.fill_between(x, [p["success_ci95"][0] for p in pts], [p["success_ci95"][1] for p in pts],
-                                color=SET_COLORS.get(name), alpha=0.15, lw=0)
+                ax.plot(
+                    x,
+                    [p["success_rate"] for p in pts],
+                    marker="o",
+                    color=SET_COLORS.get(name),
+                    label=labels.get(name, name),
+                )
+                ax.fill_between(
+                    x,
+                    [p["success_ci95"][0] for p in pts],
+                    [p["success_ci95"][1] for p in pts],
+                    color=SET_COLORS.get(name),
+                    alpha=0.15,
+                    lw=0,
+                )
             ax.set_title(f"{world}: success vs {xlabel}", fontsize=10)
             ax.set_xlabel(xlabel)
             ax.set_ylim(-0.02, 1.02)
@@ -251,6 +298,7 @@ def plot_delta_lidar(path: Path, seed: int = 7, max_steps: int = 400) -> Path:
     """The paper's figure 3 on a real corridor flight: the current scan, the previous scan registered into the
     current ego frame, and their difference, at the step where a moving obstacle changes the scan the most."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -286,24 +334,36 @@ def plot_delta_lidar(path: Path, seed: int = 7, max_steps: int = 400) -> Path:
         on_mover = _mover_beams(near, ang, g.num_beams)
         score = float(np.abs(delta[on_mover]).mean()) if on_mover.any() else -1.0
         if best is None or score > best[0]:
-            best = (score, cur, clip_ranges(prev_ranges, g.range_max), clip_ranges(registered, g.range_max),
-                    delta, near, inc)
+            best = (
+                score,
+                cur,
+                clip_ranges(prev_ranges, g.range_max),
+                clip_ranges(registered, g.range_max),
+                delta,
+                near,
+                inc,
+            )
         if term or trunc:
             break
     env.close()
     _, cur, prev_raw, reg, delta, near, inc = best
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(14, 6), gridspec_kw={"width_ratios": [1, 1.3]})
-    for r, style, label in ((prev_raw, dict(color="0.7", s=4), "previous scan, as measured"),
-                            (reg, dict(color="tab:orange", s=6), "previous scan, registered (SE(2))"),
-                            (cur, dict(color="tab:blue", s=6), "current scan")):
+    for r, style, label in (
+        (prev_raw, dict(color="0.7", s=4), "previous scan, as measured"),
+        (reg, dict(color="tab:orange", s=6), "previous scan, registered (SE(2))"),
+        (cur, dict(color="tab:blue", s=6), "current scan"),
+    ):
         ok = r < g.range_max
         ax0.scatter(r[ok] * np.cos(ang[ok]), r[ok] * np.sin(ang[ok]), label=label, **style)
     for mx, my in near:
         ax0.add_patch(plt.Circle((mx, my), 0.35, fill=False, color="tab:red", lw=1.5))
     ax0.plot(0, 0, marker=">", color="k", ms=10)
     ax0.set_aspect("equal")
-    ax0.set_title(f"ego frame (x forward); red circles: moving obstacles\nego motion dx={inc[0]:.3f} m, "
-                  f"dy={inc[1]:.3f} m, dyaw={np.degrees(inc[2]):.2f} deg", fontsize=10)
+    ax0.set_title(
+        f"ego frame (x forward); red circles: moving obstacles\nego motion dx={inc[0]:.3f} m, "
+        f"dy={inc[1]:.3f} m, dyaw={np.degrees(inc[2]):.2f} deg",
+        fontsize=10,
+    )
     ax0.legend(fontsize=8, loc="lower left")
     ax0.grid(alpha=0.3)
     on_mover = _mover_beams(near, ang, g.num_beams)
@@ -313,8 +373,11 @@ def plot_delta_lidar(path: Path, seed: int = 7, max_steps: int = 400) -> Path:
     ax1.set_ylim(-lim, lim)
     ax1.set_xlabel("beam bearing (deg)")
     ax1.set_ylabel("Delta-LiDAR = current - registered previous (m)")
-    ax1.set_title("the difference: static surfaces cancel, the movers' beams (red) do not;\n"
-                  "the black spikes past the axis are occlusion edges, where a beam meets a new surface", fontsize=10)
+    ax1.set_title(
+        "the difference: static surfaces cancel, the movers' beams (red) do not;\n"
+        "the black spikes past the axis are occlusion edges, where a beam meets a new surface",
+        fontsize=10,
+    )
     ax1.grid(alpha=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -48,7 +48,6 @@ from .onboard import ObservationAssembler, OffboardHandshake, StampedHistory, St
 from .parameters import POLICY_NODE
 
 
-
 def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -67,8 +66,7 @@ class PolicyNode(Node):
         with config_check(self):
             try:
                 # "topic:<variant>": no weights until agent/policy brings them (a trainer's), hold meanwhile
-                self.policy = (AwaitingWeights(spec[len("topic:"):]) if spec.startswith("topic:")
-                               else load_policy(spec))
+                self.policy = AwaitingWeights(spec[len("topic:") :]) if spec.startswith("topic:") else load_policy(spec)
             except (CheckpointError, OSError) as e:
                 raise ValueError(f"policy: {e}" if spec in str(e) else f"policy {spec!r}: {e}") from None
         if isinstance(self.policy, (LearnedPolicy, AwaitingWeights)):
@@ -93,18 +91,28 @@ class PolicyNode(Node):
         self.keep_alive_watch = Watchdog(0.25)
         self.reset_from: float | None = -math.inf  # reset the memory at the first flying scan stamped >= this
         self.policy_version = int(getattr(self.policy, "policy_version", 0))
-        self.counters = {"observations": 0, "answered": 0, "dropped_no_odom": 0, "dropped_no_goal": 0,
-                         "bad_observation": 0, "weights_loaded": 0, "weights_rejected": 0}
+        self.counters = {
+            "observations": 0,
+            "answered": 0,
+            "dropped_no_odom": 0,
+            "dropped_no_goal": 0,
+            "bad_observation": 0,
+            "weights_loaded": 0,
+            "weights_rejected": 0,
+        }
 
         self.cmd_pub = self.create_publisher(TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
         self.step_pub = self.create_publisher(AgentStep, "agent/step", QoSProfile(depth=100))
         self.arming = self.create_client(CommandBool, "mavros/cmd/arming")
         self.set_mode = self.create_client(SetMode, "mavros/set_mode")
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(State, "mavros/state", self.on_state, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_subscription(
+            State, "mavros/state", self.on_state, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        )
         # sensor QoS (best effort) with a deeper queue: a callback stalled by the machine's load loses no input
-        sensor_in = QoSProfile(depth=20, reliability=qos_profile_sensor_data.reliability,
-                               durability=qos_profile_sensor_data.durability)
+        sensor_in = QoSProfile(
+            depth=20, reliability=qos_profile_sensor_data.reliability, durability=qos_profile_sensor_data.durability
+        )
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(PoseStamped, "sim/goal", self.on_goal, latched)
         self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
@@ -124,8 +132,10 @@ class PolicyNode(Node):
         self.create_timer(0.5, self.check_link, clock=self.wall)
         self._last_cmd_time = -1.0
         guard_parameters(self, POLICY_NODE, self._apply_parameters)
-        self.get_logger().info(f"policy_node: {getattr(self.policy, 'name', spec)} "
-                               f"({'scan_delta' if self.delta_lidar else 'scan'} input, world {world})")
+        self.get_logger().info(
+            f"policy_node: {getattr(self.policy, 'name', spec)} "
+            f"({'scan_delta' if self.delta_lidar else 'scan'} input, world {world})"
+        )
 
     def _apply_parameters(self, changes: dict) -> None:
         """Run-time changes of the parameters that are not read-only (their Param has checked them)."""
@@ -149,18 +159,25 @@ class PolicyNode(Node):
         """No mavros/state for state_timeout s: the bridge is gone; its last (latched) state is not the truth.
         Both clocks must say so: a lockstep sim stalled 3 s of wall time (waiting for an answer on a loaded
         machine) sends no heartbeat in that time, but its clock stood still too, and the link was fine."""
-        if not self.link_lost and self.state_watch.last is not None and self.state_watch.expired(self._wall_s()) \
-                and self.state_watch_node_clock.expired(self._node_s()):
+        if (
+            not self.link_lost
+            and self.state_watch.last is not None
+            and self.state_watch.expired(self._wall_s())
+            and self.state_watch_node_clock.expired(self._node_s())
+        ):
             self.link_lost = True
             self.state = State(connected=False, armed=self.state.armed, mode=self.state.mode)
-            self.get_logger().warning(f"no mavros/state for {self.state_watch.timeout:.1f} s: FCU link considered "
-                                      "lost (connected: false); holding, no OFFBOARD requests until it is back",
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"no mavros/state for {self.state_watch.timeout:.1f} s: FCU link considered "
+                "lost (connected: false); holding, no OFFBOARD requests until it is back",
+                throttle_duration_sec=5.0,
+            )
 
     def on_odom(self, msg: Odometry) -> None:
         p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
-        od = VehicleOdometry.from_odometry_fields(stamp_seconds(msg.header.stamp), p.x, p.y, p.z, q.x, q.y, q.z, q.w,
-                                                  v.x, v.y, v.z)
+        od = VehicleOdometry.from_odometry_fields(
+            stamp_seconds(msg.header.stamp), p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z
+        )
         if od is None:
             self.get_logger().warning("dropped odometry with NaN or a non-unit quaternion", throttle_duration_sec=5.0)
             return
@@ -183,8 +200,9 @@ class PolicyNode(Node):
         try:
             new = LearnedPolicy.from_bytes(bytes(msg.data), deterministic=getattr(self.policy, "deterministic", True))
             if new.obs_dim != getattr(self.policy, "obs_dim", new.obs_dim):
-                raise CheckpointError(f"weights expect {new.obs_dim} inputs, this node builds "
-                                      f"{getattr(self.policy, 'obs_dim', '?')}")
+                raise CheckpointError(
+                    f"weights expect {new.obs_dim} inputs, this node builds {getattr(self.policy, 'obs_dim', '?')}"
+                )
         except (CheckpointError, ValueError) as e:
             self.counters["weights_rejected"] += 1
             self.get_logger().error(f"rejected policy weights version {msg.version}: {e}", throttle_duration_sec=5.0)
@@ -229,14 +247,18 @@ class PolicyNode(Node):
         self.counters["observations"] += 1
         t = stamp_seconds(stamp)
         if not self.stamp_gate.accept(t):
-            self.get_logger().warning(f"dropped a scan stamped {t:.3f}, not after the last one "
-                                      f"({self.stamp_gate.last:.3f}) (counters: {self.stamp_gate.counters})",
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"dropped a scan stamped {t:.3f}, not after the last one "
+                f"({self.stamp_gate.last:.3f}) (counters: {self.stamp_gate.counters})",
+                throttle_duration_sec=5.0,
+            )
             return
         odom = self.odoms.first_from(t) or self.odoms.newest  # the odometry of the scan's instant
         if odom is None or abs(odom.stamp - t) > self.max_odom_age:
             self.counters["dropped_no_odom"] += 1
-            self.get_logger().warning("no recent odometry for this scan: holding (zero velocity)", throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                "no recent odometry for this scan: holding (zero velocity)", throttle_duration_sec=5.0
+            )
             self.send(stamp, np.zeros(3), 0.0)
             return
         if self.goal is None:
@@ -253,8 +275,11 @@ class PolicyNode(Node):
             return
         state = self.states.in_force(t) or State()  # the vehicle's state at the scan's instant
         flying = not self.link_lost and state.connected and self.handshake.flying(state.mode, state.armed)
-        if flying and self.reset_from is not None and (t >= self.reset_from - 1e-6
-                                                       or self.reset_from - t > self.stamp_gate.clock_jump_back):
+        if (
+            flying
+            and self.reset_from is not None
+            and (t >= self.reset_from - 1e-6 or self.reset_from - t > self.stamp_gate.clock_jump_back)
+        ):
             self.policy.reset()
             self.reset_from = None
         if hasattr(self.policy, "step_sample"):  # sample: the unclipped action whose log-prob logp is (for PPO)

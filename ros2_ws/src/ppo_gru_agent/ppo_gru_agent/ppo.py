@@ -22,6 +22,7 @@ to the loss. The rollouts stay on-policy (the executed action is always the poli
 ratios are exact); the guide only shapes where the actor's mean starts, like DAgger with the learner in
 control, and its weight decays linearly to zero over ``guide_steps``, after which this is plain PPO.
 """
+
 from __future__ import annotations
 
 import time
@@ -39,8 +40,9 @@ from .ppo_config import PPOConfig
 from .rollout_actors import RolloutActors, RolloutRequest
 
 
-def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_value: np.ndarray,
-                gamma: float, gae_lambda: float) -> tuple[np.ndarray, np.ndarray]:
+def compute_gae(
+    rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_value: np.ndarray, gamma: float, gae_lambda: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Generalised advantage estimation over a ``[T, N]`` rollout.
 
     ``dones[t]`` is 1 when the episode ended at step t (terminated or truncated; a truncation's bootstrap is
@@ -61,8 +63,14 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last
 class RecurrentPPO:
     """Learner state: model, optimiser, normaliser, envs, the rollout buffer and the step counters."""
 
-    def __init__(self, cfg: PPOConfig, model_cfg: ModelConfig, env_fns: Optional[list[Callable]], seed: int = 0,
-                 guide_fn: Optional[Callable] = None):
+    def __init__(
+        self,
+        cfg: PPOConfig,
+        model_cfg: ModelConfig,
+        env_fns: Optional[list[Callable]],
+        seed: int = 0,
+        guide_fn: Optional[Callable] = None,
+    ):
         """``env_fns=None``: a learner without envs (the topic trainer feeds :meth:`update` with rollouts it
         builds itself); the model's sizes are then ``model_cfg``'s and no rollout buffer is allocated.
         ``guide_fn``: a picklable factory of the guide policy (needed when ``cfg.guide`` is set)."""
@@ -80,8 +88,9 @@ class RecurrentPPO:
         else:
             if cfg.guide and guide_fn is None:
                 raise ValueError(f"guide {cfg.guide!r} needs a guide_fn")
-            self.envs = RolloutActors(env_fns, cfg.num_workers, self.env_seeds, sample_seed=seed,
-                                      guide_fn=guide_fn if cfg.guide else None)
+            self.envs = RolloutActors(
+                env_fns, cfg.num_workers, self.env_seeds, sample_seed=seed, guide_fn=guide_fn if cfg.guide else None
+            )
             obs_dim = int(np.prod(self.envs.observation_space.shape))
             act_dim = int(np.prod(self.envs.action_space.shape))
         if model_cfg.obs_dim != obs_dim or model_cfg.action_dim != act_dim:
@@ -119,8 +128,9 @@ class RecurrentPPO:
         if self.envs.labelling and cfg.guide_coef_at(self.global_step) == 0.0:
             self.envs.stop_guide()  # plain PPO from here on: no labels, no "guide" in the rollouts
         t0 = time.perf_counter()
-        part = self.envs.collect(RolloutRequest(cfg.rollout_steps, cfg.reward_scale, cfg.gamma, self.obs_norm),
-                                 self.model)
+        part = self.envs.collect(
+            RolloutRequest(cfg.rollout_steps, cfg.reward_scale, cfg.gamma, self.obs_norm), self.model
+        )
         self.buf_obs, self.buf_starts = torch.from_numpy(part["obs"]), torch.from_numpy(part["starts"])
         self.buf_states, self.buf_actions = torch.from_numpy(part["states"]), torch.from_numpy(part["actions"])
         self.buf_logprobs = torch.from_numpy(part["logprobs"])
@@ -131,13 +141,17 @@ class RecurrentPPO:
         self.next_start = torch.from_numpy(part["next_start"])
         for moments in part["obs_moments"]:
             self.obs_norm.merge(*moments)
-        self.advantages, self.returns = compute_gae(self.buf_rewards, self.buf_values, self.buf_dones,
-                                                    part["last_value"], cfg.gamma, cfg.gae_lambda)
+        self.advantages, self.returns = compute_gae(
+            self.buf_rewards, self.buf_values, self.buf_dones, part["last_value"], cfg.gamma, cfg.gae_lambda
+        )
         self.global_step += cfg.steps_per_update()
         self.episodes_done += len(part["episodes"])
         self.recent.extend(part["episodes"])
-        return {"episodes": part["episodes"], "rollout_time": time.perf_counter() - t0,
-                "actor_seconds": part["actor_seconds"]}
+        return {
+            "episodes": part["episodes"],
+            "rollout_time": time.perf_counter() - t0,
+            "actor_seconds": part["actor_seconds"],
+        }
 
     # ---------------------------------------------------------------------------------------- update
     def rollout_sequences(self) -> dict:
@@ -158,13 +172,18 @@ class RecurrentPPO:
         def seqs(x: torch.Tensor) -> torch.Tensor:
             return x.reshape(C, L, N, *x.shape[2:]).transpose(0, 1).reshape(L, C * N, *x.shape[2:])
 
-        out = {"obs": seqs(self.buf_obs), "starts": seqs(self.buf_starts), "actions": seqs(self.buf_actions),
-                "logprobs": seqs(self.buf_logprobs),
-                "values": seqs(torch.as_tensor(self.buf_values, dtype=torch.float32)),
-                "advantages": seqs(torch.as_tensor(self.advantages, dtype=torch.float32)),
-                "returns": seqs(torch.as_tensor(self.returns, dtype=torch.float32)),
-                "init_states": self.buf_states[0::L].reshape(C * N, -1),  # state before each chunk's first step
-                "values_np": self.buf_values.ravel(), "returns_np": self.returns.ravel()}
+        out = {
+            "obs": seqs(self.buf_obs),
+            "starts": seqs(self.buf_starts),
+            "actions": seqs(self.buf_actions),
+            "logprobs": seqs(self.buf_logprobs),
+            "values": seqs(torch.as_tensor(self.buf_values, dtype=torch.float32)),
+            "advantages": seqs(torch.as_tensor(self.advantages, dtype=torch.float32)),
+            "returns": seqs(torch.as_tensor(self.returns, dtype=torch.float32)),
+            "init_states": self.buf_states[0::L].reshape(C * N, -1),  # state before each chunk's first step
+            "values_np": self.buf_values.ravel(),
+            "returns_np": self.returns.ravel(),
+        }
         if self.buf_guide is not None:
             out["guide"] = seqs(self.buf_guide)
         return out
@@ -197,13 +216,15 @@ class RecurrentPPO:
         guide = rollout.get("guide")
         guide_coef = cfg.guide_coef_at(self.global_step - cfg.steps_per_update()) if guide is not None else 0.0
 
-        log = {k: [] for k in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm",
-                               "imitation_loss")}
+        log = {
+            k: []
+            for k in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac", "grad_norm", "imitation_loss")
+        }
         stop = False
         for _epoch in range(cfg.update_epochs):
             perm = torch.as_tensor(self.rng.permutation(num_seq))
             for s in range(0, num_seq, mb):
-                idx = perm[s:s + mb]
+                idx = perm[s : s + mb]
                 mean, new_value, _ = model.forward_sequence(obs[:, idx], init_states[idx], starts[:, idx])
                 dist = model.distribution(mean)
                 new_logprob = dist.log_prob(actions[:, idx]).sum(-1)
@@ -216,8 +237,7 @@ class RecurrentPPO:
 
                 adv = advantages[:, idx]
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-                pg_loss = torch.max(-adv * ratio,
-                                    -adv * ratio.clamp(1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef)).mean()
+                pg_loss = torch.max(-adv * ratio, -adv * ratio.clamp(1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef)).mean()
 
                 ret = returns[:, idx]
                 if cfg.clip_vloss:
@@ -237,9 +257,15 @@ class RecurrentPPO:
                 self.optimizer.step()
                 model.project_log_std()
 
-                for k, v in (("policy_loss", pg_loss), ("value_loss", v_loss), ("entropy", entropy),
-                             ("approx_kl", approx_kl), ("clip_frac", clip_frac), ("grad_norm", grad_norm),
-                             ("imitation_loss", imitation)):
+                for k, v in (
+                    ("policy_loss", pg_loss),
+                    ("value_loss", v_loss),
+                    ("entropy", entropy),
+                    ("approx_kl", approx_kl),
+                    ("clip_frac", clip_frac),
+                    ("grad_norm", grad_norm),
+                    ("imitation_loss", imitation),
+                ):
                     log[k].append(float(v.detach()) if torch.is_tensor(v) else float(v))
                 if cfg.target_kl is not None and float(approx_kl) > cfg.target_kl:
                     stop = True

@@ -1,4 +1,5 @@
 """The hyper-parameters of recurrent PPO and the values each accepts (no torch: the node parameters read them)."""
+
 from __future__ import annotations
 
 import math
@@ -9,12 +10,29 @@ from typing import Optional
 GUIDES = ("", "baseline")
 
 PPO_RANGES: dict[str, tuple[float, float]] = {
-    "total_steps": (1, 10**12), "num_envs": (1, 4096), "num_workers": (0, 1024), "rollout_steps": (1, 10**6),
-    "seq_len": (1, 10**5), "minibatch_sequences": (1, 10**6), "update_epochs": (1, 1000), "gamma": (0.0, 1.0),
-    "gae_lambda": (0.0, 1.0), "clip_coef": (0.0, 10.0), "learning_rate": (0.0, 1.0), "adam_eps": (1e-12, 1.0),
-    "ent_coef": (0.0, 10.0), "vf_coef": (0.0, 100.0), "max_grad_norm": (0.0, 1e6), "target_kl": (0.0, 10.0),
-    "reward_scale": (1e-9, 1e6), "obs_clip": (1e-3, 1e6), "obs_std_floor": (1e-9, 1e3), "torch_threads": (1, 1024),
-    "update_threads": (0, 1024), "guide_coef": (0.0, 1e6), "guide_steps": (0, 10**12),
+    "total_steps": (1, 10**12),
+    "num_envs": (1, 4096),
+    "num_workers": (0, 1024),
+    "rollout_steps": (1, 10**6),
+    "seq_len": (1, 10**5),
+    "minibatch_sequences": (1, 10**6),
+    "update_epochs": (1, 1000),
+    "gamma": (0.0, 1.0),
+    "gae_lambda": (0.0, 1.0),
+    "clip_coef": (0.0, 10.0),
+    "learning_rate": (0.0, 1.0),
+    "adam_eps": (1e-12, 1.0),
+    "ent_coef": (0.0, 10.0),
+    "vf_coef": (0.0, 100.0),
+    "max_grad_norm": (0.0, 1e6),
+    "target_kl": (0.0, 10.0),
+    "reward_scale": (1e-9, 1e6),
+    "obs_clip": (1e-3, 1e6),
+    "obs_std_floor": (1e-9, 1e3),
+    "torch_threads": (1, 1024),
+    "update_threads": (0, 1024),
+    "guide_coef": (0.0, 1e6),
+    "guide_steps": (0, 10**12),
 }
 """Inclusive bounds of every numeric field (target_kl: or None)."""
 
@@ -102,11 +120,17 @@ class PPOConfig:
             if name == "target_kl" and value is None:
                 continue
             kind = int if isinstance(getattr(PPOConfig, name), int) else float
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) \
-                and (kind is float or float(value).is_integer()) and lo <= value <= hi
+            ok = (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and (kind is float or float(value).is_integer())
+                and lo <= value <= hi
+            )
             if not ok:
-                raise ValueError(f"{name} must be {'an integer' if kind is int else 'a number'} in [{lo}, {hi}], "
-                                 f"got {value!r}")
+                raise ValueError(
+                    f"{name} must be {'an integer' if kind is int else 'a number'} in [{lo}, {hi}], got {value!r}"
+                )
         if self.rollout_steps % self.seq_len:
             raise ValueError(f"rollout_steps ({self.rollout_steps}) must be a multiple of seq_len ({self.seq_len})")
         if self.guide not in GUIDES:

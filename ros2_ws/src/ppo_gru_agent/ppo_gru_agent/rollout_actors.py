@@ -12,6 +12,7 @@ The normaliser is updated once per rollout, from every observation the policy ac
 moments are merged by the learner). Each step of the rollout is normalised with the statistics it started
 with. ``num_workers=0`` runs one actor in the learner's process, with the learner's own model.
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -33,13 +34,22 @@ ROLLOUT_KEYS = ("obs", "starts", "states", "actions", "logprobs", "values", "rew
 """The ``[T, n, ...]`` buffers of a rollout, per env (axis 1); ``guide`` only while a guide labels."""
 
 
-def rollout_buffer_specs(steps: int, num_envs: int, obs_dim: int, state_size: int,
-                         action_dim: int) -> dict[str, tuple[tuple[int, ...], type]]:
+def rollout_buffer_specs(
+    steps: int, num_envs: int, obs_dim: int, state_size: int, action_dim: int
+) -> dict[str, tuple[tuple[int, ...], type]]:
     """Shape and dtype of each rollout buffer (ROLLOUT_KEYS)."""
     T, n, f32, f64 = steps, num_envs, np.float32, np.float64
-    return {"obs": ((T, n, obs_dim), f32), "starts": ((T, n), f32), "states": ((T, n, state_size), f32),
-            "actions": ((T, n, action_dim), f32), "logprobs": ((T, n), f32), "values": ((T, n), f64),
-            "rewards": ((T, n), f64), "dones": ((T, n), f64), "guide": ((T, n, action_dim), f32)}
+    return {
+        "obs": ((T, n, obs_dim), f32),
+        "starts": ((T, n), f32),
+        "states": ((T, n, state_size), f32),
+        "actions": ((T, n, action_dim), f32),
+        "logprobs": ((T, n), f32),
+        "values": ((T, n), f64),
+        "rewards": ((T, n), f64),
+        "dones": ((T, n), f64),
+        "guide": ((T, n, action_dim), f32),
+    }
 
 
 @dataclass
@@ -59,8 +69,7 @@ class RolloutRequest:
 class RolloutActor:
     """A group of envs (stepped in this process) and the policy that acts in them."""
 
-    def __init__(self, env_fns: list[Callable], seeds: list[int], sample_seed: int,
-                 guide_fn: Callable | None = None):
+    def __init__(self, env_fns: list[Callable], seeds: list[int], sample_seed: int, guide_fn: Callable | None = None):
         self.envs = EnvGroup(env_fns, seeds, guide_fn)
         self.generator = torch.Generator().manual_seed(int(sample_seed))
         self.model: RecurrentActorCritic | None = None
@@ -136,17 +145,24 @@ class RolloutActor:
         _, last_value, _ = model.step(next_obs, self.state, self.start)
         seen = raw_seen.reshape(-1, raw_seen.shape[2]).astype(np.float64)
         result = dict(out)
-        result.update(next_obs=next_obs.numpy(), state=self.state.numpy().copy(), next_start=self.start.numpy().copy(),
-                      last_value=last_value.numpy(), episodes=episodes,
-                      obs_moments=(seen.mean(0), seen.var(0), seen.shape[0]), seconds=time.perf_counter() - t0)
+        result.update(
+            next_obs=next_obs.numpy(),
+            state=self.state.numpy().copy(),
+            next_start=self.start.numpy().copy(),
+            last_value=last_value.numpy(),
+            episodes=episodes,
+            obs_moments=(seen.mean(0), seen.var(0), seen.shape[0]),
+            seconds=time.perf_counter() - t0,
+        )
         return result
 
     def close(self) -> None:
         self.envs.close()
 
 
-def _actor_process(remote, env_fns: list[Callable], seeds: list[int], sample_seed: int,
-                   guide_fn: Callable | None) -> None:
+def _actor_process(
+    remote, env_fns: list[Callable], seeds: list[int], sample_seed: int, guide_fn: Callable | None
+) -> None:
     """An actor in its own process, driven by the learner's commands over ``remote``."""
     try:
         torch.set_num_threads(1)  # batch-8 steps gain nothing from more; the other actors need the cores
@@ -191,8 +207,14 @@ class RolloutActors:
     """A learner's actors: ``num_workers`` processes, the envs split evenly between them (0: one actor in this
     process). Their rollouts come back as one, in env order."""
 
-    def __init__(self, env_fns: list[Callable], num_workers: int, seeds: list[int], sample_seed: int,
-                 guide_fn: Callable | None = None):
+    def __init__(
+        self,
+        env_fns: list[Callable],
+        num_workers: int,
+        seeds: list[int],
+        sample_seed: int,
+        guide_fn: Callable | None = None,
+    ):
         self.num_envs = len(env_fns)
         self.num_workers = max(0, min(int(num_workers), self.num_envs))
         self.seeds = list(seeds)
@@ -213,8 +235,9 @@ class RolloutActors:
         self._remotes, self._procs = [], []
         for (a, b), stream in zip(self.slices, streams):
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_actor_process, args=(child, env_fns[a:b], self.seeds[a:b], int(stream), guide_fn),
-                            daemon=True)
+            p = ctx.Process(
+                target=_actor_process, args=(child, env_fns[a:b], self.seeds[a:b], int(stream), guide_fn), daemon=True
+            )
             p.start()
             child.close()
             self._remotes.append(parent)
@@ -278,8 +301,9 @@ class RolloutActors:
             obs_dim = int(np.prod(self.observation_space.shape))
             specs = rollout_buffer_specs(steps, self.num_envs, obs_dim, model.state_size, model.cfg.action_dim)
             dtypes = {np.float32: torch.float32, np.float64: torch.float64}
-            tensors = {k: torch.zeros(shape, dtype=dtypes[dtype]).share_memory_()
-                       for k, (shape, dtype) in specs.items()}
+            tensors = {
+                k: torch.zeros(shape, dtype=dtypes[dtype]).share_memory_() for k, (shape, dtype) in specs.items()
+            }
             self._all("buffers", [{k: t[:, a:b] for k, t in tensors.items()} for a, b in self.slices])
             self._shared = {k: t.numpy() for k, t in tensors.items()}  # each view keeps its tensor alive
         return self._shared

@@ -5,6 +5,7 @@ Values come as ``per_seed``: one array per training seed, each holding one value
 ``i`` of every array flown on the same episode seed. Resampling seeds, then episodes, keeps both sources of
 variation in the interval: a lucky training seed and a lucky set of test episodes.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,8 +37,9 @@ def _as_matrix(per_seed: Sequence[Sequence[float]]) -> np.ndarray:
     return np.stack(rows)
 
 
-def bootstrap_mean(per_seed: Sequence[Sequence[float]], resamples: int = 2000, seed: int = 0,
-                   level: float = 0.95) -> tuple[float, float, float]:
+def bootstrap_mean(
+    per_seed: Sequence[Sequence[float]], resamples: int = 2000, seed: int = 0, level: float = 0.95
+) -> tuple[float, float, float]:
     """(mean, lo, hi): the pooled mean and its bootstrap interval, seeds resampled, then episodes."""
     x = _as_matrix(per_seed)
     rng = np.random.default_rng(seed)
@@ -49,9 +51,13 @@ def bootstrap_mean(per_seed: Sequence[Sequence[float]], resamples: int = 2000, s
     return float(x.mean()), float(lo), float(hi)
 
 
-def paired_bootstrap_difference(a: Sequence[Sequence[float]], b: Sequence[Sequence[float]],
-                                resamples: int = 2000, seed: int = 0,
-                                level: float = 0.95) -> tuple[float, float, float]:
+def paired_bootstrap_difference(
+    a: Sequence[Sequence[float]],
+    b: Sequence[Sequence[float]],
+    resamples: int = 2000,
+    seed: int = 0,
+    level: float = 0.95,
+) -> tuple[float, float, float]:
     """(mean(a) - mean(b), lo, hi) for two policies flown on the same test episodes.
 
     Each resample draws one set of episode indices for both (the pairing: a hard episode is hard for both) and

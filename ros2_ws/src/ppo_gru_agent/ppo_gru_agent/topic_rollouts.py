@@ -36,6 +36,7 @@ state since the final observation is not published; the end of a run bootstraps 
 verified step when it is known, else of its last step) and the run is cut into ``seq_len`` chunks from its
 start; a tail shorter than ``seq_len`` is not trained on (less than ``seq_len`` steps per run).
 """
+
 from __future__ import annotations
 
 import collections
@@ -52,6 +53,7 @@ from .ppo import compute_gae
 @dataclass
 class StepMsg:
     """The fields of ``uav_interfaces/AgentStep`` the trainer uses."""
+
     step: int
     policy_version: int
     observation: np.ndarray
@@ -64,6 +66,7 @@ class StepMsg:
 @dataclass
 class EventMsg:
     """The fields of ``uav_interfaces/EpisodeEvent`` the trainer uses."""
+
     step: int
     episode: int
     reward: float
@@ -79,16 +82,16 @@ class EventMsg:
 class Transition:
     step: int
     version: int
-    obs: torch.Tensor        # normalised with the behaviour version's normaliser (what the node fed its model)
+    obs: torch.Tensor  # normalised with the behaviour version's normaliser (what the node fed its model)
     raw_obs: np.ndarray
-    action: torch.Tensor     # unclipped sample
+    action: torch.Tensor  # unclipped sample
     log_prob: float
     value: float
-    state: torch.Tensor      # behaviour recurrent state before this step (after a reset: zeros)
-    start: bool              # the node reset its memory before this step
-    reward: float = 0.0      # scaled by reward_scale (+ truncation bootstrap)
+    state: torch.Tensor  # behaviour recurrent state before this step (after a reset: zeros)
+    start: bool  # the node reset its memory before this step
+    reward: float = 0.0  # scaled by reward_scale (+ truncation bootstrap)
     done: bool = False
-    event_step: int = -1     # the EpisodeEvent.step the reward came from (== step + 1)
+    event_step: int = -1  # the EpisodeEvent.step the reward came from (== step + 1)
 
 
 class PolicyBank:
@@ -126,21 +129,29 @@ class Lane:
     def __init__(self, name: str):
         self.name = name
         self.state: Optional[torch.Tensor] = None  # behaviour recurrent state before the next step; None: unsynced
-        self.last_step: Optional[int] = None       # last AgentStep id seen
+        self.last_step: Optional[int] = None  # last AgentStep id seen
         self.waiting: "collections.OrderedDict[int, Transition]" = collections.OrderedDict()  # verified, no event yet
         self.events: dict[int, EventMsg] = {}
         self.last_event_step: Optional[int] = None
-        self.run: list[Transition] = []            # the open run
-        self.runs: list[list[Transition]] = []     # closed runs since the last rollout
-        self.next_value: dict[int, float] = {}     # step -> value of verified steps (for run-end bootstraps)
-        self.episode: Optional[dict] = None        # stats of the episode in progress (from events)
+        self.run: list[Transition] = []  # the open run
+        self.runs: list[list[Transition]] = []  # closed runs since the last rollout
+        self.next_value: dict[int, float] = {}  # step -> value of verified steps (for run-end bootstraps)
+        self.episode: Optional[dict] = None  # stats of the episode in progress (from events)
 
 
 class TopicRolloutBuilder:
     """Aligns the streams of many vehicles into transitions and builds recurrent-PPO sequence batches."""
 
-    def __init__(self, seq_len: int, gamma: float, gae_lambda: float, reward_scale: float,
-                 max_policy_lag: int = 0, atol: float = 2e-3, keep_versions: int = 8):
+    def __init__(
+        self,
+        seq_len: int,
+        gamma: float,
+        gae_lambda: float,
+        reward_scale: float,
+        max_policy_lag: int = 0,
+        atol: float = 2e-3,
+        keep_versions: int = 8,
+    ):
         self.seq_len, self.gamma, self.gae_lambda, self.reward_scale = seq_len, gamma, gae_lambda, reward_scale
         self.max_policy_lag = int(max_policy_lag)
         self.atol = atol
@@ -203,9 +214,17 @@ class TopicRolloutBuilder:
             ln.state = None
             self._break(ln)
             return
-        tr = Transition(m.step, int(m.policy_version), x, np.asarray(m.observation, np.float32),
-                        torch.as_tensor(np.asarray(m.action, np.float32)), float(m.log_prob), float(m.value),
-                        cand[0].clone(), bool(start))
+        tr = Transition(
+            m.step,
+            int(m.policy_version),
+            x,
+            np.asarray(m.observation, np.float32),
+            torch.as_tensor(np.asarray(m.action, np.float32)),
+            float(m.log_prob),
+            float(m.value),
+            cand[0].clone(),
+            bool(start),
+        )
         ln.state = new_state
         ln.next_value[m.step] = float(m.value)
         if len(ln.next_value) > 64:
@@ -236,17 +255,30 @@ class TopicRolloutBuilder:
         ln.events[e.step] = e
         # episode statistics, from the sim's own reward (unscaled), whatever policy flew
         if ln.episode is None or ln.episode["id"] != e.episode:
-            ln.episode = {"id": e.episode, "return": 0.0, "length": 0, "smoothness_penalty": 0.0, "whole": ln.episode is not None}
+            ln.episode = {
+                "id": e.episode,
+                "return": 0.0,
+                "length": 0,
+                "smoothness_penalty": 0.0,
+                "whole": ln.episode is not None,
+            }
         ep = ln.episode
         ep["return"] += e.reward
         ep["length"] += 1
         ep["smoothness_penalty"] += e.reward_smoothness
         if e.terminated or e.truncated:
             if ep["whole"]:
-                self.finished_episodes.append({"return": ep["return"], "length": ep["length"],
-                                               "success": float(e.goal_reached), "collisions": float(e.collisions),
-                                               "distance_to_goal": e.distance_to_goal,
-                                               "smoothness_penalty": ep["smoothness_penalty"], "lane": ln.name})
+                self.finished_episodes.append(
+                    {
+                        "return": ep["return"],
+                        "length": ep["length"],
+                        "success": float(e.goal_reached),
+                        "collisions": float(e.collisions),
+                        "distance_to_goal": e.distance_to_goal,
+                        "smoothness_penalty": ep["smoothness_penalty"],
+                        "lane": ln.name,
+                    }
+                )
             ln.episode = {"id": None, "return": 0.0, "length": 0, "smoothness_penalty": 0.0, "whole": True}
         self._match(ln)
 
@@ -314,8 +346,8 @@ class TopicRolloutBuilder:
                 nxt = ln.next_value.get(run[-1].step + 1, run[-1].value)
                 adv, ret = compute_gae(rewards, values, dones, np.array([nxt]), self.gamma, self.gae_lambda)
                 for c0 in range(0, n - L + 1, L):
-                    part = run[c0:c0 + L]
-                    chunks.append((part, adv[c0:c0 + L, 0], ret[c0:c0 + L, 0]))
+                    part = run[c0 : c0 + L]
+                    chunks.append((part, adv[c0 : c0 + L, 0], ret[c0 : c0 + L, 0]))
                 self.counters["untrained_tail"] += n % L
             ln.runs = []
         if not chunks:
@@ -334,11 +366,25 @@ class TopicRolloutBuilder:
         event_ids = np.array([[t.event_step for t in part] for part, _, _ in chunks]).T
         versions = {t.version for part, _, _ in chunks for t in part}
         raw = np.stack([t.raw_obs for part, _, _ in chunks for t in part])
-        return {"obs": obs, "starts": starts, "actions": actions, "logprobs": logprobs, "values": values,
-                "advantages": adv, "returns": ret, "init_states": init_states,
-                "values_np": values.numpy().astype(np.float64).ravel(), "returns_np": ret.numpy().astype(np.float64).ravel(),
-                "num_steps": S * L, "num_sequences": S, "raw_obs": raw, "step_ids": step_ids, "event_ids": event_ids,
-                "versions": sorted(versions), "lane_steps": lane_steps}
+        return {
+            "obs": obs,
+            "starts": starts,
+            "actions": actions,
+            "logprobs": logprobs,
+            "values": values,
+            "advantages": adv,
+            "returns": ret,
+            "init_states": init_states,
+            "values_np": values.numpy().astype(np.float64).ravel(),
+            "returns_np": ret.numpy().astype(np.float64).ravel(),
+            "num_steps": S * L,
+            "num_sequences": S,
+            "raw_obs": raw,
+            "step_ids": step_ids,
+            "event_ids": event_ids,
+            "versions": sorted(versions),
+            "lane_steps": lane_steps,
+        }
 
     def take_episodes(self) -> list[dict]:
         eps, self.finished_episodes = self.finished_episodes, []

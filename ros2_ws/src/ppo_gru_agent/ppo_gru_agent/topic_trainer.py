@@ -12,6 +12,7 @@ Versions: the weights after ``u`` completed updates are version ``u + 1`` (versi
 ``resume``: continue from ``last.safetensors``: weights, optimiser, normaliser, step / update counters; the
 version republished is the saved one (policy nodes that already have it ignore it, see policy_node.on_weights).
 """
+
 from __future__ import annotations
 
 import csv
@@ -24,15 +25,30 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import VARIANTS
-from .checkpoint import (CheckpointError, LearnedPolicy, build_model, check_output_dir, load_checkpoint,
-                         load_optimizer_state, save_checkpoint, to_bytes)
+from .checkpoint import (
+    CheckpointError,
+    LearnedPolicy,
+    build_model,
+    check_output_dir,
+    load_checkpoint,
+    load_optimizer_state,
+    save_checkpoint,
+    to_bytes,
+)
 from .model import ModelConfig
 from .ppo import PPOConfig, RecurrentPPO
 from .topic_rollouts import TopicRolloutBuilder
 from .train import CSV_FIELDS, machine_info, summarize_episodes
 
-TOPIC_FIELDS = CSV_FIELDS + ["policy_version", "trained_steps", "dropped_stale", "unverified", "step_gaps",
-                             "missing_event", "untrained_tail"]
+TOPIC_FIELDS = CSV_FIELDS + [
+    "policy_version",
+    "trained_steps",
+    "dropped_stale",
+    "unverified",
+    "step_gaps",
+    "missing_event",
+    "untrained_tail",
+]
 
 
 def observation_dim(variant: str) -> int:
@@ -42,9 +58,18 @@ def observation_dim(variant: str) -> int:
 
 
 class TopicTrainer:
-    def __init__(self, variant: str, seed: int, out: str | Path, lanes: list[str], ppo: dict[str, Any] | None = None,
-                 resume: bool = False, max_policy_lag: int = 0, log: Callable[[str], None] = print,
-                 tensorboard: bool = False):
+    def __init__(
+        self,
+        variant: str,
+        seed: int,
+        out: str | Path,
+        lanes: list[str],
+        ppo: dict[str, Any] | None = None,
+        resume: bool = False,
+        max_policy_lag: int = 0,
+        log: Callable[[str], None] = print,
+        tensorboard: bool = False,
+    ):
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
         self.variant, self.seed, self.out, self.lanes, self.log = variant, int(seed), Path(out), list(lanes), log
@@ -77,8 +102,9 @@ class TopicTrainer:
             self.agent.episodes_done = int(meta.get("episodes", 0))
             self.wall_before = float(meta.get("wall_time_s", 0.0))
             log(f"trainer: resumed {self.last_path} at step {self.agent.global_step} (update {self.agent.num_updates})")
-        self.builder = TopicRolloutBuilder(self.cfg.seq_len, self.cfg.gamma, self.cfg.gae_lambda, self.cfg.reward_scale,
-                                           max_policy_lag=max_policy_lag)
+        self.builder = TopicRolloutBuilder(
+            self.cfg.seq_len, self.cfg.gamma, self.cfg.gae_lambda, self.cfg.reward_scale, max_policy_lag=max_policy_lag
+        )
         self.csv_path, self.rollouts_path = self.out / "progress.csv", self.out / "rollouts.jsonl"
         self._trim_logs(resumed=meta is not None)
         self._weights: Optional[bytes] = None
@@ -100,22 +126,36 @@ class TopicTrainer:
     def meta(self) -> dict[str, Any]:
         from uav_sim.observation import observation_layout
 
-        return {"kind": "topic-training", "variant": self.variant, "name": self.variant, "rnn_type": self.rnn_type,
-                "policy_env_kwargs": self.policy_env_kwargs, "env_id": "deltanav/Corridor-v0",
-                "observation_layout": observation_layout(bool(self.policy_env_kwargs.get("delta_lidar"))),
-                "obs_dim": self.agent.model_cfg.obs_dim, "action_layout": "px4_4", "action_dim": 4,
-                "steps": self.agent.global_step, "num_updates": self.agent.num_updates,
-                "episodes": self.agent.episodes_done, "seed": self.seed, "policy_version": self.version,
-                "config": dataclasses.asdict(self.cfg), "namespaces": self.lanes,
-                "max_policy_lag": self.builder.max_policy_lag if hasattr(self, "builder") else 0,
-                "wall_time_s": self.wall_before + (time.time() - self.t_start), "machine": machine_info(),
-                "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        return {
+            "kind": "topic-training",
+            "variant": self.variant,
+            "name": self.variant,
+            "rnn_type": self.rnn_type,
+            "policy_env_kwargs": self.policy_env_kwargs,
+            "env_id": "deltanav/Corridor-v0",
+            "observation_layout": observation_layout(bool(self.policy_env_kwargs.get("delta_lidar"))),
+            "obs_dim": self.agent.model_cfg.obs_dim,
+            "action_layout": "px4_4",
+            "action_dim": 4,
+            "steps": self.agent.global_step,
+            "num_updates": self.agent.num_updates,
+            "episodes": self.agent.episodes_done,
+            "seed": self.seed,
+            "policy_version": self.version,
+            "config": dataclasses.asdict(self.cfg),
+            "namespaces": self.lanes,
+            "max_policy_lag": self.builder.max_policy_lag if hasattr(self, "builder") else 0,
+            "wall_time_s": self.wall_before + (time.time() - self.t_start),
+            "machine": machine_info(),
+            "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
 
     def _new_version(self) -> None:
         """Serialise the current weights as the next version and let the builder verify steps against them."""
         tensors = {f"model.{k}": v for k, v in self.agent.model.state_dict().items()}
         arr = self.agent.obs_norm.arrays()
         import torch
+
         tensors["obs_norm.mean"], tensors["obs_norm.var"] = torch.as_tensor(arr["mean"]), torch.as_tensor(arr["var"])
         meta = dict(self.meta(), model=self.agent.model.cfg.to_dict(), obs_norm=self.agent.obs_norm.state_dict())
         self._weights = to_bytes(tensors, meta)
@@ -123,8 +163,13 @@ class TopicTrainer:
 
     def weights(self) -> tuple[int, bytes, str]:
         """(version, safetensors bytes, metadata JSON) of the policy the nodes should fly now."""
-        return self.version, self._weights, json.dumps({"variant": self.variant, "obs_dim": self.agent.model_cfg.obs_dim,
-                                                        "steps": self.agent.global_step})
+        return (
+            self.version,
+            self._weights,
+            json.dumps(
+                {"variant": self.variant, "obs_dim": self.agent.model_cfg.obs_dim, "steps": self.agent.global_step}
+            ),
+        )
 
     def done(self) -> bool:
         return self.agent.global_step >= self.cfg.total_steps
@@ -151,17 +196,44 @@ class TopicTrainer:
         self._new_version()
         c = self.builder.counters
         ep = summarize_episodes(eps)
-        row = {"update": a.num_updates, "steps": a.global_step,
-               "time_s": round(self.wall_before + time.time() - self.t_start, 2),
-               "sps": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
-               **{k: ep[k] for k in ("episodes", "ep_reward_mean", "ep_length_mean", "success_rate",
-                                     "collisions_per_episode", "trajectory_length_m", "smoothness",
-                                     "smoothness_penalty")},
-               **{k: upd[k] for k in ("entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
-                                      "explained_variance", "std", "learning_rate", "grad_norm")},
-               "rollout_time_s": round(t_upd - t0, 3), "update_time_s": round(upd["update_time"], 3),
-               "policy_version": self.version, "trained_steps": batch["num_steps"],
-               **{k: int(c[k]) for k in ("dropped_stale", "unverified", "step_gaps", "missing_event", "untrained_tail")}}
+        row = {
+            "update": a.num_updates,
+            "steps": a.global_step,
+            "time_s": round(self.wall_before + time.time() - self.t_start, 2),
+            "sps": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
+            **{
+                k: ep[k]
+                for k in (
+                    "episodes",
+                    "ep_reward_mean",
+                    "ep_length_mean",
+                    "success_rate",
+                    "collisions_per_episode",
+                    "trajectory_length_m",
+                    "smoothness",
+                    "smoothness_penalty",
+                )
+            },
+            **{
+                k: upd[k]
+                for k in (
+                    "entropy",
+                    "value_loss",
+                    "policy_loss",
+                    "approx_kl",
+                    "clip_frac",
+                    "explained_variance",
+                    "std",
+                    "learning_rate",
+                    "grad_norm",
+                )
+            },
+            "rollout_time_s": round(t_upd - t0, 3),
+            "update_time_s": round(upd["update_time"], 3),
+            "policy_version": self.version,
+            "trained_steps": batch["num_steps"],
+            **{k: int(c[k]) for k in ("dropped_stale", "unverified", "step_gaps", "missing_event", "untrained_tail")},
+        }
         got = {k: int(c[k]) - self._counted[k] for k in self._counted}
         self._counted = {k: int(c[k]) for k in self._counted}
         row["stale_share"] = round(got["dropped_stale"] / max(got["steps_received"], 1), 4)
@@ -177,12 +249,21 @@ class TopicTrainer:
                 w.writeheader()
             w.writerow(row)
         sid, eid = batch["step_ids"], batch["event_ids"]
-        rec = {"update": a.num_updates, "steps": a.global_step, "wall": time.time(),
-               "update_time_s": round(upd["update_time"], 3), "trained_on_versions": batch["versions"],
-               "published_version": self.version, "sequences": batch["num_sequences"],
-               "consecutive_step_ids": bool((np.diff(sid, axis=0) == 1).all()),
-               "event_is_step_plus_one": bool((eid == sid + 1).all()), "misaligned": self.builder.misaligned,
-               "counters": dict(c), "episodes": len(eps), "lane_steps": batch["lane_steps"]}
+        rec = {
+            "update": a.num_updates,
+            "steps": a.global_step,
+            "wall": time.time(),
+            "update_time_s": round(upd["update_time"], 3),
+            "trained_on_versions": batch["versions"],
+            "published_version": self.version,
+            "sequences": batch["num_sequences"],
+            "consecutive_step_ids": bool((np.diff(sid, axis=0) == 1).all()),
+            "event_is_step_plus_one": bool((eid == sid + 1).all()),
+            "misaligned": self.builder.misaligned,
+            "counters": dict(c),
+            "episodes": len(eps),
+            "lane_steps": batch["lane_steps"],
+        }
         with open(self.rollouts_path, "a") as f:
             f.write(json.dumps(rec) + "\n")
         return row
@@ -206,13 +287,21 @@ class TopicTrainer:
                 path.write_text("".join(l + "\n" for l in keep))
 
     def write_summary(self, interrupted: bool = False) -> None:
-        s = {"variant": self.variant, "seed": self.seed, "env_steps": self.agent.global_step,
-             "updates": self.agent.num_updates, "policy_version": self.version,
-             "training_time_min": round((self.wall_before + time.time() - self.t_start) / 60, 3),
-             "mean_sps_this_session": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
-             "counters": dict(self.builder.counters), "misaligned": self.builder.misaligned,
-             "namespaces": self.lanes, "machine": machine_info(), "interrupted": interrupted,
-             "recent": summarize_episodes(list(self.agent.recent))}
+        s = {
+            "variant": self.variant,
+            "seed": self.seed,
+            "env_steps": self.agent.global_step,
+            "updates": self.agent.num_updates,
+            "policy_version": self.version,
+            "training_time_min": round((self.wall_before + time.time() - self.t_start) / 60, 3),
+            "mean_sps_this_session": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
+            "counters": dict(self.builder.counters),
+            "misaligned": self.builder.misaligned,
+            "namespaces": self.lanes,
+            "machine": machine_info(),
+            "interrupted": interrupted,
+            "recent": summarize_episodes(list(self.agent.recent)),
+        }
         (self.out / "summary.json").write_text(json.dumps(s, indent=2, default=str))
         if self.writer:
             self.writer.close()
@@ -221,6 +310,8 @@ class TopicTrainer:
 
 def progress_line(row: dict, total_steps: int) -> str:
     """One console line per update: trained steps, rate, the share of steps dropped as stale, the new version."""
-    return (f"update {row['update']}: {row['steps']}/{total_steps} steps trained (+{row['trained_steps']}), "
-            f"{row['sps']:.0f} steps/s, stale {100 * row.get('stale_share', 0.0):.1f} %, "
-            f"episodes {row['episodes']} return {row['ep_reward_mean']:.1f}, published version {row['policy_version']}")
+    return (
+        f"update {row['update']}: {row['steps']}/{total_steps} steps trained (+{row['trained_steps']}), "
+        f"{row['sps']:.0f} steps/s, stale {100 * row.get('stale_share', 0.0):.1f} %, "
+        f"episodes {row['episodes']} return {row['ep_reward_mean']:.1f}, published version {row['policy_version']}"
+    )

@@ -12,6 +12,7 @@ Training runs whole updates (``num_envs * rollout_steps`` steps each), so the fi
 ``total_steps`` rounded up to a whole update. Worker processes need the packages importable, i.e. on
 ``PYTHONPATH`` (as ``./deltanav run`` and colcon's setup do).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,8 +33,16 @@ import numpy as np
 import torch
 
 from . import VARIANTS
-from .checkpoint import (CheckpointError, LearnedPolicy, build_model, check_output_dir, load_checkpoint,
-                         load_optimizer_state, remove_stale_temporaries, save_checkpoint)
+from .checkpoint import (
+    CheckpointError,
+    LearnedPolicy,
+    build_model,
+    check_output_dir,
+    load_checkpoint,
+    load_optimizer_state,
+    remove_stale_temporaries,
+    save_checkpoint,
+)
 from .cli_args import MODEL_TYPES, TRAIN_TYPES, env_arg, ppo_types
 from .dataclass_args import add_dataclass_args, given_fields
 from .model import ModelConfig, count_parameters
@@ -46,11 +55,33 @@ OBSERVATION_ENV_KWARGS = ("action_layout", "delta_registration")
 EVAL_SEED_BASE = 1_000_000
 """Held-out evaluation seeds start here; training episodes never use seeds >= this."""
 
-CSV_FIELDS = ["update", "steps", "time_s", "sps", "episodes", "ep_reward_mean", "ep_length_mean",
-              "success_rate", "collisions_per_episode", "trajectory_length_m", "smoothness",
-              "smoothness_penalty", "entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
-              "explained_variance", "std", "learning_rate", "grad_norm", "imitation_loss", "guide_coef",
-              "rollout_time_s", "update_time_s"]
+CSV_FIELDS = [
+    "update",
+    "steps",
+    "time_s",
+    "sps",
+    "episodes",
+    "ep_reward_mean",
+    "ep_length_mean",
+    "success_rate",
+    "collisions_per_episode",
+    "trajectory_length_m",
+    "smoothness",
+    "smoothness_penalty",
+    "entropy",
+    "value_loss",
+    "policy_loss",
+    "approx_kl",
+    "clip_frac",
+    "explained_variance",
+    "std",
+    "learning_rate",
+    "grad_norm",
+    "imitation_loss",
+    "guide_coef",
+    "rollout_time_s",
+    "update_time_s",
+]
 
 
 @dataclasses.dataclass
@@ -99,25 +130,39 @@ def parse_env_args(items: list[str]) -> dict[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="train", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="train", description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     add_dataclass_args(p, TrainConfig, choices={"variant": sorted(VARIANTS)}, types=TRAIN_TYPES)
-    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", type=env_arg,
-                   help="env kwarg (repeatable), value parsed with ast.literal_eval")
+    p.add_argument(
+        "--env-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        type=env_arg,
+        help="env kwarg (repeatable), value parsed with ast.literal_eval",
+    )
     add_dataclass_args(p, PPOConfig, aliases={"num_workers": ["--workers"]}, types=ppo_types())
     add_dataclass_args(p, ModelConfig, skip={"obs_dim", "action_dim", "rnn_type", "mlp_hidden"}, types=MODEL_TYPES)
     return p
 
 
 def machine_info() -> dict[str, Any]:
-    return {"node": platform.node(), "system": platform.platform(), "processor": platform.processor(),
-            "python": platform.python_version(), "torch": torch.__version__, "cpu_count": os.cpu_count(),
-            "device": "cpu"}
+    return {
+        "node": platform.node(),
+        "system": platform.platform(),
+        "processor": platform.processor(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "cpu_count": os.cpu_count(),
+        "device": "cpu",
+    }
 
 
 # -------------------------------------------------------------------------------------- evaluation
-def evaluate(policy: LearnedPolicy, env_id: str, env_kwargs: dict, episodes: int,
-             seed_base: int = EVAL_SEED_BASE) -> dict[str, float]:
+def evaluate(
+    policy: LearnedPolicy, env_id: str, env_kwargs: dict, episodes: int, seed_base: int = EVAL_SEED_BASE
+) -> dict[str, float]:
     """Deterministic episodes on held-out seeds; the training-time model-selection metric."""
     env = make_env(env_id, env_kwargs)
     eps = []
@@ -141,10 +186,18 @@ def summarize_episodes(eps: list[dict]) -> dict[str, float]:
     def mean(key):
         vals = [e[key] for e in eps if key in e]
         return float(np.mean(vals)) if vals else float("nan")
-    return {"episodes": len(eps), "ep_reward_mean": mean("return"), "ep_length_mean": mean("length"),
-            "success_rate": mean("success"), "collisions_per_episode": mean("collisions"),
-            "trajectory_length_m": mean("path_length"), "smoothness": mean("smoothness"),
-            "smoothness_penalty": mean("smoothness_penalty"), "distance_to_goal_m": mean("distance_to_goal")}
+
+    return {
+        "episodes": len(eps),
+        "ep_reward_mean": mean("return"),
+        "ep_length_mean": mean("length"),
+        "success_rate": mean("success"),
+        "collisions_per_episode": mean("collisions"),
+        "trajectory_length_m": mean("path_length"),
+        "smoothness": mean("smoothness"),
+        "smoothness_penalty": mean("smoothness_penalty"),
+        "distance_to_goal_m": mean("distance_to_goal"),
+    }
 
 
 def _score(ev: dict) -> tuple[float, float]:
@@ -261,9 +314,15 @@ def start_agent(setup: RunSetup) -> tuple[RecurrentPPO, Progress]:
     guide_fn = None
     if setup.ppo_cfg.guide == "baseline":  # labels the observations of this variant's layout (delta or not)
         from .baseline import FollowTheGapPolicy
+
         guide_fn = functools.partial(FollowTheGapPolicy, delta_lidar=bool(env_kwargs.get("delta_lidar", False)))
-    agent = RecurrentPPO(setup.ppo_cfg, ModelConfig(rnn_type=setup.rnn_type, **setup.model_given), env_fns,
-                         seed=tcfg.seed, guide_fn=guide_fn)
+    agent = RecurrentPPO(
+        setup.ppo_cfg,
+        ModelConfig(rnn_type=setup.rnn_type, **setup.model_given),
+        env_fns,
+        seed=tcfg.seed,
+        guide_fn=guide_fn,
+    )
     progress = Progress(next_eval=tcfg.eval_every)
     try:
         if setup.resume is not None:
@@ -291,13 +350,18 @@ def start_agent(setup: RunSetup) -> tuple[RecurrentPPO, Progress]:
             except CheckpointError as e:
                 raise UsageError(f"cannot start from {tcfg.init_from}: {e}") from e
             if model.cfg != agent.model_cfg:
-                raise UsageError(f"cannot start from {tcfg.init_from}: it holds model {model.cfg}, "
-                                 f"this run builds {agent.model_cfg}")
+                raise UsageError(
+                    f"cannot start from {tcfg.init_from}: it holds model {model.cfg}, this run builds {agent.model_cfg}"
+                )
             agent.model.load_state_dict(model.state_dict())
             agent.obs_norm = norm
             # the lineage of a fine-tune: its counters start from 0, so what it started from is kept
-            progress.init_from = {"path": tcfg.init_from, "steps": meta.get("steps"),
-                                  "wall_time_s": meta.get("wall_time_s"), "init_from": meta.get("init_from")}
+            progress.init_from = {
+                "path": tcfg.init_from,
+                "steps": meta.get("steps"),
+                "wall_time_s": meta.get("wall_time_s"),
+                "init_from": meta.get("init_from"),
+            }
             print(f"train: starting from the weights of {tcfg.init_from} ({meta.get('steps', '?')} steps)")
     except BaseException:
         agent.close()  # its env workers are running already
@@ -323,6 +387,7 @@ class RunLog:
         self.writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
+
             self.writer = SummaryWriter(str(out / "tb"), purge_step=steps if resumed else None)
 
     @staticmethod
@@ -356,25 +421,43 @@ class RunLog:
 def checkpoint_meta(kind: str, setup: RunSetup, agent: RecurrentPPO, progress: Progress) -> dict[str, Any]:
     tcfg, deltanav = setup.tcfg, setup.tcfg.env_id.startswith("deltanav/")
     return {
-        "kind": kind, "variant": tcfg.variant, "name": tcfg.variant, "rnn_type": setup.rnn_type,
-        "env_id": tcfg.env_id, "env_kwargs": setup.env_kwargs, "cli_env_kwargs": setup.env_args,
-        "model_overrides": setup.model_given, "policy_env_kwargs": setup.policy_env_kwargs,
-        "observation_layout": agent.envs.observation_layout, "obs_dim": agent.model_cfg.obs_dim,
+        "kind": kind,
+        "variant": tcfg.variant,
+        "name": tcfg.variant,
+        "rnn_type": setup.rnn_type,
+        "env_id": tcfg.env_id,
+        "env_kwargs": setup.env_kwargs,
+        "cli_env_kwargs": setup.env_args,
+        "model_overrides": setup.model_given,
+        "policy_env_kwargs": setup.policy_env_kwargs,
+        "observation_layout": agent.envs.observation_layout,
+        "obs_dim": agent.model_cfg.obs_dim,
         "action_layout": setup.env_kwargs.get("action_layout", "px4_4" if deltanav else None),
-        "action_dim": agent.model_cfg.action_dim, "steps": agent.global_step,
-        "num_updates": agent.num_updates, "episodes": agent.episodes_done, "seed": tcfg.seed,
-        "wall_time_s": progress.wall_time(), "config": dataclasses.asdict(setup.ppo_cfg),
-        "train_config": dataclasses.asdict(tcfg), "policy_version": agent.num_updates,
-        "best_score": list(progress.best_score), "next_eval": progress.next_eval, "machine": machine_info(),
-        "init_from": progress.init_from, "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "action_dim": agent.model_cfg.action_dim,
+        "steps": agent.global_step,
+        "num_updates": agent.num_updates,
+        "episodes": agent.episodes_done,
+        "seed": tcfg.seed,
+        "wall_time_s": progress.wall_time(),
+        "config": dataclasses.asdict(setup.ppo_cfg),
+        "train_config": dataclasses.asdict(tcfg),
+        "policy_version": agent.num_updates,
+        "best_score": list(progress.best_score),
+        "next_eval": progress.next_eval,
+        "machine": machine_info(),
+        "init_from": progress.init_from,
+        "saved_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
 
 
 def evaluate_agent(setup: RunSetup, agent: RecurrentPPO) -> dict[str, float]:
     """The validation episodes; they always fly the full world, whatever curriculum the training envs follow."""
     pol = LearnedPolicy(agent.model, agent.obs_norm, {"variant": setup.tcfg.variant})
-    eval_kwargs = {k: v for k, v in setup.env_kwargs.items()
-                   if k not in ("curriculum_steps", "goal_radius_start", "goal_curriculum_steps")}
+    eval_kwargs = {
+        k: v
+        for k, v in setup.env_kwargs.items()
+        if k not in ("curriculum_steps", "goal_radius_start", "goal_curriculum_steps")
+    }
     ev = evaluate(pol, setup.tcfg.env_id, eval_kwargs, setup.tcfg.eval_episodes, setup.tcfg.eval_seed)
     agent.model.train()
     return ev
@@ -382,15 +465,43 @@ def evaluate_agent(setup: RunSetup, agent: RecurrentPPO) -> dict[str, float]:
 
 def update_row(agent: RecurrentPPO, roll: dict, upd: dict, seconds: float, progress: Progress) -> dict[str, Any]:
     ep = summarize_episodes(roll["episodes"])
-    return {"update": agent.num_updates, "steps": agent.global_step, "time_s": round(progress.wall_time(), 2),
-            "sps": round(agent.cfg.steps_per_update() / max(seconds, 1e-9), 1),
-            **{k: ep[k] for k in ("episodes", "ep_reward_mean", "ep_length_mean", "success_rate",
-                                  "collisions_per_episode", "trajectory_length_m", "smoothness",
-                                  "smoothness_penalty")},
-            **{k: upd[k] for k in ("entropy", "value_loss", "policy_loss", "approx_kl", "clip_frac",
-                                   "explained_variance", "std", "learning_rate", "grad_norm", "imitation_loss",
-                                   "guide_coef")},
-            "rollout_time_s": round(roll["rollout_time"], 3), "update_time_s": round(upd["update_time"], 3)}
+    return {
+        "update": agent.num_updates,
+        "steps": agent.global_step,
+        "time_s": round(progress.wall_time(), 2),
+        "sps": round(agent.cfg.steps_per_update() / max(seconds, 1e-9), 1),
+        **{
+            k: ep[k]
+            for k in (
+                "episodes",
+                "ep_reward_mean",
+                "ep_length_mean",
+                "success_rate",
+                "collisions_per_episode",
+                "trajectory_length_m",
+                "smoothness",
+                "smoothness_penalty",
+            )
+        },
+        **{
+            k: upd[k]
+            for k in (
+                "entropy",
+                "value_loss",
+                "policy_loss",
+                "approx_kl",
+                "clip_frac",
+                "explained_variance",
+                "std",
+                "learning_rate",
+                "grad_norm",
+                "imitation_loss",
+                "guide_coef",
+            )
+        },
+        "rollout_time_s": round(roll["rollout_time"], 3),
+        "update_time_s": round(upd["update_time"], 3),
+    }
 
 
 def train_loop(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: RunLog) -> tuple[dict | None, bool]:
@@ -400,8 +511,8 @@ def train_loop(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: Ru
     bar = None
     if tcfg.progress:
         from tqdm import tqdm
-        bar = tqdm(total=total, initial=min(agent.global_step, total), unit="step", dynamic_ncols=True,
-                   mininterval=1.0)
+
+        bar = tqdm(total=total, initial=min(agent.global_step, total), unit="step", dynamic_ncols=True, mininterval=1.0)
     last_eval: dict[str, float] | None = None
     try:
         while agent.global_step < total:
@@ -412,9 +523,12 @@ def train_loop(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: Ru
             if bar:
                 recent = summarize_episodes(list(agent.recent))
                 bar.update(min(agent.global_step, total) - bar.n)
-                bar.set_postfix(sps=f"{agent.cfg.steps_per_update() / max(time.time() - t_upd, 1e-9):.0f}",
-                                succ=f"{recent['success_rate']:.2f}", R=f"{recent['ep_reward_mean']:.0f}",
-                                refresh=False)
+                bar.set_postfix(
+                    sps=f"{agent.cfg.steps_per_update() / max(time.time() - t_upd, 1e-9):.0f}",
+                    succ=f"{recent['success_rate']:.2f}",
+                    R=f"{recent['ep_reward_mean']:.0f}",
+                    refresh=False,
+                )
             if tcfg.eval_every and agent.global_step >= progress.next_eval and agent.global_step < total:
                 last_eval = evaluate_agent(setup, agent)
                 log.evaluation(agent.global_step, agent.num_updates, last_eval)
@@ -422,13 +536,24 @@ def train_loop(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: Ru
                     progress.next_eval += tcfg.eval_every
                 if _score(last_eval) > progress.best_score:
                     progress.best_score = _score(last_eval)
-                    save_checkpoint(setup.best_path, agent.model, agent.obs_norm,
-                                    {**checkpoint_meta("best", setup, agent, progress), "eval": last_eval})
+                    save_checkpoint(
+                        setup.best_path,
+                        agent.model,
+                        agent.obs_norm,
+                        {**checkpoint_meta("best", setup, agent, progress), "eval": last_eval},
+                    )
                 if bar:
-                    bar.write(f"eval @ {agent.global_step}: success {last_eval['success_rate']:.2f} "
-                              f"return {last_eval['ep_reward_mean']:.1f} (best {progress.best_score[0]:.2f})")
-            save_checkpoint(setup.last_path, agent.model, agent.obs_norm,
-                            checkpoint_meta("last", setup, agent, progress), agent.optimizer)
+                    bar.write(
+                        f"eval @ {agent.global_step}: success {last_eval['success_rate']:.2f} "
+                        f"return {last_eval['ep_reward_mean']:.1f} (best {progress.best_score[0]:.2f})"
+                    )
+            save_checkpoint(
+                setup.last_path,
+                agent.model,
+                agent.obs_norm,
+                checkpoint_meta("last", setup, agent, progress),
+                agent.optimizer,
+            )
     except KeyboardInterrupt:
         print("\ntrain: interrupted; last.safetensors holds the last completed update")
         return last_eval, True
@@ -438,38 +563,71 @@ def train_loop(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: Ru
     return last_eval, False
 
 
-def finish_run(setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: RunLog, last_eval: dict | None,
-               steps_at_start: int) -> dict[str, float]:
+def finish_run(
+    setup: RunSetup, agent: RecurrentPPO, progress: Progress, log: RunLog, last_eval: dict | None, steps_at_start: int
+) -> dict[str, float]:
     """The final validation (unless this start trained nothing and has one) and the final checkpoints."""
     if agent.global_step > steps_at_start or last_eval is None:
         last_eval = evaluate_agent(setup, agent)
         log.evaluation(agent.global_step, agent.num_updates, last_eval)
     if _score(last_eval) > progress.best_score or not setup.best_path.exists():
         progress.best_score = max(progress.best_score, _score(last_eval))
-        save_checkpoint(setup.best_path, agent.model, agent.obs_norm,
-                        {**checkpoint_meta("best", setup, agent, progress), "eval": last_eval})
-    save_checkpoint(setup.last_path, agent.model, agent.obs_norm,
-                    {**checkpoint_meta("last", setup, agent, progress), "eval": last_eval}, agent.optimizer)
+        save_checkpoint(
+            setup.best_path,
+            agent.model,
+            agent.obs_norm,
+            {**checkpoint_meta("best", setup, agent, progress), "eval": last_eval},
+        )
+    save_checkpoint(
+        setup.last_path,
+        agent.model,
+        agent.obs_norm,
+        {**checkpoint_meta("last", setup, agent, progress), "eval": last_eval},
+        agent.optimizer,
+    )
     return last_eval
 
 
-def write_summary(setup: RunSetup, agent: RecurrentPPO, progress: Progress, last_eval: dict | None,
-                  interrupted: bool, steps_at_start: int, params: dict) -> None:
+def write_summary(
+    setup: RunSetup,
+    agent: RecurrentPPO,
+    progress: Progress,
+    last_eval: dict | None,
+    interrupted: bool,
+    steps_at_start: int,
+    params: dict,
+) -> None:
     tcfg = setup.tcfg
     summary = {
-        "variant": tcfg.variant, "seed": tcfg.seed, "env_id": tcfg.env_id, "env_kwargs": setup.env_kwargs,
-        "training_time_min": round(progress.wall_time() / 60.0, 3), "env_steps": agent.global_step,
-        "updates": agent.num_updates, "episodes": agent.episodes_done, "param_count": params["total"],
-        "param_breakdown": params, "machine": machine_info(), "final_eval": last_eval,
+        "variant": tcfg.variant,
+        "seed": tcfg.seed,
+        "env_id": tcfg.env_id,
+        "env_kwargs": setup.env_kwargs,
+        "training_time_min": round(progress.wall_time() / 60.0, 3),
+        "env_steps": agent.global_step,
+        "updates": agent.num_updates,
+        "episodes": agent.episodes_done,
+        "param_count": params["total"],
+        "param_breakdown": params,
+        "machine": machine_info(),
+        "final_eval": last_eval,
         "best_score": {"success_rate": progress.best_score[0], "ep_reward_mean": progress.best_score[1]},
-        "checkpoints": {"last": str(setup.last_path), "best": str(setup.best_path)}, "interrupted": interrupted,
-        "mean_sps_since_start": round((agent.global_step - steps_at_start)
-                                      / max(time.time() - progress.t_start, 1e-9), 1),
+        "checkpoints": {"last": str(setup.last_path), "best": str(setup.best_path)},
+        "interrupted": interrupted,
+        "mean_sps_since_start": round(
+            (agent.global_step - steps_at_start) / max(time.time() - progress.t_start, 1e-9), 1
+        ),
     }
     (setup.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    print("train summary: " + json.dumps({k: summary[k] for k in ("variant", "seed", "env_steps",
-                                                                   "training_time_min", "param_count",
-                                                                   "mean_sps_since_start")}))
+    print(
+        "train summary: "
+        + json.dumps(
+            {
+                k: summary[k]
+                for k in ("variant", "seed", "env_steps", "training_time_min", "param_count", "mean_sps_since_start")
+            }
+        )
+    )
     if last_eval:
         print("  final eval: " + ", ".join(f"{k}={v:.3g}" for k, v in last_eval.items()))
     print(f"  best: success {progress.best_score[0]:.3f}, return {progress.best_score[1]:.1f} -> {setup.best_path}")
@@ -487,11 +645,15 @@ def main(argv: list[str] | None = None) -> int:
     log = RunLog(setup.out, agent.global_step, setup.resume is not None, setup.tcfg.tensorboard)
     steps_at_start = agent.global_step
     progress.t_start = time.time()
-    print(f"train: variant={setup.tcfg.variant} rnn={setup.rnn_type} env={setup.tcfg.env_id} "
-          f"kwargs={setup.env_kwargs} obs_dim={agent.model_cfg.obs_dim} params={params['total']:,} out={setup.out}")
-    print(f"train: {setup.ppo_cfg.num_envs} envs x {setup.ppo_cfg.rollout_steps} steps = "
-          f"{setup.ppo_cfg.steps_per_update()} steps/update on {agent.envs.num_workers} workers, "
-          f"{setup.ppo_cfg.total_steps:,} steps total")
+    print(
+        f"train: variant={setup.tcfg.variant} rnn={setup.rnn_type} env={setup.tcfg.env_id} "
+        f"kwargs={setup.env_kwargs} obs_dim={agent.model_cfg.obs_dim} params={params['total']:,} out={setup.out}"
+    )
+    print(
+        f"train: {setup.ppo_cfg.num_envs} envs x {setup.ppo_cfg.rollout_steps} steps = "
+        f"{setup.ppo_cfg.steps_per_update()} steps/update on {agent.envs.num_workers} workers, "
+        f"{setup.ppo_cfg.total_steps:,} steps total"
+    )
     try:
         last_eval, interrupted = train_loop(setup, agent, progress, log)
     finally:

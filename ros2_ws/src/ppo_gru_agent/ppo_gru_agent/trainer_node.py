@@ -16,6 +16,7 @@ transitions of older versions), ``queue_depth`` (per subscription; the DDS reade
 and every numeric / boolean field of :class:`ppo_gru_agent.ppo.PPOConfig` under its own name (``total_steps``,
 ``rollout_steps``, ``seq_len``, ``learning_rate``, ...).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -49,13 +50,23 @@ class TrainerNode(Node):
         with config_check(self):
             bad = [ns for ns in namespaces if not NAMESPACE.match(ns)]
             if bad or not namespaces:
-                raise ValueError(f"namespaces {namespaces!r}: expected ROS namespaces such as '/uav0' ('' = this "
-                                 f"node's own){', not ' + repr(bad[0]) if bad else ''}")
+                raise ValueError(
+                    f"namespaces {namespaces!r}: expected ROS namespaces such as '/uav0' ('' = this "
+                    f"node's own){', not ' + repr(bad[0]) if bad else ''}"
+                )
             PPOConfig(**{**ppo, "num_envs": max(1, len(namespaces)), "num_workers": 0}).validate()
             try:
-                self.trainer = TopicTrainer(variant, seed, out, namespaces, ppo, resume=v["resume"],
-                                            max_policy_lag=v["max_policy_lag"], log=self.get_logger().info,
-                                            tensorboard=v["tensorboard"])
+                self.trainer = TopicTrainer(
+                    variant,
+                    seed,
+                    out,
+                    namespaces,
+                    ppo,
+                    resume=v["resume"],
+                    max_policy_lag=v["max_policy_lag"],
+                    log=self.get_logger().info,
+                    tensorboard=v["tensorboard"],
+                )
             except CheckpointError as e:
                 raise ValueError(f"resume: {e}") from None
             except OSError as e:
@@ -67,33 +78,61 @@ class TrainerNode(Node):
         qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
         for ns in namespaces:
             base = ns.rstrip("/")
-            self.create_subscription(AgentStep, f"{base}/agent/step" if base else "agent/step",
-                                     lambda m, ns=ns: self.on_step(ns, m), qos)
-            self.create_subscription(EpisodeEvent, f"{base}/sim/episode" if base else "sim/episode",
-                                     lambda m, ns=ns: self.on_event(ns, m), qos)
+            self.create_subscription(
+                AgentStep, f"{base}/agent/step" if base else "agent/step", lambda m, ns=ns: self.on_step(ns, m), qos
+            )
+            self.create_subscription(
+                EpisodeEvent,
+                f"{base}/sim/episode" if base else "sim/episode",
+                lambda m, ns=ns: self.on_event(ns, m),
+                qos,
+            )
         self._last_report = time.monotonic()
         self.publish_weights()
         cfg = self.trainer.cfg
         self.get_logger().info(
             f"trainer_node: {variant} over {len(namespaces)} namespace(s) {namespaces}, "
             f"{cfg.steps_per_update()} steps/update, {cfg.total_steps} steps total, out={self.trainer.out}, "
-            f"version {self.trainer.version}")
+            f"version {self.trainer.version}"
+        )
 
     def on_step(self, ns: str, m: AgentStep) -> None:
-        self.trainer.builder.add_step(ns, StepMsg(int(m.step), int(m.policy_version),
-                                                  np.asarray(m.observation, np.float32),
-                                                  np.asarray(m.action, np.float32), float(m.log_prob),
-                                                  float(m.value), bool(m.active)))
+        self.trainer.builder.add_step(
+            ns,
+            StepMsg(
+                int(m.step),
+                int(m.policy_version),
+                np.asarray(m.observation, np.float32),
+                np.asarray(m.action, np.float32),
+                float(m.log_prob),
+                float(m.value),
+                bool(m.active),
+            ),
+        )
 
     def on_event(self, ns: str, m: EpisodeEvent) -> None:
-        self.trainer.builder.add_event(ns, EventMsg(int(m.step), int(m.episode), float(m.reward), bool(m.terminated),
-                                                    bool(m.truncated), bool(m.goal_reached), int(m.collisions),
-                                                    float(m.distance_to_goal), float(m.reward_smoothness)))
+        self.trainer.builder.add_event(
+            ns,
+            EventMsg(
+                int(m.step),
+                int(m.episode),
+                float(m.reward),
+                bool(m.terminated),
+                bool(m.truncated),
+                bool(m.goal_reached),
+                int(m.collisions),
+                float(m.distance_to_goal),
+                float(m.reward_smoothness),
+            ),
+        )
 
     def publish_weights(self) -> None:
         version, data, meta = self.trainer.weights()
-        self.weights_pub.publish(PolicyWeights(version=version, variant=self.trainer.variant, format="safetensors",
-                                               metadata_json=meta, data=data))
+        self.weights_pub.publish(
+            PolicyWeights(
+                version=version, variant=self.trainer.variant, format="safetensors", metadata_json=meta, data=data
+            )
+        )
 
     def tick(self) -> bool:
         """Train when a rollout is complete. Returns False once the step budget is done."""
@@ -105,9 +144,11 @@ class TrainerNode(Node):
         now = time.monotonic()
         if now - self._last_report > 15.0:
             self._last_report = now
-            self.get_logger().info(f"trainer: {self.trainer.builder.trainable_steps()}/"
-                                   f"{self.trainer.cfg.steps_per_update()} steps for the next update; "
-                                   f"counters {dict(self.trainer.builder.counters)}")
+            self.get_logger().info(
+                f"trainer: {self.trainer.builder.trainable_steps()}/"
+                f"{self.trainer.cfg.steps_per_update()} steps for the next update; "
+                f"counters {dict(self.trainer.builder.counters)}"
+            )
         return not self.trainer.done()
 
 

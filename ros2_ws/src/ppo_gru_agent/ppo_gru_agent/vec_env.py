@@ -7,6 +7,7 @@ With a ``guide_fn`` (a picklable factory of a policy with ``act(obs) -> action``
 controller), the group also labels every observation it returns with the guide's action (``guide_actions``),
 so the labelling runs in the actor processes, in parallel.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -83,12 +84,14 @@ def batched_step_fn(envs: list) -> Callable | None:
     """The envs' ``step_many`` (one LiDAR cast for all, see ``UavNavEnv.step_many``) when they are all of one class
     that has it and wrapped only by gymnasium's default checks (a TimeLimit or any other wrapper must see every
     step, so then each env steps on its own)."""
+
     def raw(env):
         while hasattr(env, "env"):
             if type(env).__name__ not in _PLAIN_WRAPPERS:
                 return None
             env = env.env
         return env
+
     inner = [raw(e) for e in envs]
     if not inner or any(e is None for e in inner) or len({type(e) for e in inner}) != 1:
         return None

@@ -1,5 +1,6 @@
 """Make the package and the shared test helpers (``tests/``: toy_envs) importable when pytest runs from a source
 checkout (no colcon install needed)."""
+
 import os
 import sys
 
@@ -11,7 +12,8 @@ for p in (PKG_ROOT, os.path.join(os.path.dirname(PKG_ROOT), "uav_sim"), TESTS):
         sys.path.insert(0, p)
 # spawned env workers inherit the path through the environment
 os.environ["PYTHONPATH"] = os.pathsep.join(
-    [PKG_ROOT, TESTS] + [x for x in os.environ.get("PYTHONPATH", "").split(os.pathsep) if x])
+    [PKG_ROOT, TESTS] + [x for x in os.environ.get("PYTHONPATH", "").split(os.pathsep) if x]
+)
 
 import torch  # noqa: E402
 

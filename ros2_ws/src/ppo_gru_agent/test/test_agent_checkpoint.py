@@ -4,13 +4,27 @@ import numpy as np
 import pytest
 import torch
 
-from ppo_gru_agent.checkpoint import (CheckpointError, LearnedPolicy, build_model, load_checkpoint,
-                                      load_optimizer_state, save_checkpoint, to_bytes)
+from ppo_gru_agent.checkpoint import (
+    CheckpointError,
+    LearnedPolicy,
+    build_model,
+    load_checkpoint,
+    load_optimizer_state,
+    save_checkpoint,
+    to_bytes,
+)
 from ppo_gru_agent.model import ModelConfig, RecurrentActorCritic
 from ppo_gru_agent.normalizer import RunningNormalizer
 
-META = {"variant": "gru_delta", "name": "gru_delta", "policy_env_kwargs": {"delta_lidar": True}, "steps": 123,
-        "seed": 7, "policy_version": 3, "observation_layout": [["lidar", 5], ["delta", 5]]}
+META = {
+    "variant": "gru_delta",
+    "name": "gru_delta",
+    "policy_env_kwargs": {"delta_lidar": True},
+    "steps": 123,
+    "seed": 7,
+    "policy_version": 3,
+    "observation_layout": [["lidar", 5], ["delta", 5]],
+}
 
 
 def _make(tmp_path, rnn="gru", optimizer=False):

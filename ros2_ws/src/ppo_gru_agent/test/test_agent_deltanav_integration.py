@@ -1,4 +1,5 @@
 """End to end on the real env (skipped when uav_sim / its dependencies are not importable)."""
+
 import json
 
 import pytest
@@ -18,21 +19,72 @@ from ppo_gru_agent.train import main as train_main
 @pytest.mark.parametrize("variant,obs_dim", [("gru_delta", 729), ("lstm", 369)])
 def test_train_and_evaluate_on_corridor(tmp_path, variant, obs_dim):
     out = tmp_path / variant
-    rc = train_main(["--variant", variant, "--total-steps", "128", "--num-envs", "2", "--rollout-steps", "64",
-                     "--seq-len", "32", "--workers", "0", "--eval-episodes", "1", "--no-progress", "--no-tensorboard",
-                     "--env-arg", "max_episode_steps=40", "--out", str(out)])
+    rc = train_main(
+        [
+            "--variant",
+            variant,
+            "--total-steps",
+            "128",
+            "--num-envs",
+            "2",
+            "--rollout-steps",
+            "64",
+            "--seq-len",
+            "32",
+            "--workers",
+            "0",
+            "--eval-episodes",
+            "1",
+            "--no-progress",
+            "--no-tensorboard",
+            "--env-arg",
+            "max_episode_steps=40",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     _, meta = load_checkpoint(out / "last.safetensors")
     assert meta["obs_dim"] == obs_dim and meta["variant"] == variant
-    assert [n for n, _ in meta["observation_layout"]][:2] == (["lidar", "delta"] if obs_dim == 729 else ["lidar", "velocity"])
+    assert [n for n, _ in meta["observation_layout"]][:2] == (
+        ["lidar", "delta"] if obs_dim == 729 else ["lidar", "velocity"]
+    )
     pol = LearnedPolicy.from_checkpoint(out / "best.safetensors")
     assert pol.env_kwargs == {"delta_lidar": variant == "gru_delta"}
     js = tmp_path / "m.json"
-    assert evaluate_main(["--policy", str(out / "best.safetensors"), "--world", "corridor", "--episodes", "1",
-                          "--seed", "5", "--env-arg", "max_episode_steps=30", "--json", str(js)]) == 0
+    assert (
+        evaluate_main(
+            [
+                "--policy",
+                str(out / "best.safetensors"),
+                "--world",
+                "corridor",
+                "--episodes",
+                "1",
+                "--seed",
+                "5",
+                "--env-arg",
+                "max_episode_steps=30",
+                "--json",
+                str(js),
+            ]
+        )
+        == 0
+    )
     res = json.loads(js.read_text())
-    for k in ("success_rate", "avg_distance_to_goal_m", "avg_collisions", "trajectory_length_m", "smoothness",
-              "frac_high_curvature", "episodes", "seed", "world", "policy", "per_episode"):
+    for k in (
+        "success_rate",
+        "avg_distance_to_goal_m",
+        "avg_collisions",
+        "trajectory_length_m",
+        "smoothness",
+        "frac_high_curvature",
+        "episodes",
+        "seed",
+        "world",
+        "policy",
+        "per_episode",
+    ):
         assert k in res, k
     assert res["episodes"] == 1 and res["world"] == "corridor"
 

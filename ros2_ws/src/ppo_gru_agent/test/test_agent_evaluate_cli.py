@@ -13,13 +13,18 @@ from ppo_gru_agent.normalizer import RunningNormalizer
 def ckpt(tmp_path):
     m = RecurrentActorCritic(ModelConfig(obs_dim=729))
     p = tmp_path / "gd.safetensors"
-    save_checkpoint(p, m, RunningNormalizer(729), {"variant": "gru_delta", "name": "gru_delta",
-                                                  "policy_env_kwargs": {"delta_lidar": True}})
+    save_checkpoint(
+        p,
+        m,
+        RunningNormalizer(729),
+        {"variant": "gru_delta", "name": "gru_delta", "policy_env_kwargs": {"delta_lidar": True}},
+    )
     return p
 
 
 def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatch, capsys):
     import ppo_gru_agent.evaluation as evaluation
+
     calls = {}
 
     def fake_evaluate_policy(policy, world, episodes, seed, env_kwargs, progress):
@@ -27,8 +32,14 @@ def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatc
         for i in range(episodes):  # the progress bar advances once per episode
             progress(i, {"success": i == 0})
         assert np.all(np.abs(policy.act(np.zeros(729, np.float32))) <= 1)
-        return {"success_rate": 0.5, "avg_collisions": 1.0, "episodes": episodes, "seed": seed, "world": world,
-                "per_episode": []}
+        return {
+            "success_rate": 0.5,
+            "avg_collisions": 1.0,
+            "episodes": episodes,
+            "seed": seed,
+            "world": world,
+            "per_episode": [],
+        }
 
     def fake_plot(result, path):
         open(path, "wb").write(b"png")
@@ -36,9 +47,26 @@ def test_cli_calls_evaluation_with_contract_arguments(tmp_path, ckpt, monkeypatc
     monkeypatch.setattr(evaluation, "evaluate_policy", fake_evaluate_policy)
     monkeypatch.setattr(evaluation, "plot_trajectories", fake_plot)
     out = tmp_path / "out.json"
-    rc = ev.main(["--policy", str(ckpt), "--world", "tunnel", "--episodes", "3", "--seed", "42",
-                  "--env-arg", "lidar_noise_std=0.03", "--env-arg", "layout=0", "--json", str(out),
-                  "--plot", str(tmp_path / "t.png")])
+    rc = ev.main(
+        [
+            "--policy",
+            str(ckpt),
+            "--world",
+            "tunnel",
+            "--episodes",
+            "3",
+            "--seed",
+            "42",
+            "--env-arg",
+            "lidar_noise_std=0.03",
+            "--env-arg",
+            "layout=0",
+            "--json",
+            str(out),
+            "--plot",
+            str(tmp_path / "t.png"),
+        ]
+    )
     assert rc == 0
     assert isinstance(calls["policy"], LearnedPolicy)
     assert calls["world"] == "tunnel" and calls["episodes"] == 3 and calls["seed"] == 42

@@ -30,8 +30,7 @@ def test_gae_lambda_one_is_discounted_return():
 
 
 def test_rollout_bootstraps_value_at_truncation():
-    cfg = PPOConfig(num_envs=2, num_workers=0, rollout_steps=16, seq_len=8, norm_obs=False, reward_scale=0.5,
-                    gamma=0.9)
+    cfg = PPOConfig(num_envs=2, num_workers=0, rollout_steps=16, seq_len=8, norm_obs=False, reward_scale=0.5, gamma=0.9)
     fns = [functools.partial(make_env, CUE, {}) for _ in range(2)]
     ag = RecurrentPPO(cfg, ModelConfig(mlp_hidden=(8,), rnn_hidden=4), fns, seed=0)
     try:

@@ -23,7 +23,9 @@ def test_shapes(rnn):
 def test_parameter_counts():
     t = parameter_table()
     # MLP 256-128 + GRU 128 + heads on the 729-d delta observation: ~0.32 M
-    assert t["gru_delta"]["total"] == 729 * 256 + 256 + 256 * 128 + 128 + 3 * (2 * 128 * 128 + 2 * 128) + 4 * 129 + 4 + 129
+    assert (
+        t["gru_delta"]["total"] == 729 * 256 + 256 + 256 * 128 + 128 + 3 * (2 * 128 * 128 + 2 * 128) + 4 * 129 + 4 + 129
+    )
     assert t["gru_delta"]["total"] == 319_497
     assert t["gru"]["total"] == 227_337
     assert t["lstm"]["total"] == 260_361
@@ -45,12 +47,12 @@ def test_reset_inside_sequence_equals_separate_runs(rnn):
 
     # reference: each episode separately, from zero state after a start
     for b, cut in ((0, 5), (1, None), (2, 9)):
-        segs = [(0, cut, s0[b:b + 1]), (cut, T, m.initial_state(1))] if cut else [(0, T, s0[b:b + 1])]
+        segs = [(0, cut, s0[b : b + 1]), (cut, T, m.initial_state(1))] if cut else [(0, T, s0[b : b + 1])]
         for a, e, st in segs:
-            mm, vv, fin = m.forward_sequence(obs[a:e, b:b + 1], st, torch.zeros(e - a, 1))
-            torch.testing.assert_close(mean[a:e, b:b + 1], mm, atol=1e-6, rtol=1e-5)
-            torch.testing.assert_close(val[a:e, b:b + 1], vv, atol=1e-6, rtol=1e-5)
-        torch.testing.assert_close(final[b:b + 1], fin, atol=1e-6, rtol=1e-5)
+            mm, vv, fin = m.forward_sequence(obs[a:e, b : b + 1], st, torch.zeros(e - a, 1))
+            torch.testing.assert_close(mean[a:e, b : b + 1], mm, atol=1e-6, rtol=1e-5)
+            torch.testing.assert_close(val[a:e, b : b + 1], vv, atol=1e-6, rtol=1e-5)
+        torch.testing.assert_close(final[b : b + 1], fin, atol=1e-6, rtol=1e-5)
 
     # and the stepwise API gives the same numbers
     st = s0.clone()

@@ -8,9 +8,28 @@ from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
 from ppo_gru_agent.train import main as train_main
 
 CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
-COMMON = ["--variant", "gru", "--env-id", CUE, "--num-envs", "4", "--rollout-steps", "64", "--seq-len", "16",
-          "--minibatch-sequences", "8", "--eval-every", "512", "--eval-episodes", "3", "--no-progress",
-          "--no-tensorboard", "--seed", "3"]
+COMMON = [
+    "--variant",
+    "gru",
+    "--env-id",
+    CUE,
+    "--num-envs",
+    "4",
+    "--rollout-steps",
+    "64",
+    "--seq-len",
+    "16",
+    "--minibatch-sequences",
+    "8",
+    "--eval-every",
+    "512",
+    "--eval-episodes",
+    "3",
+    "--no-progress",
+    "--no-tensorboard",
+    "--seed",
+    "3",
+]
 
 
 def _steps(path):
@@ -31,8 +50,22 @@ def test_train_then_resume_continues_counters(tmp_path):
         f.write("5,1280" + "," * 21 + "\n")
 
     # second run: --resume to a larger budget (in-process envs), the step counter continues
-    assert train_main(["--out", str(out), "--resume", "--total-steps", "2048", "--workers", "0",
-                       "--no-progress", "--no-tensorboard"]) == 0
+    assert (
+        train_main(
+            [
+                "--out",
+                str(out),
+                "--resume",
+                "--total-steps",
+                "2048",
+                "--workers",
+                "0",
+                "--no-progress",
+                "--no-tensorboard",
+            ]
+        )
+        == 0
+    )
     tensors, meta2 = load_checkpoint(out / "last.safetensors")
     assert meta2["steps"] == 2048 and meta2["num_updates"] == 8 and meta2["policy_version"] == 8
     assert meta2["config"]["rollout_steps"] == 64 and meta2["config"]["num_envs"] == 4  # stored config kept
@@ -58,8 +91,24 @@ def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
 
     # learning rate 0: the new run's weights can only be the source's if they were loaded
     out = tmp_path / "ft"
-    assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--learning-rate", "0", "--out", str(out),
-                                "--init-from", str(src / "last.safetensors")]) == 0
+    assert (
+        train_main(
+            COMMON
+            + [
+                "--total-steps",
+                "256",
+                "--workers",
+                "0",
+                "--learning-rate",
+                "0",
+                "--out",
+                str(out),
+                "--init-from",
+                str(src / "last.safetensors"),
+            ]
+        )
+        == 0
+    )
     tensors, meta = load_checkpoint(out / "last.safetensors")
     assert meta["steps"] == 256 and meta["num_updates"] == 1  # counters start from 0
     assert meta["init_from"]["path"] == str(src / "last.safetensors") and meta["init_from"]["steps"] == 512
@@ -68,13 +117,44 @@ def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
 
     # a checkpoint of another model is refused with a message, not loaded halfway
     bad = tmp_path / "bad"
-    assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad), "--rnn-hidden", "32",
-                                "--init-from", str(src / "last.safetensors")]) == 2
+    assert (
+        train_main(
+            COMMON
+            + [
+                "--total-steps",
+                "256",
+                "--workers",
+                "0",
+                "--out",
+                str(bad),
+                "--rnn-hidden",
+                "32",
+                "--init-from",
+                str(src / "last.safetensors"),
+            ]
+        )
+        == 2
+    )
     with pytest.raises(SystemExit) as refused:  # a missing file is a usage error of the command line
-        train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad),
-                             "--init-from", str(tmp_path / "missing.safetensors")])
+        train_main(
+            COMMON
+            + [
+                "--total-steps",
+                "256",
+                "--workers",
+                "0",
+                "--out",
+                str(bad),
+                "--init-from",
+                str(tmp_path / "missing.safetensors"),
+            ]
+        )
     assert refused.value.code == 2
     not_a_checkpoint = tmp_path / "notes.safetensors"
     not_a_checkpoint.write_text("not a checkpoint")
-    assert train_main(COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad),
-                                "--init-from", str(not_a_checkpoint)]) == 2
+    assert (
+        train_main(
+            COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad), "--init-from", str(not_a_checkpoint)]
+        )
+        == 2
+    )

@@ -11,7 +11,9 @@ def test_env_group_auto_resets_and_reports_episodes():
     fns = [functools.partial(make_env, CUE, {}) for _ in range(3)]
     group, alone = EnvGroup(fns, [11, 12, 13]), [fn() for fn in fns]
     try:
-        np.testing.assert_array_equal(group.reset(), np.stack([e.reset(seed=s)[0] for e, s in zip(alone, [11, 12, 13])]))
+        np.testing.assert_array_equal(
+            group.reset(), np.stack([e.reset(seed=s)[0] for e, s in zip(alone, [11, 12, 13])])
+        )
         rng = np.random.default_rng(0)
         ended = 0
         for _ in range(20):

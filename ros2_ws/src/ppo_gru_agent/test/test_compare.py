@@ -1,4 +1,5 @@
 """``compare``: its statistics, and a plan killed in the middle of a run that finishes on ``--resume``."""
+
 import csv
 import json
 import os
@@ -13,10 +14,32 @@ import pytest
 from ppo_gru_agent.compare import RUN_SETS, SETS_BY_NAME, main as compare_main, plan, update_readme
 from ppo_gru_agent.statistics import bootstrap_mean, paired_bootstrap_difference, wilson_interval
 
-TINY = ["--total-steps", "2048", "--test-episodes", "2",
-        *[f"--train-arg={a}" for a in ("--num-envs", "2", "--workers", "0", "--rollout-steps", "64", "--seq-len",
-                                       "16", "--minibatch-sequences", "2", "--eval-every", "1024",
-                                       "--eval-episodes", "1", "--no-tensorboard")]]
+TINY = [
+    "--total-steps",
+    "2048",
+    "--test-episodes",
+    "2",
+    *[
+        f"--train-arg={a}"
+        for a in (
+            "--num-envs",
+            "2",
+            "--workers",
+            "0",
+            "--rollout-steps",
+            "64",
+            "--seq-len",
+            "16",
+            "--minibatch-sequences",
+            "2",
+            "--eval-every",
+            "1024",
+            "--eval-episodes",
+            "1",
+            "--no-tensorboard",
+        )
+    ],
+]
 
 
 def test_wilson_interval_matches_the_closed_form():
@@ -72,10 +95,28 @@ def _progress_steps(run_dir):
 @pytest.mark.slow
 def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "out"
-    args = ["--sets", "gru", "--variant-seeds", "2", *TINY, "--runs-dir", str(runs), "--out", str(out),
-            "--stages", "train", "test", "report", "figures"]
-    proc = subprocess.Popen([sys.executable, "-m", "ppo_gru_agent.compare", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    args = [
+        "--sets",
+        "gru",
+        "--variant-seeds",
+        "2",
+        *TINY,
+        "--runs-dir",
+        str(runs),
+        "--out",
+        str(out),
+        "--stages",
+        "train",
+        "test",
+        "report",
+        "figures",
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ppo_gru_agent.compare", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     second = runs / "gru_s1"
     deadline = time.time() + 240
     try:  # kill -9 while the second run is part way: the first is trained and tested by then
@@ -92,8 +133,11 @@ def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
     time.sleep(1.0)  # the training child gets SIGTERM from its parent's death
     steps_at_kill = _progress_steps(second)
     assert 0 < steps_at_kill[-1] < 2048
-    first_files = [runs / "gru_s0" / "summary.json", out / "test" / "gru_s0.best.tunnel.json",
-                   out / "test" / "baseline.corridor.json"]
+    first_files = [
+        runs / "gru_s0" / "summary.json",
+        out / "test" / "gru_s0.best.tunnel.json",
+        out / "test" / "baseline.corridor.json",
+    ]
     mtimes = [f.stat().st_mtime_ns for f in first_files]
 
     assert compare_main([*args, "--resume"]) == 0
@@ -125,11 +169,30 @@ def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
 
     # a fresh clone has the results but no runs folder: nothing is retrained or retested
     import shutil
+
     shutil.rmtree(runs)
     record = out / "runs" / "gru_s1" / "summary.json"
     before = [record.stat().st_mtime_ns, (out / "test" / "gru_s1.last.corridor.json").stat().st_mtime_ns]
-    assert compare_main(["--sets", "gru", "--variant-seeds", "2", *TINY, "--runs-dir", str(runs), "--out", str(out),
-                         "--stages", "train", "test", "report"]) == 0
+    assert (
+        compare_main(
+            [
+                "--sets",
+                "gru",
+                "--variant-seeds",
+                "2",
+                *TINY,
+                "--runs-dir",
+                str(runs),
+                "--out",
+                str(out),
+                "--stages",
+                "train",
+                "test",
+                "report",
+            ]
+        )
+        == 0
+    )
     assert not runs.exists() or not any(runs.iterdir())
     assert [record.stat().st_mtime_ns, (out / "test" / "gru_s1.last.corridor.json").stat().st_mtime_ns] == before
     assert json.loads((out / "summary.json").read_text())["sets"]["gru"]["seeds"] == [0, 1]

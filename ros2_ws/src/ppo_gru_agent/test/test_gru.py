@@ -1,4 +1,5 @@
 """gru_sequence against ATen's GRU: the same outputs and gradients, with the state zeroed inside sequences."""
+
 import pytest
 import torch
 from torch import nn
@@ -10,8 +11,9 @@ def aten_reference(x, h0, gru: nn.GRU, keep):
     """ATen's GRU cell step by step, the state multiplied by ``keep`` before each step."""
     h, outs = h0, []
     for t in range(x.shape[0]):
-        h = torch.gru_cell(x[t], h * keep[t].unsqueeze(-1), gru.weight_ih_l0, gru.weight_hh_l0, gru.bias_ih_l0,
-                           gru.bias_hh_l0)
+        h = torch.gru_cell(
+            x[t], h * keep[t].unsqueeze(-1), gru.weight_ih_l0, gru.weight_hh_l0, gru.bias_ih_l0, gru.bias_hh_l0
+        )
         outs.append(h)
     return torch.stack(outs), h
 

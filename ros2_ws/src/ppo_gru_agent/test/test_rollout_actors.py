@@ -1,6 +1,7 @@
 """Rollout actors in worker processes collect exactly what the same actors collect in this process: the
 weights and the normaliser reach them with every rollout, their envs and recurrent states carry over, and their
 buffers reach the learner through shared memory."""
+
 import functools
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Topic rollouts (no ROS): streams of AgentStep / EpisodeEvent -> exact recurrent-PPO sequences."""
+
 import numpy as np
 import torch
 

@@ -1,5 +1,6 @@
 """The learner behind trainer_node (no ROS): an update from verified streams writes TensorBoard as train does, and
 the console line carries trained steps, rate, stale share and version."""
+
 import numpy as np
 
 from ppo_gru_agent.checkpoint import LearnedPolicy
@@ -15,8 +16,9 @@ def feed(trainer, lane, policy, version, rng, first_step, n, ep_len=12):
         if (k - first_step) % ep_len == 0:
             policy.reset()
         _, v, lp, sample = policy.step_sample(obs)
-        trainer.builder.add_step(lane, StepMsg(k, version, obs, sample, np.float32(lp).item(), np.float32(v).item(),
-                                               True))
+        trainer.builder.add_step(
+            lane, StepMsg(k, version, obs, sample, np.float32(lp).item(), np.float32(v).item(), True)
+        )
         done = (k - first_step + 1) % ep_len == 0
         trainer.builder.add_event(lane, EventMsg(k + 1, (k - first_step) // ep_len, 0.1, False, done))
 
@@ -45,6 +47,11 @@ def test_update_writes_tensorboard_and_a_progress_line(tmp_path):
     events = EventAccumulator(str(tmp_path / "tb"))
     events.Reload()
     tags = set(events.Tags()["scalars"])
-    assert {"train/ep_reward_mean", "train/value_loss", "train/sps", "train/policy_version",
-            "topics/stale_share"} <= tags, tags
+    assert {
+        "train/ep_reward_mean",
+        "train/value_loss",
+        "train/sps",
+        "train/policy_version",
+        "topics/stale_share",
+    } <= tags, tags
     assert [e.step for e in events.Scalars("train/value_loss")] == [40]

@@ -5,6 +5,7 @@ Profile `fly`: sim + bridge + delta + policy: one vehicle flies the shipped poli
 The same node set as `./deltanav up fly` (both come from uav_bringup.profiles). The arguments:
 `ros2 launch uav_bringup fly.launch.py --show-args`; the nodes: `python -m uav_bringup.profiles --show fly`.
 """
+
 from uav_bringup.launch_description import profile_launch_description
 
 

@@ -5,6 +5,7 @@ Profile `mavlink`: bridge + delta + policy against an external autopilot (PX4 SI
 The same node set as `./deltanav up mavlink` (both come from uav_bringup.profiles). The arguments:
 `ros2 launch uav_bringup mavlink.launch.py --show-args`; the nodes: `python -m uav_bringup.profiles --show mavlink`.
 """
+
 from uav_bringup.launch_description import profile_launch_description
 
 

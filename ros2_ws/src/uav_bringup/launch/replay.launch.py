@@ -5,6 +5,7 @@ Profile `replay`: replay a recorded bag (scan, odometry) into delta + policy, no
 The same node set as `./deltanav up replay` (both come from uav_bringup.profiles). The arguments:
 `ros2 launch uav_bringup replay.launch.py --show-args`; the nodes: `python -m uav_bringup.profiles --show replay`.
 """
+
 from uav_bringup.launch_description import profile_launch_description
 
 

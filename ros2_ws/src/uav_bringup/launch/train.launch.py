@@ -5,6 +5,7 @@ Profile `train`: N sims in lockstep (namespaces uavK), a bridge (+delta) + polic
 The same node set as `./deltanav up train` (both come from uav_bringup.profiles). The arguments:
 `ros2 launch uav_bringup train.launch.py --show-args`; the nodes: `python -m uav_bringup.profiles --show train`.
 """
+
 from uav_bringup.launch_description import profile_launch_description
 
 

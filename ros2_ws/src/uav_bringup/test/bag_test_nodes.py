@@ -1,12 +1,12 @@
 """Helper processes for the record/replay tests (run as scripts, each in its own process).
 
-    python bag_test_nodes.py pub [--rate 20]
-        publishes sensor_msgs/LaserScan on `scan` (SensorDataQoS, best effort) and
-        uav_interfaces/ScanDelta on `scan_delta` (reliable), message i carrying header.stamp.sec = i
-        and fields computed by expected_scan(i) / expected_delta(i).
-    python bag_test_nodes.py sub OUT --topic NAME:TYPE:QOS ... [--clock] [--use-sim-time]
-        [--count N] [--timeout SEC]: writes one JSON line per message received (topic, i, wall time,
-        the node's clock) and per /clock message; exits after N data messages or SEC seconds.
+python bag_test_nodes.py pub [--rate 20]
+    publishes sensor_msgs/LaserScan on `scan` (SensorDataQoS, best effort) and
+    uav_interfaces/ScanDelta on `scan_delta` (reliable), message i carrying header.stamp.sec = i
+    and fields computed by expected_scan(i) / expected_delta(i).
+python bag_test_nodes.py sub OUT --topic NAME:TYPE:QOS ... [--clock] [--use-sim-time]
+    [--count N] [--timeout SEC]: writes one JSON line per message received (topic, i, wall time,
+    the node's clock) and per /clock message; exits after N data messages or SEC seconds.
 """
 
 from __future__ import annotations
@@ -91,28 +91,46 @@ def run_sub(out: str, topics: list[str], clock: bool, use_sim_time: bool, count:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     rclpy.init()
-    node = rclpy.create_node('bag_test_sub', parameter_overrides=[
-        Parameter('use_sim_time', Parameter.Type.BOOL, use_sim_time)])
+    node = rclpy.create_node(
+        'bag_test_sub', parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, use_sim_time)]
+    )
     f = open(out, 'w', encoding='utf-8')
     state = {'n': 0}
 
     def on_msg(topic):
         def cb(msg):
-            f.write(json.dumps({'topic': topic, 'i': msg.header.stamp.sec, 'wall': time.time(),
-                                'mono': time.monotonic(), 'now': node.get_clock().now().nanoseconds}) + '\n')
+            f.write(
+                json.dumps(
+                    {
+                        'topic': topic,
+                        'i': msg.header.stamp.sec,
+                        'wall': time.time(),
+                        'mono': time.monotonic(),
+                        'now': node.get_clock().now().nanoseconds,
+                    }
+                )
+                + '\n'
+            )
             state['n'] += 1
+
         return cb
 
     for spec in topics:
         name, mtype, q = spec.split(':')
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT if q == 'be' else ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(
+            depth=100, reliability=ReliabilityPolicy.BEST_EFFORT if q == 'be' else ReliabilityPolicy.RELIABLE
+        )
         node.create_subscription(_cls(mtype), name, on_msg(name), qos)
     if clock:
         from rosgraph_msgs.msg import Clock
 
         def on_clock(msg):
-            f.write(json.dumps({'topic': '/clock', 'clock': msg.clock.sec * 10**9 + msg.clock.nanosec,
-                                'mono': time.monotonic()}) + '\n')
+            f.write(
+                json.dumps(
+                    {'topic': '/clock', 'clock': msg.clock.sec * 10**9 + msg.clock.nanosec, 'mono': time.monotonic()}
+                )
+                + '\n'
+            )
 
         node.create_subscription(Clock, '/clock', on_clock, 10)
     print('ready', flush=True)

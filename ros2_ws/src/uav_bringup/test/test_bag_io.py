@@ -51,8 +51,18 @@ def _scan_bytes(i: int) -> bytes:
     Time = store.types['builtin_interfaces/msg/Time']
     import numpy as np
 
-    msg = LaserScan(Header(Time(i, 0), 'laser'), -3.14, 3.14, 0.0174, 0.0, 0.05, 0.06, 5.0,
-                    np.full(360, 1.0 + i * 0.01, np.float32), np.zeros(0, np.float32))
+    msg = LaserScan(
+        Header(Time(i, 0), 'laser'),
+        -3.14,
+        3.14,
+        0.0174,
+        0.0,
+        0.05,
+        0.06,
+        5.0,
+        np.full(360, 1.0 + i * 0.01, np.float32),
+        np.zeros(0, np.float32),
+    )
     return bytes(store.serialize_cdr(msg, 'sensor_msgs/msg/LaserScan'))
 
 

@@ -32,8 +32,13 @@ RECORD_S = 3.0
 
 def ros_env(domain: int) -> dict:
     env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), RMW_IMPLEMENTATION='rmw_fastrtps_cpp',
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', DELTANAV_NO_SETUP='1', PYTHONUNBUFFERED='1')
+    env.update(
+        ROS_DOMAIN_ID=str(domain),
+        RMW_IMPLEMENTATION='rmw_fastrtps_cpp',
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        DELTANAV_NO_SETUP='1',
+        PYTHONUNBUFFERED='1',
+    )
     env.pop('ROS_LOCALHOST_ONLY', None)
     return env
 
@@ -76,8 +81,11 @@ def procs():
 
 
 def start_pub(procs: Procs, domain: int):
-    p = procs.add(subprocess.Popen([sys.executable, NODES, 'pub', '--rate', str(RATE)], env=ros_env(domain),
-                                   stdout=subprocess.PIPE, text=True))
+    p = procs.add(
+        subprocess.Popen(
+            [sys.executable, NODES, 'pub', '--rate', str(RATE)], env=ros_env(domain), stdout=subprocess.PIPE, text=True
+        )
+    )
     assert p.stdout.readline().strip() == 'ready'
     return p
 
@@ -85,8 +93,14 @@ def start_pub(procs: Procs, domain: int):
 def start_record(procs: Procs, domain: int, out: Path, *extra: str):
     log = out.parent / (out.name + '.record.log')
     f = open(log, 'w')
-    p = procs.add(subprocess.Popen([DELTANAV, 'run', 'uav_bringup', 'record', 'scan', 'scan_delta', '-o', str(out),
-                                    *extra], env=ros_env(domain), stdout=f, stderr=subprocess.STDOUT))
+    p = procs.add(
+        subprocess.Popen(
+            [DELTANAV, 'run', 'uav_bringup', 'record', 'scan', 'scan_delta', '-o', str(out), *extra],
+            env=ros_env(domain),
+            stdout=f,
+            stderr=subprocess.STDOUT,
+        )
+    )
 
     def subscribed():
         text = log.read_text()
@@ -216,15 +230,53 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     n_delta = sum(1 for t, _, _ in bag if t == '/scan_delta')
     span = (max(scans.values()) - min(scans.values())) / 1e9
     out = tmp_path / 'sub.jsonl'
-    sub = procs.add(subprocess.Popen(
-        [sys.executable, NODES, 'sub', str(out), '--topic', '/scan_replayed:sensor_msgs/msg/LaserScan:be',
-         '--topic', '/scan_delta:uav_interfaces/msg/ScanDelta:rel', '--topic', '/scan:sensor_msgs/msg/LaserScan:be',
-         '--clock', '--use-sim-time', '--count', str(len(bag)), '--timeout', '60'],
-        env=ros_env(domain), stdout=subprocess.PIPE, text=True))
+    sub = procs.add(
+        subprocess.Popen(
+            [
+                sys.executable,
+                NODES,
+                'sub',
+                str(out),
+                '--topic',
+                '/scan_replayed:sensor_msgs/msg/LaserScan:be',
+                '--topic',
+                '/scan_delta:uav_interfaces/msg/ScanDelta:rel',
+                '--topic',
+                '/scan:sensor_msgs/msg/LaserScan:be',
+                '--clock',
+                '--use-sim-time',
+                '--count',
+                str(len(bag)),
+                '--timeout',
+                '60',
+            ],
+            env=ros_env(domain),
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+    )
     assert sub.stdout.readline().strip() == 'ready'
-    rep = subprocess.run([DELTANAV, 'run', 'uav_bringup', 'replay', str(mcap_bag), '--rate', '2.0',
-                          '--remap', '/scan:=/scan_replayed', '--clock', '100', '--wait-for-subscribers', '20'],
-                         env=ros_env(domain), capture_output=True, text=True, timeout=90)
+    rep = subprocess.run(
+        [
+            DELTANAV,
+            'run',
+            'uav_bringup',
+            'replay',
+            str(mcap_bag),
+            '--rate',
+            '2.0',
+            '--remap',
+            '/scan:=/scan_replayed',
+            '--clock',
+            '100',
+            '--wait-for-subscribers',
+            '20',
+        ],
+        env=ros_env(domain),
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
     assert rep.returncode == 0, rep.stderr
     sub.wait(15)
     recs = [json.loads(line) for line in out.read_text().splitlines()]
@@ -258,8 +310,9 @@ def test_record_sqlite3(procs, tmp_path):
     assert len(msgs) == m['message_count']
     check_scans(msgs)
     conn = sqlite3.connect(out / 'sq_bag_0.db3')
-    (n,) = conn.execute("SELECT count(*) FROM messages JOIN topics ON topics.id = messages.topic_id "
-                        "WHERE topics.name = '/scan'").fetchone()
+    (n,) = conn.execute(
+        "SELECT count(*) FROM messages JOIN topics ON topics.id = messages.topic_id WHERE topics.name = '/scan'"
+    ).fetchone()
     (distro,) = conn.execute('SELECT ros_distro FROM schema').fetchone()
     conn.close()
     assert n == sum(1 for t, _, _ in msgs if t == '/scan') and distro == 'jazzy'
@@ -311,8 +364,13 @@ def test_kill9_then_reindex(procs, tmp_path):
             pass
     assert n_stream >= m0['message_count']
     # the documented recovery
-    rc = subprocess.run([DELTANAV, 'run', 'uav_bringup', 'record', '--reindex', str(out)], env=ros_env(166),
-                        capture_output=True, text=True, timeout=60)
+    rc = subprocess.run(
+        [DELTANAV, 'run', 'uav_bringup', 'record', '--reindex', str(out)],
+        env=ros_env(166),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert rc.returncode == 0, rc.stderr
     m = meta(out)
     assert m['custom_data']['deltanav_state'] == 'closed' and m['message_count'] == n_stream
@@ -328,14 +386,23 @@ def test_record_all_discovers_later_topics(procs, tmp_path):
     out = tmp_path / 'all_bag'
     log = tmp_path / 'all.log'
     with open(log, 'w') as f:
-        rec = procs.add(subprocess.Popen([DELTANAV, 'run', 'uav_bringup', 'record', '-a', '-o', str(out),
-                                          '--ros-args', '-r', '__node:=rec_all'],
-                                         env=ros_env(167), stdout=f, stderr=subprocess.STDOUT))
+        rec = procs.add(
+            subprocess.Popen(
+                [DELTANAV, 'run', 'uav_bringup', 'record', '-a', '-o', str(out), '--ros-args', '-r', '__node:=rec_all'],
+                env=ros_env(167),
+                stdout=f,
+                stderr=subprocess.STDOUT,
+            )
+        )
     wait_for(lambda: (out / 'metadata.yaml').exists(), 30, 'the bag to be created', rec)
     time.sleep(1.0)
     start_pub(procs, 167)
-    wait_for(lambda: 'recording /scan_delta ' in log.read_text() and 'recording /scan ' in log.read_text(),
-             40, 'late topics to be discovered', rec)
+    wait_for(
+        lambda: 'recording /scan_delta ' in log.read_text() and 'recording /scan ' in log.read_text(),
+        40,
+        'late topics to be discovered',
+        rec,
+    )
     time.sleep(2.0)
     rec.send_signal(signal.SIGINT)
     assert rec.wait(30) == 0, log.read_text()

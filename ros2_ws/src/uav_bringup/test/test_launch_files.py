@@ -20,7 +20,8 @@ def test_checked_in_launch_files_equal_the_generator_output(tmp_path):
     assert sorted(p.name for p in LAUNCH_DIR.glob('*.launch.py')) == sorted(f'{n}.launch.py' for n in profiles.PROFILES)
     for name in profiles.PROFILES:
         assert (LAUNCH_DIR / f'{name}.launch.py').read_text() == profiles.launch_file_text(name), (
-            f'launch/{name}.launch.py is stale: run `python -m uav_bringup.profiles --write-launch`')
+            f'launch/{name}.launch.py is stale: run `python -m uav_bringup.profiles --write-launch`'
+        )
     # the generator writes the same text, and --check agrees
     assert profiles.main(['--write-launch', str(tmp_path)]) == 0
     for name in profiles.PROFILES:
@@ -40,6 +41,7 @@ def test_launch_file_is_python_with_generate_launch_description(name):
 
 
 # ---------------------------------------------------------------------------- stand-in launch modules
+
 
 class Recorded:
     def __init__(self, *args, **kwargs):
@@ -87,8 +89,9 @@ class Context:
 def fake_launch(monkeypatch):
     mods = {
         'launch': dict(LaunchDescription=LaunchDescription),
-        'launch.actions': dict(DeclareLaunchArgument=DeclareLaunchArgument, OpaqueFunction=OpaqueFunction,
-                               Shutdown=Shutdown),
+        'launch.actions': dict(
+            DeclareLaunchArgument=DeclareLaunchArgument, OpaqueFunction=OpaqueFunction, Shutdown=Shutdown
+        ),
         'launch.substitutions': dict(LaunchConfiguration=LaunchConfiguration),
         'launch_ros': {},
         'launch_ros.actions': dict(Node=Node),
@@ -119,9 +122,17 @@ def as_node(spec, respawn=False, stop_on_exit=False):
     extra = {'respawn': True, 'respawn_delay': 2.0} if respawn and not spec.ends_run else {}
     if spec.ends_run or (stop_on_exit and not respawn):
         extra = {'on_exit': Shutdown}
-    return dict(package=spec.package, executable=spec.executable, name=spec.name,
-                namespace=spec.namespace or None, parameters=[spec.parameters], remappings=list(spec.remappings),
-                arguments=spec.arguments, output='screen', **extra)
+    return dict(
+        package=spec.package,
+        executable=spec.executable,
+        name=spec.name,
+        namespace=spec.namespace or None,
+        parameters=[spec.parameters],
+        remappings=list(spec.remappings),
+        arguments=spec.arguments,
+        output='screen',
+        **extra,
+    )
 
 
 def normalized(node):
@@ -170,9 +181,18 @@ def test_launch_file_builds_the_profile_nodes(fake_launch, name, arguments, _):
 def test_launch_train_matches_up_train(fake_launch):
     _, nodes = run_launch('train', sims='4')
     by_name = {((n.kwargs['namespace'] or '') + '/' + n.kwargs['name']).strip('/'): n.kwargs for n in nodes}
-    assert by_name['uav3/sim']['parameters'] == [{
-        'world': 'corridor', 'layout': -1, 'seed': 3, 'clock_mode': 'lockstep', 'mavlink_instance': 3,
-        'mavlink_local_port': 14583, 'mavlink_remote_port': 14543, 'lockstep_timeout': 5.0}]
+    assert by_name['uav3/sim']['parameters'] == [
+        {
+            'world': 'corridor',
+            'layout': -1,
+            'seed': 3,
+            'clock_mode': 'lockstep',
+            'mavlink_instance': 3,
+            'mavlink_local_port': 14583,
+            'mavlink_remote_port': 14543,
+            'lockstep_timeout': 5.0,
+        }
+    ]
     assert by_name['uav3/policy']['remappings'] == [('/clock', '/uav3/clock'), ('agent/policy', '/agent/policy')]
     assert by_name['trainer']['parameters'][0]['namespaces'] == ['/uav0', '/uav1', '/uav2', '/uav3']
     assert by_name['trainer']['namespace'] is None

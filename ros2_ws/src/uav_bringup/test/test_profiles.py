@@ -10,8 +10,11 @@ from uav_bringup.profiles import ProfileError, build, format_param_value
 def test_fly_is_sim_bridge_delta_policy_with_matching_mavlink_ports():
     prof = build('fly')
     assert [(n.package, n.executable, n.label) for n in prof.nodes] == [
-        ('uav_sim', 'sim_node', 'sim'), ('offboard_bridge', 'bridge_node', 'bridge'),
-        ('lidar_delta', 'delta_node', 'delta'), ('ppo_gru_agent', 'policy_node', 'policy')]
+        ('uav_sim', 'sim_node', 'sim'),
+        ('offboard_bridge', 'bridge_node', 'bridge'),
+        ('lidar_delta', 'delta_node', 'delta'),
+        ('ppo_gru_agent', 'policy_node', 'policy'),
+    ]
     sim, bridge = prof.node('sim'), prof.node('bridge')
     assert sim.parameters['clock_mode'] == 'realtime' and not bridge.parameters['use_sim_time']
     # PX4 SITL instance 0 offboard pair: sim binds 14580 and talks to 14540, where the bridge listens
@@ -23,8 +26,11 @@ def test_fly_is_sim_bridge_delta_policy_with_matching_mavlink_ports():
 def test_fly_options_and_record():
     prof = build('fly', {'namespace': '/uav3', 'instance': '3', 'clock': 'lockstep', 'record': 'true'})
     assert all(n.namespace == 'uav3' for n in prof.nodes)
-    assert prof.node('uav3/bridge').parameters == {'fcu_url': 'udp://127.0.0.1:14543@127.0.0.1:14583', 'use_sim_time': True,
-                                                    'time.timesync_mode': 'PASSTHROUGH'}
+    assert prof.node('uav3/bridge').parameters == {
+        'fcu_url': 'udp://127.0.0.1:14543@127.0.0.1:14583',
+        'use_sim_time': True,
+        'time.timesync_mode': 'PASSTHROUGH',
+    }
     rec = prof.node('uav3/recorder')
     assert (rec.package, rec.executable) == ('uav_bringup', 'record')
     assert rec.arguments == profiles.RECORD_TOPICS.split() and 'scan' in rec.arguments
@@ -55,8 +61,14 @@ def test_train_namespaces_ports_clocks_and_one_trainer():
 
 def test_train_spread_over_machines_and_variants():
     prof = build('train', sims=2, sim_offset=2, trainer=False, variant='gru')
-    assert [n.label for n in prof.nodes] == ['uav2/sim', 'uav2/bridge', 'uav2/policy',
-                                             'uav3/sim', 'uav3/bridge', 'uav3/policy']  # no delta for gru
+    assert [n.label for n in prof.nodes] == [
+        'uav2/sim',
+        'uav2/bridge',
+        'uav2/policy',
+        'uav3/sim',
+        'uav3/bridge',
+        'uav3/policy',
+    ]  # no delta for gru
     only = build('train', sims=0, total_sims=4)
     assert [n.label for n in only.nodes] == ['trainer']
     assert only.node('trainer').parameters['namespaces'] == [f'/uav{k}' for k in range(4)]
@@ -76,8 +88,12 @@ def test_mavlink_and_replay():
     inputs = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode']
     assert r.node('replay').arguments == ['runs/x/bag', '--topics', *inputs, '--clock'] and r.node('replay').ends_run
     assert build('replay', bag='b', replay_topics='').node('replay').arguments == ['b']  # every topic
-    assert build('replay', bag='b', namespace='uav1', replay_topics='scan /clock').node('uav1/replay').arguments \
-        == ['b', '--topics', '/uav1/scan', '/clock']
+    assert build('replay', bag='b', namespace='uav1', replay_topics='scan /clock').node('uav1/replay').arguments == [
+        'b',
+        '--topics',
+        '/uav1/scan',
+        '/clock',
+    ]
     assert r.node('policy').parameters['use_sim_time'] is True
     assert not any(n.package == 'uav_sim' for n in r.nodes)
     with pytest.raises(ProfileError, match='needs a bag'):
@@ -85,8 +101,16 @@ def test_mavlink_and_replay():
 
 
 def test_overrides_and_bad_input():
-    prof = build('train', sims=2, overrides=['sim.lidar_noise_std=0.03', 'uav1/policy.policy=ckpt/a.safetensors',
-                                             'trainer.namespaces=[/uav0, /uav1]', 'sim.lockstep_timeout=2'])
+    prof = build(
+        'train',
+        sims=2,
+        overrides=[
+            'sim.lidar_noise_std=0.03',
+            'uav1/policy.policy=ckpt/a.safetensors',
+            'trainer.namespaces=[/uav0, /uav1]',
+            'sim.lockstep_timeout=2',
+        ],
+    )
     assert prof.node('uav0/sim').parameters['lidar_noise_std'] == 0.03
     assert prof.node('uav1/sim').parameters['lidar_noise_std'] == 0.03
     assert prof.node('uav1/policy').parameters['policy'] == 'ckpt/a.safetensors'
@@ -112,9 +136,33 @@ def test_overrides_and_bad_input():
         build('fly', namespace='1bad')
 
 
-@pytest.mark.parametrize('value', [True, False, 0, 3, -2, 0.5, 1.0, 1e-9, 2.5e+20, 'corridor', 'true', '3', '', "it's",
-                                   'udp://:14540@127.0.0.1:14557', 'a b', '[x]', ['/uav0', '/uav1'], [1, 2],
-                                   [0.5, 1.5], [True, False], ['a,b', "c'd"]])
+@pytest.mark.parametrize(
+    'value',
+    [
+        True,
+        False,
+        0,
+        3,
+        -2,
+        0.5,
+        1.0,
+        1e-9,
+        2.5e20,
+        'corridor',
+        'true',
+        '3',
+        '',
+        "it's",
+        'udp://:14540@127.0.0.1:14557',
+        'a b',
+        '[x]',
+        ['/uav0', '/uav1'],
+        [1, 2],
+        [0.5, 1.5],
+        [True, False],
+        ['a,b', "c'd"],
+    ],
+)
 def test_param_values_keep_their_type_through_yaml(value):
     # rcl parses the VALUE of `-p name:=VALUE` as YAML (checked against rclpy by hand: same types)
     assert yaml.safe_load(format_param_value(value)) == value
@@ -124,9 +172,26 @@ def test_param_values_keep_their_type_through_yaml(value):
 def test_ros_args():
     spec = build('train', sims=1).node('uav0/policy')
     assert spec.ros_args() == [
-        '--ros-args', '-r', '__node:=policy', '-r', '__ns:=/uav0', '-p', "policy:='topic:gru_delta'",
-        '-p', 'world:=corridor', '-p', 'deterministic:=false', '-p', 'use_sim_time:=true', '-p', 'max_wait:=1.0',
-        '-r', '/clock:=/uav0/clock', '-r', 'agent/policy:=/agent/policy']
+        '--ros-args',
+        '-r',
+        '__node:=policy',
+        '-r',
+        '__ns:=/uav0',
+        '-p',
+        "policy:='topic:gru_delta'",
+        '-p',
+        'world:=corridor',
+        '-p',
+        'deterministic:=false',
+        '-p',
+        'use_sim_time:=true',
+        '-p',
+        'max_wait:=1.0',
+        '-r',
+        '/clock:=/uav0/clock',
+        '-r',
+        'agent/policy:=/agent/policy',
+    ]
 
 
 def test_compose_puts_each_vehicles_bridge_delta_policy_in_one_container_with_their_own_command_lines():
@@ -135,8 +200,12 @@ def test_compose_puts_each_vehicles_bridge_delta_policy_in_one_container_with_th
     separate = build('train', sims=2, clock='lockstep')
     composed = build('train', sims=2, clock='lockstep', compose=True)
     assert [(n.executable, n.label) for n in composed.nodes] == [
-        ('sim_node', 'uav0/sim'), ('container', 'uav0/vehicle'), ('sim_node', 'uav1/sim'),
-        ('container', 'uav1/vehicle'), ('trainer_node', 'trainer')]
+        ('sim_node', 'uav0/sim'),
+        ('container', 'uav0/vehicle'),
+        ('sim_node', 'uav1/sim'),
+        ('container', 'uav1/vehicle'),
+        ('trainer_node', 'trainer'),
+    ]
     for k in range(2):
         container = composed.node(f'uav{k}/vehicle')
         assert container.package == 'uav_bringup' and container.parameters == {} and container.remappings == []
@@ -145,7 +214,9 @@ def test_compose_puts_each_vehicles_bridge_delta_policy_in_one_container_with_th
         # each hosted node gets exactly the arguments it gets as a process of its own
         assert [parse_node(t) for t in texts] == [
             (n.package, n.executable, n.arguments + n.ros_args())
-            for n in separate.nodes if n.namespace == f'uav{k}' and n.executable != 'sim_node']
+            for n in separate.nodes
+            if n.namespace == f'uav{k}' and n.executable != 'sim_node'
+        ]
     # the sims and the trainer are untouched; --set still reaches a composed node
     assert composed.node('uav0/sim') == separate.node('uav0/sim')
     assert composed.node('trainer') == separate.node('trainer')

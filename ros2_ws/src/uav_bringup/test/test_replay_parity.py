@@ -29,11 +29,22 @@ DELTANAV = str(ROOT / 'deltanav')
 sys.path.insert(0, str(ROOT / 'tests'))
 from graph_helpers import Graph, interrupt, spin_until  # noqa: E402
 
-RECORDED = ['/scan', '/scan_delta', '/mavros/local_position/odom', '/mavros/setpoint_velocity/cmd_vel',
-            '/learned/cmd_vel', '/sim/goal', '/sim/episode', '/mavros/state', '/clock', '/agent/step', '/learned/step']
+RECORDED = [
+    '/scan',
+    '/scan_delta',
+    '/mavros/local_position/odom',
+    '/mavros/setpoint_velocity/cmd_vel',
+    '/learned/cmd_vel',
+    '/sim/goal',
+    '/sim/episode',
+    '/mavros/state',
+    '/clock',
+    '/agent/step',
+    '/learned/step',
+]
 POLICY_INPUTS = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode']
 FLY_S = 6.0  # of OFFBOARD flight recorded
-WARMUP = 3   # first matched messages skipped: the fresh node has no previous scan / pose before the bag's start
+WARMUP = 3  # first matched messages skipped: the fresh node has no previous scan / pose before the bag's start
 # Wait up to 0.3 s (default 0.05) for the odometry of a scan's instant, live and on replay: on this shared,
 # loaded machine odometry is often later than one control period, and the nearest-pose fallback is the one
 # timing-dependent rule of both nodes (see docs/bags.md, "Replay parity").
@@ -92,14 +103,27 @@ def make_checkpoint(path: Path) -> Path:
     m = RecurrentActorCritic(ModelConfig(obs_dim=729))
     with torch.no_grad():
         m.actor_mean.weight.mul_(100.0)  # initialised with gain 0.01: scale to actions that span [-1, 1]
-    save_checkpoint(path, m, RunningNormalizer(729), {"variant": "gru_delta", "name": "parity_gru_delta",
-                                                     "policy_env_kwargs": {"delta_lidar": True}})
+    save_checkpoint(
+        path,
+        m,
+        RunningNormalizer(729),
+        {"variant": "gru_delta", "name": "parity_gru_delta", "policy_env_kwargs": {"delta_lidar": True}},
+    )
     return path
 
 
-LEARNED_REMAPS = ['-r', '__node:=learned_policy', '-r', 'mavros/setpoint_velocity/cmd_vel:=learned/cmd_vel',
-                  '-r', 'agent/step:=learned/step', '-r', 'mavros/set_mode:=learned/set_mode',
-                  '-r', 'mavros/cmd/arming:=learned/arming']
+LEARNED_REMAPS = [
+    '-r',
+    '__node:=learned_policy',
+    '-r',
+    'mavros/setpoint_velocity/cmd_vel:=learned/cmd_vel',
+    '-r',
+    'agent/step:=learned/step',
+    '-r',
+    'mavros/set_mode:=learned/set_mode',
+    '-r',
+    'mavros/cmd/arming:=learned/arming',
+]
 
 
 @pytest.fixture(scope='module')
@@ -116,19 +140,39 @@ def flight(tmp_path_factory):
     with Graph(d / 'logs') as g:
         rec = g.start('record', 'uav_bringup', 'record', *RECORDED, '-o', str(bag), '--progress-interval', '0')
         sim_port, bridge_port = free_udp_ports()
-        g.start('sim', 'uav_sim', 'sim_node', '--ros-args', '-p', 'seed:=7', '-p', 'layout:=2',
-                '-p', f'mavlink_local_port:={sim_port}', '-p', f'mavlink_remote_port:={bridge_port}')
-        g.start('bridge', 'offboard_bridge', 'bridge_node', '--ros-args',
-                '-p', f'fcu_url:=udp://:{bridge_port}@127.0.0.1:{sim_port}')
+        g.start(
+            'sim',
+            'uav_sim',
+            'sim_node',
+            '--ros-args',
+            '-p',
+            'seed:=7',
+            '-p',
+            'layout:=2',
+            '-p',
+            f'mavlink_local_port:={sim_port}',
+            '-p',
+            f'mavlink_remote_port:={bridge_port}',
+        )
+        g.start(
+            'bridge',
+            'offboard_bridge',
+            'bridge_node',
+            '--ros-args',
+            '-p',
+            f'fcu_url:=udp://:{bridge_port}@127.0.0.1:{sim_port}',
+        )
         g.start('delta', 'lidar_delta', 'delta_node', '--ros-args', *WAIT)
         g.start('policy', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', 'policy:=baseline', *WAIT)
-        g.start('learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}', *WAIT,
-                *LEARNED_REMAPS)
+        g.start(
+            'learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}', *WAIT, *LEARNED_REMAPS
+        )
         rclpy.init()
         node = Node('parity_probe')
         states = []
-        node.create_subscription(State, 'mavros/state', states.append,
-                                 QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        node.create_subscription(
+            State, 'mavros/state', states.append, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        )
         try:
             ok = spin_until(node, lambda: states and states[-1].mode == 'OFFBOARD' and states[-1].armed, 90)
             assert ok, 'no OFFBOARD+armed:\n' + g.log('policy')[-2000:] + g.log('bridge')[-2000:]
@@ -151,8 +195,9 @@ class Probe:
 
         self.got = {name: {} for name in topics}
         for name, (cls, topic) in topics.items():
-            node.create_subscription(cls, topic, lambda m, n=name: self.got[n].setdefault(stamp_ns(m.header.stamp), m),
-                                     qos)
+            node.create_subscription(
+                cls, topic, lambda m, n=name: self.got[n].setdefault(stamp_ns(m.header.stamp), m), qos
+            )
 
 
 def match(recorded: list, replayed: dict) -> tuple[list, list]:
@@ -178,27 +223,68 @@ def replayed(flight, request):
     logs = logs / f'replay_rate{rate:g}'
     with Graph(logs) as g:
         g.start('delta', 'lidar_delta', 'delta_node', '--ros-args', '-p', 'use_sim_time:=true', *WAIT)
-        g.start('policy', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', 'policy:=baseline',
-                '-p', 'use_sim_time:=true', *WAIT)
+        g.start(
+            'policy',
+            'ppo_gru_agent',
+            'policy_node',
+            '--ros-args',
+            '-p',
+            'policy:=baseline',
+            '-p',
+            'use_sim_time:=true',
+            *WAIT,
+        )
         # the learned policy reads the *recorded* scan_delta (replayed on /rec/scan_delta), so its parity does
         # not depend on the delta node's
-        g.start('learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}',
-                '-p', 'use_sim_time:=true', *WAIT, *LEARNED_REMAPS, '-r', 'scan_delta:=/rec/scan_delta')
+        g.start(
+            'learned',
+            'ppo_gru_agent',
+            'policy_node',
+            '--ros-args',
+            '-p',
+            f'policy:={ckpt}',
+            '-p',
+            'use_sim_time:=true',
+            *WAIT,
+            *LEARNED_REMAPS,
+            '-r',
+            'scan_delta:=/rec/scan_delta',
+        )
         rclpy.init()
         node = Node('parity_probe')
-        probe = Probe(node, {'scan_delta': (ScanDelta, 'scan_delta'),
-                             'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel'),
-                             'learned': (TwistStamped, 'learned/cmd_vel')})
+        probe = Probe(
+            node,
+            {
+                'scan_delta': (ScanDelta, 'scan_delta'),
+                'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel'),
+                'learned': (TwistStamped, 'learned/cmd_vel'),
+            },
+        )
         from uav_interfaces.msg import AgentStep
+
         for key, topic in (('learned_step', 'learned/step'), ('step', 'agent/step')):
             probe.got[key] = {}
-            node.create_subscription(AgentStep, topic,
-                                     lambda m, k=key: probe.got[k].setdefault(stamp_ns(m.header.stamp), m), 1000)
+            node.create_subscription(
+                AgentStep, topic, lambda m, k=key: probe.got[k].setdefault(stamp_ns(m.header.stamp), m), 1000
+            )
         try:
             spin_until(node, lambda: False, 2.0)
-            rp = g.start('replay', 'uav_bringup', 'replay', str(bag), '--clock', '--wait-for-subscribers', '30',
-                         '--rate', str(rate), '--topics', *POLICY_INPUTS, '/scan_delta',
-                         '--remap', '/scan_delta:=/rec/scan_delta')
+            rp = g.start(
+                'replay',
+                'uav_bringup',
+                'replay',
+                str(bag),
+                '--clock',
+                '--wait-for-subscribers',
+                '30',
+                '--rate',
+                str(rate),
+                '--topics',
+                *POLICY_INPUTS,
+                '/scan_delta',
+                '--remap',
+                '/scan_delta:=/rec/scan_delta',
+            )
             spin_until(node, lambda: rp.poll() is not None, 120)
             assert rp.returncode == 0, g.log('replay')[-3000:]
             spin_until(node, lambda: False, 1.0)
@@ -207,8 +293,11 @@ def replayed(flight, request):
             rclpy.shutdown()
     import json
 
-    (logs / 'replayed_steps.json').write_text(json.dumps(  # for the diagnosis of a failure
-        {k: {str(t): list(m.observation[-9:]) for t, m in probe.got[k].items()} for k in ('step', 'learned_step')}))
+    (logs / 'replayed_steps.json').write_text(
+        json.dumps(  # for the diagnosis of a failure
+            {k: {str(t): list(m.observation[-9:]) for t, m in probe.got[k].items()} for k in ('step', 'learned_step')}
+        )
+    )
     return probe.got, logs
 
 
@@ -239,8 +328,10 @@ def _close(a, b, tol=1e-5) -> bool:
 
 
 def _report(name, recorded, pairs, missing, bad):
-    return (f'{name}: {len(recorded)} recorded, {len(pairs)} matched by stamp, {len(missing)} missing, '
-            f'{len(bad)} differ; first differing stamps {bad[:5]}')
+    return (
+        f'{name}: {len(recorded)} recorded, {len(pairs)} matched by stamp, {len(missing)} missing, '
+        f'{len(bad)} differ; first differing stamps {bad[:5]}'
+    )
 
 
 @pytest.mark.slow
@@ -249,14 +340,26 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     last_odom = max(stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/mavros/local_position/odom'))
     # a scan after the bag's last odometry was answered live with odometry the bag does not hold
     scans = {stamp_ns(m.header.stamp) for m in read_bag(flight[0], '/scan')}
-    recorded = [m for m in read_bag(flight[0], '/scan_delta')
-                if stamp_ns(m.header.stamp) < last_odom and stamp_ns(m.header.stamp) in scans]
+    recorded = [
+        m
+        for m in read_bag(flight[0], '/scan_delta')
+        if stamp_ns(m.header.stamp) < last_odom and stamp_ns(m.header.stamp) in scans
+    ]
     assert len(recorded) > 50
     pairs, missing = match(recorded, got['scan_delta'])
-    bad = [stamp_ns(a.header.stamp) for a, b in pairs[WARMUP:]
-           if not (_close(a.ranges, b.ranges) and _close(a.delta, b.delta)
-                   and _close([a.ego_motion.x, a.ego_motion.y, a.ego_motion.theta, a.dt],
-                              [b.ego_motion.x, b.ego_motion.y, b.ego_motion.theta, b.dt], 1e-6))]
+    bad = [
+        stamp_ns(a.header.stamp)
+        for a, b in pairs[WARMUP:]
+        if not (
+            _close(a.ranges, b.ranges)
+            and _close(a.delta, b.delta)
+            and _close(
+                [a.ego_motion.x, a.ego_motion.y, a.ego_motion.theta, a.dt],
+                [b.ego_motion.x, b.ego_motion.y, b.ego_motion.theta, b.dt],
+                1e-6,
+            )
+        )
+    ]
     msg = _report('scan_delta', recorded, pairs, missing, bad)
     # Exact, except where an odometry message was lost on its way to one of the two delta nodes (best effort;
     # the recorder got it) or came later than max_wait: that node then used other poses than the other one.
@@ -271,8 +374,10 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
             runs.append([s])
     if bad:
         sys.stderr.write(msg + '\n')
-    assert len(bad) <= 0.05 * len(pairs) and all(len(r) <= 3 for r in runs), \
-        msg + f'\nruns {runs}\nlive delta log:\n{live_log[-2000:]}\nreplayed:\n{(logs / "delta.log").read_text()[-2000:]}'
+    assert len(bad) <= 0.05 * len(pairs) and all(len(r) <= 3 for r in runs), (
+        msg
+        + f'\nruns {runs}\nlive delta log:\n{live_log[-2000:]}\nreplayed:\n{(logs / "delta.log").read_text()[-2000:]}'
+    )
     assert len(pairs) >= COVERAGE * len(recorded), msg
     # The replayed node dropped only the scans the bag holds no odometry for (the sim scans before the bridge
     # is connected), and registered every other one it was sent.
@@ -281,8 +386,9 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     unposed = unposed_scans(flight[0])
     assert counters['dropped_no_pose'] <= unposed, f'{unposed} scans without odometry in the bag\n{log[-2000:]}'
     assert counters['published'] + counters['dropped_no_pose'] == counters['scans'], log[-2000:]
-    assert any(np.any(np.abs(np.nan_to_num(np.asarray(a.delta), posinf=0.0)) > 0.05) for a, _ in pairs), \
+    assert any(np.any(np.abs(np.nan_to_num(np.asarray(a.delta), posinf=0.0)) > 0.05) for a, _ in pairs), (
         'the flight produced no delta at all: a vacuous comparison'
+    )
 
 
 def answers(bag: Path, topic: str) -> list:
@@ -290,7 +396,9 @@ def answers(bag: Path, topic: str) -> list:
     clock instead), up to the bag's last odometry (a later scan was answered with odometry the bag lacks)."""
     scans = {stamp_ns(m.header.stamp) for m in read_bag(bag, '/scan')}
     last_odom = max(stamp_ns(m.header.stamp) for m in read_bag(bag, '/mavros/local_position/odom'))
-    return [m for m in read_bag(bag, topic) if stamp_ns(m.header.stamp) in scans and stamp_ns(m.header.stamp) < last_odom]
+    return [
+        m for m in read_bag(bag, topic) if stamp_ns(m.header.stamp) in scans and stamp_ns(m.header.stamp) < last_odom
+    ]
 
 
 def observation_mismatches(bag: Path, topic: str, replayed_steps: dict) -> tuple[list, int]:
@@ -301,19 +409,32 @@ def observation_mismatches(bag: Path, topic: str, replayed_steps: dict) -> tuple
     (stamps, steps compared)"""
     live = {stamp_ns(m.header.stamp): m for m in read_bag(bag, topic)}
     both = [s for s in sorted(live) if s in replayed_steps]
-    return [s for s in both if not _close(live[s].observation, replayed_steps[s].observation, 1e-6)
-            or live[s].active != replayed_steps[s].active], len(both)
+    return [
+        s
+        for s in both
+        if not _close(live[s].observation, replayed_steps[s].observation, 1e-6)
+        or live[s].active != replayed_steps[s].active
+    ], len(both)
 
 
 def _check_setpoints(recorded, replayed, name, logs, upto: int | None = None, exclude=()):
     """Every recorded setpoint that answered a scan (stamped before ``upto``, not in ``exclude``) is
     reproduced."""
-    recorded = [m for m in recorded if (upto is None or stamp_ns(m.header.stamp) < upto)
-                and stamp_ns(m.header.stamp) not in set(exclude)]
+    recorded = [
+        m
+        for m in recorded
+        if (upto is None or stamp_ns(m.header.stamp) < upto) and stamp_ns(m.header.stamp) not in set(exclude)
+    ]
     pairs, missing = match(recorded, replayed)
-    bad = [stamp_ns(a.header.stamp) for a, b in pairs[WARMUP:]
-           if not _close([a.twist.linear.x, a.twist.linear.y, a.twist.linear.z, a.twist.angular.z],
-                         [b.twist.linear.x, b.twist.linear.y, b.twist.linear.z, b.twist.angular.z], 1e-5)]
+    bad = [
+        stamp_ns(a.header.stamp)
+        for a, b in pairs[WARMUP:]
+        if not _close(
+            [a.twist.linear.x, a.twist.linear.y, a.twist.linear.z, a.twist.angular.z],
+            [b.twist.linear.x, b.twist.linear.y, b.twist.linear.z, b.twist.angular.z],
+            1e-5,
+        )
+    ]
     msg = _report(name, recorded, pairs, missing, bad)
     assert not bad, msg + '\n' + (logs / f'{name}.log').read_text()[-2000:]
     assert len(pairs) >= COVERAGE * len(recorded), msg
@@ -327,8 +448,9 @@ def test_replay_into_policy_node_reproduces_setpoints(flight, replayed):
     # stateless: a step whose observation differs (an input lost to one node) affects that step only
     differ, n = observation_mismatches(flight[0], '/agent/step', got['step'])
     assert n > 50 and len(differ) <= 0.1 * n, f'{len(differ)} of {n} observations differ'
-    _check_setpoints(answers(flight[0], '/mavros/setpoint_velocity/cmd_vel'), got['cmd_vel'], 'policy', logs,
-                     exclude=differ)
+    _check_setpoints(
+        answers(flight[0], '/mavros/setpoint_velocity/cmd_vel'), got['cmd_vel'], 'policy', logs, exclude=differ
+    )
 
 
 @pytest.mark.slow
@@ -352,26 +474,33 @@ def test_replay_into_learned_gru_policy_reproduces_setpoints(flight, replayed):
     first_flying = min((t for t, m in live_steps.items() if m.active), default=None)
     assert first_flying is not None, 'the live learned node never flew'
     replayed_first = min((t for t, m in replayed_steps.items() if m.active), default=None)
-    assert replayed_first is not None, \
+    assert replayed_first is not None, (
         'the replayed learned node never flew:\n' + (logs / 'learned.log').read_text()[-2000:]
+    )
     if replayed_first != first_flying:
         # the mavros/state that took effect then reached one of them only after that scan: their memories were
         # reset at different scans, so there is nothing to compare in this flight; the stateless policy test
         # above still compares every setpoint.
-        pytest.skip(f'learned: the live and the replayed node started flying at different scans '
-                    f'({first_flying}, {replayed_first})')
+        pytest.skip(
+            f'learned: the live and the replayed node started flying at different scans '
+            f'({first_flying}, {replayed_first})'
+        )
     # (and before it every setpoint is a hold, whatever the memory)
     lost = [s for s in lost if s >= first_flying]
     if lost and lost[0] == first_flying:
         pytest.skip(f'learned: the first flying scan ({first_flying}) was lost by, or different in, one node')
     if lost:
-        sys.stderr.write(f'learned: {len(lost)} input(s) lost by, or different in, the live or the replayed node '
-                         f'after the first flying scan (first at {lost[0]}): comparing the setpoints before it\n')
-    _check_setpoints(answers(flight[0], '/learned/cmd_vel'), got['learned'], 'learned', logs,
-                     upto=lost[0] if lost else None)
+        sys.stderr.write(
+            f'learned: {len(lost)} input(s) lost by, or different in, the live or the replayed node '
+            f'after the first flying scan (first at {lost[0]}): comparing the setpoints before it\n'
+        )
+    _check_setpoints(
+        answers(flight[0], '/learned/cmd_vel'), got['learned'], 'learned', logs, upto=lost[0] if lost else None
+    )
 
 
 # ------------------------------------------------------------------------------- bad bags given to replay
+
 
 def _tiny_bag(path: Path, storage: str = 'mcap') -> Path:
     from uav_bringup import bag_io
@@ -381,7 +510,11 @@ def _tiny_bag(path: Path, storage: str = 'mcap') -> Path:
     with bag_io.BagWriter(path, storage) as w:
         w.add_topic('/chatter', 'std_msgs/msg/String')
         for i in range(50):
-            w.write('/chatter', 1_000_000_000 + i * 10_000_000, bytes(store.serialize_cdr(String(f'm{i}'), 'std_msgs/msg/String')))
+            w.write(
+                '/chatter',
+                1_000_000_000 + i * 10_000_000,
+                bytes(store.serialize_cdr(String(f'm{i}'), 'std_msgs/msg/String')),
+            )
     return path
 
 
@@ -462,8 +595,13 @@ BAD_BAGS = {name[5:]: fn for name, fn in globals().items() if name.startswith('_
 @pytest.mark.parametrize('case', sorted(BAD_BAGS))
 def test_replay_bad_bag_fails_with_one_clear_line(case, tmp_path):
     bag = BAD_BAGS[case](tmp_path)
-    r = subprocess.run([DELTANAV, 'run', 'uav_bringup', 'replay', str(bag), '--delay', '0'], env=_env(),
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [DELTANAV, 'run', 'uav_bringup', 'replay', str(bag), '--delay', '0'],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     out = (r.stdout + r.stderr).strip()
     assert r.returncode != 0, f'{case}: exit 0\n{out}'
     assert 'Traceback' not in out, f'{case}: traceback\n{out}'
@@ -473,6 +611,7 @@ def test_replay_bad_bag_fails_with_one_clear_line(case, tmp_path):
 
 
 # --------------------------------------------------------------------------------- ./deltanav up replay
+
 
 @pytest.mark.slow
 def test_up_replay_profile_runs_end_to_end(flight, tmp_path):
@@ -486,14 +625,35 @@ def test_up_replay_profile_runs_end_to_end(flight, tmp_path):
     bag = flight[0]
     rclpy.init()
     node = Node('parity_probe_up')
-    probe = Probe(node, {'scan_delta': (ScanDelta, 'scan_delta'),
-                         'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel')})
-    up = subprocess.Popen([DELTANAV, 'up', 'replay', '--bag', str(bag), '--policy', 'baseline', '--use-sim-time',
-                           '--replay-args', '--rate 2 --wait-for-subscribers 30', '--quiet',
-                           '--set', 'delta.max_wait=0.3', '--set', 'policy.max_wait=0.3',
-                           '--log-dir', str(tmp_path / 'logs')],
-                          env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                          start_new_session=True)
+    probe = Probe(
+        node, {'scan_delta': (ScanDelta, 'scan_delta'), 'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel')}
+    )
+    up = subprocess.Popen(
+        [
+            DELTANAV,
+            'up',
+            'replay',
+            '--bag',
+            str(bag),
+            '--policy',
+            'baseline',
+            '--use-sim-time',
+            '--replay-args',
+            '--rate 2 --wait-for-subscribers 30',
+            '--quiet',
+            '--set',
+            'delta.max_wait=0.3',
+            '--set',
+            'policy.max_wait=0.3',
+            '--log-dir',
+            str(tmp_path / 'logs'),
+        ],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         spin_until(node, lambda: up.poll() is not None, 120)
         spin_until(node, lambda: False, 0.5)
@@ -509,6 +669,11 @@ def test_up_replay_profile_runs_end_to_end(flight, tmp_path):
     recorded = answers(bag, '/mavros/setpoint_velocity/cmd_vel')
     pairs, _missing = match(recorded, probe.got['cmd_vel'])
     assert len(pairs) >= COVERAGE * len(recorded), logs
-    same = [_close([a.twist.linear.x, a.twist.linear.y, a.twist.angular.z],
-                   [b.twist.linear.x, b.twist.linear.y, b.twist.angular.z]) for a, b in pairs[WARMUP:]]
+    same = [
+        _close(
+            [a.twist.linear.x, a.twist.linear.y, a.twist.angular.z],
+            [b.twist.linear.x, b.twist.linear.y, b.twist.angular.z],
+        )
+        for a, b in pairs[WARMUP:]
+    ]
     assert sum(same) >= 0.95 * len(same), f'{len(same) - sum(same)} of {len(same)} setpoints differ'

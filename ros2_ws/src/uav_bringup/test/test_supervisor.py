@@ -26,8 +26,14 @@ def standin_build(name, standin, **options):
 def supervisor(standins, profile, tmp_path, **kw):
     kw = dict(FAST, **kw)
     console = kw.pop('console', io.StringIO())
-    return Supervisor(profile, prefixes=[str(standins.prefix)], log_dir=str(tmp_path / 'logs'),
-                      console=console, env=standins.env(), **kw)
+    return Supervisor(
+        profile,
+        prefixes=[str(standins.prefix)],
+        log_dir=str(tmp_path / 'logs'),
+        console=console,
+        env=standins.env(),
+        **kw,
+    )
 
 
 def test_profile_starts_every_node_with_its_ros_args_and_logs(standins, tmp_path):
@@ -107,8 +113,16 @@ def test_kill9_with_restart_on_failure_restarts_and_counts(standins, tmp_path):
 def test_failing_node_gives_up_after_max_restarts(standins, tmp_path):
     console = io.StringIO()
     prof = standin_build('mavlink', ['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3'])
-    sup = supervisor(standins, prof, tmp_path, restart='on-failure', max_restarts=2, backoff=(0.1, 0.1),
-                     stop_on_exit=True, console=console)
+    sup = supervisor(
+        standins,
+        prof,
+        tmp_path,
+        restart='on-failure',
+        max_restarts=2,
+        backoff=(0.1, 0.1),
+        stop_on_exit=True,
+        console=console,
+    )
     sup.start()
     code = sup.wait(10)
     assert code == 1
@@ -138,18 +152,28 @@ def test_a_dead_node_leaves_the_others_running_and_is_reported(standins, tmp_pat
     assert code == 1  # a node had failed
     out = console.getvalue()
     assert 'node policy (ppo_gru_agent policy_node' in out and 'killed by SIGKILL (exit code -9)' in out
-    assert 'policy is DOWN (was killed by SIGKILL (exit code -9); restart policy never); ' \
-           'still running: sim, bridge, delta' in out
+    assert (
+        'policy is DOWN (was killed by SIGKILL (exit code -9); restart policy never); '
+        'still running: sim, bridge, delta' in out
+    )
     assert 'down before the stop: policy (was killed by SIGKILL (exit code -9))' in out
     assert not standins.wait_dead(standins.all_pids())
 
 
 def test_giving_up_leaves_the_node_down_and_the_run_ends_when_every_node_is(standins, tmp_path):
     console = io.StringIO()
-    prof = standin_build('mavlink', ['delta.standin_exit_after=0.1', 'delta.standin_exit_code=3',
-                                       'bridge.standin_exit_after=2.0', 'policy.standin_exit_after=2.0'])
-    sup = supervisor(standins, prof, tmp_path, restart='on-failure', max_restarts=1, backoff=(0.1, 0.1),
-                     console=console)
+    prof = standin_build(
+        'mavlink',
+        [
+            'delta.standin_exit_after=0.1',
+            'delta.standin_exit_code=3',
+            'bridge.standin_exit_after=2.0',
+            'policy.standin_exit_after=2.0',
+        ],
+    )
+    sup = supervisor(
+        standins, prof, tmp_path, restart='on-failure', max_restarts=1, backoff=(0.1, 0.1), console=console
+    )
     sup.start()
     code = sup.wait(10)
     assert code == 1 and sup.reason == 'every node is down'
@@ -186,8 +210,11 @@ def test_stubborn_node_is_escalated_to_sigkill(standins, tmp_path):
 
 
 def test_missing_executable_is_reported_before_anything_starts(standins, tmp_path):
-    nodes = [NodeSpec('uav_sim', 'sim_node', 'sim'), NodeSpec('no_such_pkg', 'x', 'ghost'),
-             NodeSpec('uav_sim', 'nope', 'other')]
+    nodes = [
+        NodeSpec('uav_sim', 'sim_node', 'sim'),
+        NodeSpec('no_such_pkg', 'x', 'ghost'),
+        NodeSpec('uav_sim', 'nope', 'other'),
+    ]
     sup = supervisor(standins, nodes, tmp_path)
     with pytest.raises(ExecutableNotFound) as err:
         sup.start()
@@ -199,9 +226,14 @@ def test_missing_executable_is_reported_before_anything_starts(standins, tmp_pat
 
 def run_cli(standins, tmp_path, *args):
     env = standins.env(PYTHONPATH=os.pathsep.join(sys.path))
-    return subprocess.Popen([sys.executable, '-m', 'uav_bringup.supervisor', 'up', *args,
-                             '--log-dir', str(tmp_path / 'logs')], env=env, cwd=str(tmp_path),
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [sys.executable, '-m', 'uav_bringup.supervisor', 'up', *args, '--log-dir', str(tmp_path / 'logs')],
+        env=env,
+        cwd=str(tmp_path),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def test_cli_kill9_with_stop_on_exit_stops_all_and_exits_nonzero(standins, tmp_path):

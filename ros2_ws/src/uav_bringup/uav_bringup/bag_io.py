@@ -211,8 +211,14 @@ def make_qos(
         return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
 
     return Qos(
-        enum(QosHistory, history), int(depth), enum(QosReliability, reliability), enum(QosDurability, durability),
-        dur(deadline_ns), dur(lifespan_ns), enum(QosLiveliness, liveliness), dur(liveliness_lease_duration_ns),
+        enum(QosHistory, history),
+        int(depth),
+        enum(QosReliability, reliability),
+        enum(QosDurability, durability),
+        dur(deadline_ns),
+        dur(lifespan_ns),
+        enum(QosLiveliness, liveliness),
+        dur(liveliness_lease_duration_ns),
         bool(avoid_ros_namespace_conventions),
     )
 
@@ -310,8 +316,13 @@ class _McapFile:
 
         self.path = path
         self.f = open(path, 'xb')
-        comp = {None: CompressionType.NONE, '': CompressionType.NONE, 'none': CompressionType.NONE,
-                'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4}[compression]
+        comp = {
+            None: CompressionType.NONE,
+            '': CompressionType.NONE,
+            'none': CompressionType.NONE,
+            'zstd': CompressionType.ZSTD,
+            'lz4': CompressionType.LZ4,
+        }[compression]
         self.w = Writer(self.f, chunk_size=chunk_size, compression=comp)
         self.w.start(profile='ros2', library=WRITER_ID)
         self.schemas: dict[str, int] = {}
@@ -325,7 +336,9 @@ class _McapFile:
             sid = self.w.register_schema(name=t.msgtype, encoding='ros2msg', data=t.msgdef.encode())
             self.schemas[t.msgtype] = sid
         cid = self.w.register_channel(
-            topic=t.name, message_encoding=t.serialization_format, schema_id=sid,
+            topic=t.name,
+            message_encoding=t.serialization_format,
+            schema_id=sid,
             metadata={'offered_qos_profiles': qos_to_yaml_string(t.offered_qos), 'topic_type_hash': t.type_hash},
         )
         self.channels[t.name] = cid
@@ -345,8 +358,13 @@ class _McapFile:
         return self.f.tell() + self.pending
 
     def close(self, metadata: dict) -> None:
-        self.w.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
-            metadata['rosbag2_bagfile_information'], sort_keys=False), 'ROS_DISTRO': ROS_DISTRO})
+        self.w.add_metadata(
+            'rosbag2',
+            {
+                'serialized_metadata': yaml.safe_dump(metadata['rosbag2_bagfile_information'], sort_keys=False),
+                'ROS_DISTRO': ROS_DISTRO,
+            },
+        )
         self.w.finish()
         self.f.flush()
         os.fsync(self.f.fileno())
@@ -385,16 +403,21 @@ class _Sqlite3File:
         if t.msgtype not in self.types:
             self.conn.execute(
                 'INSERT INTO message_definitions(topic_type, encoding, encoded_message_definition,'
-                ' type_description_hash) VALUES (?, ?, ?, ?)', (t.msgtype, 'ros2msg', t.msgdef, t.type_hash))
+                ' type_description_hash) VALUES (?, ?, ?, ?)',
+                (t.msgtype, 'ros2msg', t.msgdef, t.type_hash),
+            )
             self.types.add(t.msgtype)
         tid = len(self.ids) + 1
-        self.conn.execute('INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)',
-                          (tid, t.name, t.msgtype, t.serialization_format, qos_to_yaml_string(t.offered_qos), t.type_hash))
+        self.conn.execute(
+            'INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)',
+            (tid, t.name, t.msgtype, t.serialization_format, qos_to_yaml_string(t.offered_qos), t.type_hash),
+        )
         self.ids[t.name] = tid
 
     def write(self, topic: str, ts: int, data: bytes) -> None:
-        self.conn.execute('INSERT INTO messages(topic_id, timestamp, data) VALUES (?, ?, ?)',
-                          (self.ids[topic], ts, bytes(data)))
+        self.conn.execute(
+            'INSERT INTO messages(topic_id, timestamp, data) VALUES (?, ?, ?)', (self.ids[topic], ts, bytes(data))
+        )
         self.pending += len(data) + 24
 
     def flush(self) -> None:
@@ -408,8 +431,10 @@ class _Sqlite3File:
         return pages * self.page_size
 
     def close(self, metadata: dict) -> None:
-        self.conn.execute('INSERT INTO metadata(metadata_version, metadata) VALUES (?, ?)',
-                          (BAG_VERSION, yaml.safe_dump(metadata['rosbag2_bagfile_information'], sort_keys=False)))
+        self.conn.execute(
+            'INSERT INTO metadata(metadata_version, metadata) VALUES (?, ?)',
+            (BAG_VERSION, yaml.safe_dump(metadata['rosbag2_bagfile_information'], sort_keys=False)),
+        )
         self.conn.execute('COMMIT')
         self.conn.close()
 
@@ -514,8 +539,16 @@ class BagWriter:
         self.close()
 
     # -- topics and messages
-    def add_topic(self, name: str, msgtype: str, offered_qos: Sequence[Qos] = (), *, msgdef: str | None = None,
-                  type_hash: str | None = None, serialization_format: str = 'cdr') -> TopicInfo:
+    def add_topic(
+        self,
+        name: str,
+        msgtype: str,
+        offered_qos: Sequence[Qos] = (),
+        *,
+        msgdef: str | None = None,
+        type_hash: str | None = None,
+        serialization_format: str = 'cdr',
+    ) -> TopicInfo:
         """Declare a topic (idempotent for the same name and type)."""
         msgtype = normalize_msgtype(msgtype)
         if name in self.topics:
@@ -635,10 +668,14 @@ def _repair_mcap(path: Path) -> None:
                         channel_map[rec.id] = w.register_channel(rec.topic, rec.message_encoding, sid, rec.metadata)
                 elif isinstance(rec, Message):
                     if rec.channel_id in channel_map:
-                        w.add_message(channel_map[rec.channel_id], rec.log_time, rec.data, rec.publish_time, rec.sequence)
+                        w.add_message(
+                            channel_map[rec.channel_id], rec.log_time, rec.data, rec.publish_time, rec.sequence
+                        )
         except Exception as exc:  # noqa: BLE001  a truncated or corrupt tail
-            sys.stderr.write(f'[bag_io] {path.name}: stopped at a truncated/corrupt record ({type(exc).__name__}: '
-                             f'{exc}); everything before it is kept\n')
+            sys.stderr.write(
+                f'[bag_io] {path.name}: stopped at a truncated/corrupt record ({type(exc).__name__}: '
+                f'{exc}); everything before it is kept\n'
+            )
         w.finish()
         dst.flush()
         os.fsync(dst.fileno())
@@ -657,9 +694,15 @@ def _scan_mcap(path: Path) -> tuple[list[TopicInfo], FileInfo]:
         for cid, ch in summary.channels.items():
             sch = summary.schemas.get(ch.schema_id)
             qos = parse_qos(ch.metadata.get('offered_qos_profiles', '') or '')
-            topics[cid] = TopicInfo(ch.topic, sch.name if sch else '', sch.data.decode() if sch else '',
-                                    ch.metadata.get('topic_type_hash', ''), qos, ch.message_encoding,
-                                    int(counts.get(cid, 0)))
+            topics[cid] = TopicInfo(
+                ch.topic,
+                sch.name if sch else '',
+                sch.data.decode() if sch else '',
+                ch.metadata.get('topic_type_hash', ''),
+                qos,
+                ch.message_encoding,
+                int(counts.get(cid, 0)),
+            )
         st = summary.statistics
         if st and st.message_count:
             fi.count, fi.start, fi.end = st.message_count, st.message_start_time, st.message_end_time
@@ -674,13 +717,15 @@ def _scan_sqlite(path: Path) -> tuple[list[TopicInfo], FileInfo]:
         defs = {}
         try:
             for ttype, text, thash in conn.execute(
-                    'SELECT topic_type, encoded_message_definition, type_description_hash FROM message_definitions'):
+                'SELECT topic_type, encoded_message_definition, type_description_hash FROM message_definitions'
+            ):
                 defs[ttype] = (text, thash)
         except sqlite3.OperationalError:
             pass
         topics = []
         for tid, name, ttype, fmt, qos, thash in conn.execute(
-                'SELECT id, name, type, serialization_format, offered_qos_profiles, type_description_hash FROM topics'):
+            'SELECT id, name, type, serialization_format, offered_qos_profiles, type_description_hash FROM topics'
+        ):
             (n,) = conn.execute('SELECT count(*) FROM messages WHERE topic_id = ?', (tid,)).fetchone()
             topics.append(TopicInfo(name, ttype, defs.get(ttype, ('', ''))[0], thash, parse_qos(qos or ''), fmt, n))
         n, lo, hi = conn.execute('SELECT count(*), min(timestamp), max(timestamp) FROM messages').fetchone()
@@ -732,8 +777,9 @@ def reindex(bag: str | os.PathLike, *, verbose: bool = True) -> dict:
     storage = 'mcap' if '.mcap' in storages else 'sqlite3'
     old_custom = {}
     try:
-        old_custom = dict(yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-                          .get('custom_data') or {})
+        old_custom = dict(
+            yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information'].get('custom_data') or {}
+        )
     except Exception:
         pass
     topics: dict[str, TopicInfo] = {}
@@ -760,8 +806,10 @@ def reindex(bag: str | os.PathLike, *, verbose: bool = True) -> dict:
     write_metadata_atomic(bag, meta, fsync=True)
     if verbose:
         b = meta['rosbag2_bagfile_information']
-        sys.stderr.write(f'[bag_io] {bag}: {b["message_count"]} messages in {len(infos)} file(s), '
-                         f'{len(topics)} topic(s); metadata.yaml rebuilt\n')
+        sys.stderr.write(
+            f'[bag_io] {bag}: {b["message_count"]} messages in {len(infos)} file(s), '
+            f'{len(topics)} topic(s); metadata.yaml rebuilt\n'
+        )
     return meta
 
 
@@ -810,8 +858,9 @@ class BagReader:
     def message_count(self) -> int:
         return self._reader.message_count
 
-    def messages(self, topics: Iterable[str] | None = None, start: int | None = None,
-                 stop: int | None = None) -> Iterator[tuple[str, str, bytes, int]]:
+    def messages(
+        self, topics: Iterable[str] | None = None, start: int | None = None, stop: int | None = None
+    ) -> Iterator[tuple[str, str, bytes, int]]:
         wanted = set(topics) if topics else None
         conns = [c for c in self._reader.connections if wanted is None or c.topic in wanted]
         if not conns:

@@ -57,8 +57,9 @@ def component(package: str, executable: str):
         raise ComponentError(f"{package} {executable}: no module {package}.{executable} ({e})") from None
     cls = getattr(module, COMPONENT_ATTRIBUTE, None)
     if cls is None:
-        raise ComponentError(f"{package} {executable}: {package}.{executable} has no {COMPONENT_ATTRIBUTE} "
-                             "(it cannot be composed)")
+        raise ComponentError(
+            f"{package} {executable}: {package}.{executable} has no {COMPONENT_ATTRIBUTE} (it cannot be composed)"
+        )
     return cls
 
 
@@ -67,10 +68,18 @@ def main(argv: list[str] | None = None) -> int:
     from uav_common.node import run_nodes
 
     argv = list(sys.argv if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="container", description="Run several deltanav nodes in one process on one "
-                                 "executor (a component container).")
-    ap.add_argument("--node", action="append", default=[], metavar="'PKG EXE [ARGS...]'", required=True,
-                    help="a node and its own arguments, one shell-quoted string (repeatable; built in this order)")
+    ap = argparse.ArgumentParser(
+        prog="container",
+        description="Run several deltanav nodes in one process on one executor (a component container).",
+    )
+    ap.add_argument(
+        "--node",
+        action="append",
+        default=[],
+        metavar="'PKG EXE [ARGS...]'",
+        required=True,
+        help="a node and its own arguments, one shell-quoted string (repeatable; built in this order)",
+    )
     args = ap.parse_args(remove_ros_args(argv)[1:])
     try:
         nodes = [parse_node(text) for text in args.node]

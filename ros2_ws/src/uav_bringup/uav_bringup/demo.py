@@ -51,18 +51,33 @@ def fly_graph(policy_spec: str, world: str, seed: int, clock: str, out: Path, ti
 
     from .supervisor import Supervisor
 
-    options = {"policy": policy_spec, "world": world, "seed": seed, "clock": clock, "record": True,
-               "record_output": str(out / "bag")}
+    options = {
+        "policy": policy_spec,
+        "world": world,
+        "seed": seed,
+        "clock": clock,
+        "record": True,
+        "record_output": str(out / "bag"),
+    }
     rclpy.init()
     probe = Node("demo_probe")
     events: list = []
     path: list = []
     probe.create_subscription(EpisodeEvent, "sim/episode", events.append, QoSProfile(depth=1000))
-    probe.create_subscription(Odometry, "sim/ground_truth/odom",
-                              lambda m: path.append((m.pose.pose.position.x, m.pose.pose.position.y,
-                                                     m.pose.pose.position.z)), qos_profile_sensor_data)
-    sup = Supervisor("fly", options=options, overrides=["sim.max_episodes=1"], log_dir=str(out / "logs"),
-                     echo_nodes=False, stop_on_exit=True)
+    probe.create_subscription(
+        Odometry,
+        "sim/ground_truth/odom",
+        lambda m: path.append((m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z)),
+        qos_profile_sensor_data,
+    )
+    sup = Supervisor(
+        "fly",
+        options=options,
+        overrides=["sim.max_episodes=1"],
+        log_dir=str(out / "logs"),
+        echo_nodes=False,
+        stop_on_exit=True,
+    )
     t0 = time.monotonic()
     sup.start()
     try:
@@ -73,8 +88,10 @@ def fly_graph(policy_spec: str, world: str, seed: int, clock: str, out: Path, ti
                 raise RuntimeError(f"the graph stopped: {sup.reason} (logs in {out / 'logs'})")
             if events and time.monotonic() - last_report > 2.0:
                 e = events[-1]
-                print(f"demo: step {e.step}, {e.distance_to_goal:5.1f} m to the goal, {e.collisions} collisions",
-                      flush=True)
+                print(
+                    f"demo: step {e.step}, {e.distance_to_goal:5.1f} m to the goal, {e.collisions} collisions",
+                    flush=True,
+                )
                 last_report = time.monotonic()
             if events and (events[-1].terminated or events[-1].truncated):
                 break
@@ -88,20 +105,36 @@ def fly_graph(policy_spec: str, world: str, seed: int, clock: str, out: Path, ti
     # the flight is the part of the path after the handshake, from the first step of the episode
     last = events[-1]
     pos = np.asarray(path)
-    info = {"goal_reached": bool(last.goal_reached), "distance_to_goal": float(last.distance_to_goal),
-            "collisions": int(last.collisions)}
+    info = {
+        "goal_reached": bool(last.goal_reached),
+        "distance_to_goal": float(last.distance_to_goal),
+        "collisions": int(last.collisions),
+    }
     ep = episode_metrics(pos, info, float(sum(e.reward for e in events)), len(events))
     ep.update(seed=seed)
     result = summarize([ep])
-    result.update(episodes=1, seed=seed, world=world, per_episode=[ep], mode=f"node graph ({clock})",
-                  wall_time_s=time.monotonic() - t0)
+    result.update(
+        episodes=1,
+        seed=seed,
+        world=world,
+        per_episode=[ep],
+        mode=f"node graph ({clock})",
+        wall_time_s=time.monotonic() - t0,
+    )
     from uav_sim.world import WorldConfig, generate_world
 
     # sim_node drew its world from default_rng(seed), as the env does (tested): draw it again for the plot
     spec = generate_world(WorldConfig(world=world), np.random.default_rng(seed))
-    result["trajectories"] = [{"seed": seed, "xy": pos[:, :2].round(3).tolist(), "success": ep["success"],
-                               "goal": list(spec.goal), "layout": int(spec.layout),
-                               "movers": [[m.shape.center[0], m.y_low, m.y_high] for m in spec.movers]}]
+    result["trajectories"] = [
+        {
+            "seed": seed,
+            "xy": pos[:, :2].round(3).tolist(),
+            "success": ep["success"],
+            "goal": list(spec.goal),
+            "layout": int(spec.layout),
+            "movers": [[m.shape.center[0], m.y_low, m.y_high] for m in spec.movers],
+        }
+    ]
     return result
 
 
@@ -133,9 +166,12 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     result["policy"] = policy
     ep = result["per_episode"][0]
-    print(f"demo: {'reached the goal' if ep['success'] else 'did not reach the goal'}: {ep['steps']} steps, "
-          f"{ep['collisions']} collisions, path {ep['trajectory_length_m']:.1f} m, "
-          f"final distance {ep['distance_to_goal_m']:.2f} m", flush=True)
+    print(
+        f"demo: {'reached the goal' if ep['success'] else 'did not reach the goal'}: {ep['steps']} steps, "
+        f"{ep['collisions']} collisions, path {ep['trajectory_length_m']:.1f} m, "
+        f"final distance {ep['distance_to_goal_m']:.2f} m",
+        flush=True,
+    )
     plot_trajectories(result, str(out / "trajectory.png"))
     (out / "metrics.json").write_text(json.dumps({k: v for k, v in result.items() if k != "trajectories"}, indent=2))
     (out / "trajectory.json").write_text(json.dumps(result["trajectories"]))

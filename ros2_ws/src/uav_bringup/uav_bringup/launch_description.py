@@ -23,9 +23,17 @@ def node_action(spec: profiles.NodeSpec, respawn: bool = False, stop_on_exit: bo
     extra = {'respawn': True, 'respawn_delay': 2.0} if respawn and not spec.ends_run else {}
     if spec.ends_run or (stop_on_exit and not respawn):
         extra = {'on_exit': Shutdown()}
-    return Node(package=spec.package, executable=spec.executable, name=spec.name, namespace=spec.namespace or None,
-                parameters=[dict(spec.parameters)], remappings=list(spec.remappings), arguments=list(spec.arguments),
-                output='screen', **extra)
+    return Node(
+        package=spec.package,
+        executable=spec.executable,
+        name=spec.name,
+        namespace=spec.namespace or None,
+        parameters=[dict(spec.parameters)],
+        remappings=list(spec.remappings),
+        arguments=list(spec.arguments),
+        output='screen',
+        **extra,
+    )
 
 
 def _nodes(context, name: str) -> list[Node]:
@@ -33,12 +41,15 @@ def _nodes(context, name: str) -> list[Node]:
     respawn = values.pop('respawn') == 'true'
     stop_on_exit = values.pop('stop_on_exit') == 'true'
     overrides = values.pop('overrides')
-    return [node_action(spec, respawn, stop_on_exit)
-            for spec in profiles.build_from_launch(name, values, overrides).nodes]
+    return [
+        node_action(spec, respawn, stop_on_exit) for spec in profiles.build_from_launch(name, values, overrides).nodes
+    ]
 
 
 def profile_launch_description(name: str) -> LaunchDescription:
     """Launch arguments and nodes of profile ``name``."""
-    declared = [DeclareLaunchArgument(n, default_value=d, description=h, **({'choices': list(c)} if c else {}))
-                for n, d, h, c in profiles.launch_arguments(name)]
+    declared = [
+        DeclareLaunchArgument(n, default_value=d, description=h, **({'choices': list(c)} if c else {}))
+        for n, d, h, c in profiles.launch_arguments(name)
+    ]
     return LaunchDescription(declared + [OpaqueFunction(function=functools.partial(_nodes, name=name))])

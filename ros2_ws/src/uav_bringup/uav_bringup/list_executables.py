@@ -41,8 +41,7 @@ def executables(package, prefix):
         names = sorted(os.listdir(libdir))
     except OSError:
         return []
-    return [n for n in names
-            if os.path.isfile(os.path.join(libdir, n)) and os.access(os.path.join(libdir, n), os.X_OK)]
+    return [n for n in names if os.path.isfile(os.path.join(libdir, n)) and os.access(os.path.join(libdir, n), os.X_OK)]
 
 
 def main(argv=None):
@@ -52,8 +51,8 @@ def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     if '--ros-args' in argv:  # like a node, ignore the ROS arguments (up to a lone '--')
         i = argv.index('--ros-args')
-        rest = argv[i + 1:]
-        argv = argv[:i] + (rest[rest.index('--') + 1:] if '--' in rest else [])
+        rest = argv[i + 1 :]
+        argv = argv[:i] + (rest[rest.index('--') + 1 :] if '--' in rest else [])
     args = parser.parse_args(argv)
 
     known = packages()
@@ -65,8 +64,9 @@ def main(argv=None):
         selected = args.packages
     else:
         # This workspace: colcon's isolated layout puts each package in install/<pkg>.
-        selected = sorted(p for p, prefix in known.items()
-                          if args.all or os.path.basename(os.path.normpath(prefix)) == p)
+        selected = sorted(
+            p for p, prefix in known.items() if args.all or os.path.basename(os.path.normpath(prefix)) == p
+        )
     for package in selected:
         for exe in executables(package, known[package]):
             print(f'{package} {exe}')

@@ -6,6 +6,7 @@ checkout every process would otherwise compile them itself, about 3 s on one cor
 or a profile starts a node graph. ``./deltanav test``, ``up``, ``demo`` and ``bench`` run this first (well under
 a second once cached).
 """
+
 from __future__ import annotations
 
 import sys
@@ -30,8 +31,9 @@ def precompile() -> float:
             obs, *_ = env.step(guide.act(obs))
         UavNavEnv.step_many([env], [guide.act(obs)])  # the batched cast
         # the controller's sub-step as the pybullet path calls it (free flight runs it inside its own kernel)
-        env.sim.controller.substep(FlightSetpoint(velocity=np.zeros(3)), env.sim.state.position,
-                                   env.sim.state.velocity, 0.0, 1.0 / 120)
+        env.sim.controller.substep(
+            FlightSetpoint(velocity=np.zeros(3)), env.sim.state.position, env.sim.state.velocity, 0.0, 1.0 / 120
+        )
     finally:
         env.close()
     gi = torch.zeros(2, 1, 6, requires_grad=True)  # the PPO update's backward, float32 as in training

@@ -45,7 +45,7 @@ from typing import Any, Callable
 
 # --------------------------------------------------------------------------------------- constants
 
-PX4_OFFBOARD_LOCAL_PORT = 14580   # PX4 SITL udp_offboard_port_local = 14580 + instance (the sim binds it)
+PX4_OFFBOARD_LOCAL_PORT = 14580  # PX4 SITL udp_offboard_port_local = 14580 + instance (the sim binds it)
 PX4_OFFBOARD_REMOTE_PORT = 14540  # PX4 SITL udp_offboard_port_remote = 14540 + instance (the bridge binds it)
 MAX_INSTANCES = PX4_OFFBOARD_LOCAL_PORT - PX4_OFFBOARD_REMOTE_PORT  # 40: beyond, the two port ranges overlap
 SIM_PORT_PARAMS = ('mavlink_local_port', 'mavlink_remote_port')
@@ -54,7 +54,9 @@ TRAIN_LOCKSTEP_TIMEOUT = 5.0  # s: train profile's sim_node lockstep_timeout (a 
 # the sim is paused until the policy answers, so the odometry will come; falling back to an older pose after a
 # short wait made lockstep runs differ from one another on a busy machine
 LOCKSTEP_MAX_WAIT = 1.0
-DEFAULT_FCU_URL = 'udp://127.0.0.1:14540@127.0.0.1:14557'  # MAVROS's px4.launch default for PX4 SITL, bound to loopback only
+DEFAULT_FCU_URL = (
+    'udp://127.0.0.1:14540@127.0.0.1:14557'  # MAVROS's px4.launch default for PX4 SITL, bound to loopback only
+)
 VARIANTS = ('gru_delta', 'gru', 'lstm')
 WORLDS = ('corridor', 'tunnel')
 CLOCKS = ('realtime', 'lockstep')
@@ -68,6 +70,7 @@ class ProfileError(ValueError):
 
 
 # --------------------------------------------------------------------------------------- node spec
+
 
 @dataclass
 class NodeSpec:
@@ -177,6 +180,7 @@ def parse_value(text: str) -> Any:
     ``[a, b]`` list, anything else a string)."""
     try:
         import yaml
+
         value = yaml.safe_load(text) if text.strip() else ''
     except Exception:  # not YAML: keep the text
         return text
@@ -199,6 +203,7 @@ def _to_bool(text: str) -> bool:
 
 
 # ----------------------------------------------------------------------------------------- options
+
 
 @dataclass(frozen=True)
 class Option:
@@ -240,17 +245,35 @@ def _opt_namespace(default=''):
 _OPT_WORLD = Option('world', str, 'corridor', 'sim world', WORLDS)
 _OPT_LAYOUT = Option('layout', int, -1, 'obstacle layout (0-5; -1: a random one per episode, from the seed)')
 _OPT_SEED = Option('seed', int, 0, 'sim seed (train: vehicle k gets seed+k)')
-_OPT_POLICY = Option('policy', str, 'gru_delta', 'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path')
+_OPT_POLICY = Option(
+    'policy',
+    str,
+    'gru_delta',
+    'policy_node policy: a shipped name (gru_delta, gru, lstm, baseline) or a checkpoint path',
+)
 _OPT_RECORD = Option('record', bool, False, 'also start the recorder (uav_bringup record)')
-RECORD_TOPICS = ('scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom '
-                 'mavros/setpoint_velocity/cmd_vel agent/step /clock')
+RECORD_TOPICS = (
+    'scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom '
+    'mavros/setpoint_velocity/cmd_vel agent/step /clock'
+)
 REPLAY_INPUTS = 'scan mavros/local_position/odom mavros/state sim/goal sim/episode'
-_OPT_RECORD_TOPICS = Option('record_topics', str, RECORD_TOPICS,
-                            "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)")
-_OPT_RECORD_OUTPUT = Option('record_output', str, '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)")
-_OPT_COMPOSE = Option('compose', bool, False, "each vehicle's bridge, delta and policy in one process on one executor "
-                      "(uav_bringup container); default: a process each, so a dead policy leaves the bridge and the "
-                      "autopilot's failsafe to act")
+_OPT_RECORD_TOPICS = Option(
+    'record_topics',
+    str,
+    RECORD_TOPICS,
+    "what the recorder records (relative names resolve in the vehicle namespace; '-a' = all)",
+)
+_OPT_RECORD_OUTPUT = Option(
+    'record_output', str, '', "recorder output bag (up: default runs/<name>/bag; '' = the recorder's default)"
+)
+_OPT_COMPOSE = Option(
+    'compose',
+    bool,
+    False,
+    "each vehicle's bridge, delta and policy in one process on one executor "
+    "(uav_bringup container); default: a process each, so a dead policy leaves the bridge and the "
+    "autopilot's failsafe to act",
+)
 
 
 def _validate_ns(ns: str) -> str:
@@ -267,17 +290,30 @@ def fcu_url_for(instance: int) -> str:
 
 def _check_instance(i: int):
     if not 0 <= i < MAX_INSTANCES:
-        raise ProfileError(f'MAVLink instance {i} out of range 0-{MAX_INSTANCES - 1} '
-                           f'(ports {PX4_OFFBOARD_REMOTE_PORT}+i and {PX4_OFFBOARD_LOCAL_PORT}+i must not overlap)')
+        raise ProfileError(
+            f'MAVLink instance {i} out of range 0-{MAX_INSTANCES - 1} '
+            f'(ports {PX4_OFFBOARD_REMOTE_PORT}+i and {PX4_OFFBOARD_LOCAL_PORT}+i must not overlap)'
+        )
 
 
 def _sim(ns, *, world, layout, seed, clock, instance, remap_clock=False) -> NodeSpec:
     _check_instance(instance)
-    return NodeSpec('uav_sim', 'sim_node', 'sim', ns, {
-        'world': world, 'layout': layout, 'seed': seed, 'clock_mode': clock, 'mavlink_instance': instance,
-        SIM_PORT_PARAMS[0]: PX4_OFFBOARD_LOCAL_PORT + instance,
-        SIM_PORT_PARAMS[1]: PX4_OFFBOARD_REMOTE_PORT + instance,
-    }, _clock_remap(ns, remap_clock))
+    return NodeSpec(
+        'uav_sim',
+        'sim_node',
+        'sim',
+        ns,
+        {
+            'world': world,
+            'layout': layout,
+            'seed': seed,
+            'clock_mode': clock,
+            'mavlink_instance': instance,
+            SIM_PORT_PARAMS[0]: PX4_OFFBOARD_LOCAL_PORT + instance,
+            SIM_PORT_PARAMS[1]: PX4_OFFBOARD_REMOTE_PORT + instance,
+        },
+        _clock_remap(ns, remap_clock),
+    )
 
 
 def _clock_remap(ns, remap_clock):
@@ -295,6 +331,7 @@ def _recorder(o, ns) -> list[NodeSpec]:
 
 # ---------------------------------------------------------------------------------------- profiles
 
+
 def _timesync(clock: str) -> dict:
     """In lockstep the FCU's time is the sim time: pass it through so each pose is stamped with its own step."""
     return {'time.timesync_mode': 'PASSTHROUGH'} if clock == 'lockstep' else {}
@@ -310,11 +347,21 @@ def _build_fly(o) -> list[NodeSpec]:
     st = {'use_sim_time': o['clock'] == 'lockstep'}
     return [
         _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'], clock=o['clock'], instance=o['instance']),
-        NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns,
-                 {'fcu_url': fcu_url_for(o['instance']), **st, **_timesync(o['clock'])}),
+        NodeSpec(
+            'offboard_bridge',
+            'bridge_node',
+            'bridge',
+            ns,
+            {'fcu_url': fcu_url_for(o['instance']), **st, **_timesync(o['clock'])},
+        ),
         NodeSpec('lidar_delta', 'delta_node', 'delta', ns, {**st, **_odometry_wait(o['clock'])}),
-        NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns,
-                 {'policy': o['policy'], 'world': o['world'], **st, **_odometry_wait(o['clock'])}),
+        NodeSpec(
+            'ppo_gru_agent',
+            'policy_node',
+            'policy',
+            ns,
+            {'policy': o['policy'], 'world': o['world'], **st, **_odometry_wait(o['clock'])},
+        ),
     ] + _recorder(o, ns)
 
 
@@ -334,13 +381,24 @@ def _build_replay(o) -> list[NodeSpec]:
     st = {'use_sim_time': True} if o['use_sim_time'] else {}
     # only the graph's inputs: a fly bag also holds scan_delta and the setpoints, which the nodes started here
     # publish themselves (relative names resolve in the namespace, as the recorder resolved them)
-    topics = ['/' + '/'.join(x for x in (ns, t.strip('/')) if x) if not t.startswith('/') else t
-              for t in shlex.split(o['replay_topics'])]
+    topics = [
+        '/' + '/'.join(x for x in (ns, t.strip('/')) if x) if not t.startswith('/') else t
+        for t in shlex.split(o['replay_topics'])
+    ]
     return [
-        NodeSpec('uav_bringup', 'replay', 'replay', ns, {}, [],
-                 [o['bag']] + (['--topics', *topics] if topics else []) + (['--clock'] if o['use_sim_time'] else [])
-                 + shlex.split(o['replay_args']),
-                 ends_run=True),
+        NodeSpec(
+            'uav_bringup',
+            'replay',
+            'replay',
+            ns,
+            {},
+            [],
+            [o['bag']]
+            + (['--topics', *topics] if topics else [])
+            + (['--clock'] if o['use_sim_time'] else [])
+            + shlex.split(o['replay_args']),
+            ends_run=True,
+        ),
         NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
         NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], **st}),
     ] + _recorder(o, ns)
@@ -364,26 +422,61 @@ def _build_train(o) -> list[NodeSpec]:
     for k in range(first, first + n):
         ns = f'uav{k}'
         clk = _clock_remap(ns, lockstep)
-        sim = _sim(ns, world=o['world'], layout=o['layout'], seed=o['seed'] + k, clock=o['clock'], instance=k,
-                   remap_clock=lockstep)
+        sim = _sim(
+            ns,
+            world=o['world'],
+            layout=o['layout'],
+            seed=o['seed'] + k,
+            clock=o['clock'],
+            instance=k,
+            remap_clock=lockstep,
+        )
         if lockstep:  # training data: the sim waits for the answer (a timed-out step would pair a reward with
             sim.parameters['lockstep_timeout'] = TRAIN_LOCKSTEP_TIMEOUT  # the wrong action); still counted
         nodes += [
             sim,
-            NodeSpec('offboard_bridge', 'bridge_node', 'bridge', ns,
-                     {'fcu_url': fcu_url_for(k), **st, **_timesync(o['clock'])}, clk),
+            NodeSpec(
+                'offboard_bridge',
+                'bridge_node',
+                'bridge',
+                ns,
+                {'fcu_url': fcu_url_for(k), **st, **_timesync(o['clock'])},
+                clk,
+            ),
         ]
         if with_delta:
             nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, {**st, **_odometry_wait(o['clock'])}, clk))
-        nodes.append(NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns,
-                              {'policy': f"topic:{o['variant']}", 'world': o['world'], 'deterministic': False, **st,
-                               **_odometry_wait(o['clock'])},
-                              clk + [('agent/policy', '/agent/policy')]))
+        nodes.append(
+            NodeSpec(
+                'ppo_gru_agent',
+                'policy_node',
+                'policy',
+                ns,
+                {
+                    'policy': f"topic:{o['variant']}",
+                    'world': o['world'],
+                    'deterministic': False,
+                    **st,
+                    **_odometry_wait(o['clock']),
+                },
+                clk + [('agent/policy', '/agent/policy')],
+            )
+        )
     if o['trainer']:
-        nodes.append(NodeSpec('ppo_gru_agent', 'trainer_node', 'trainer', '', {
-            'variant': o['variant'], 'seed': o['seed'],
-            'namespaces': [f'/uav{k}' for k in range(total)],
-        }, ends_run=True))
+        nodes.append(
+            NodeSpec(
+                'ppo_gru_agent',
+                'trainer_node',
+                'trainer',
+                '',
+                {
+                    'variant': o['variant'],
+                    'seed': o['seed'],
+                    'namespaces': [f'/uav{k}' for k in range(total)],
+                },
+                ends_run=True,
+            )
+        )
     return nodes
 
 
@@ -401,37 +494,95 @@ class ProfileDef:
         raise KeyError(name)
 
 
-PROFILES: dict[str, ProfileDef] = {p.name: p for p in (
-    ProfileDef('fly', 'sim + bridge + delta + policy: one vehicle flies the shipped policy (the default graph)', (
-        _opt_namespace(), _OPT_WORLD, _OPT_LAYOUT, _OPT_SEED, _OPT_POLICY,
-        Option('clock', str, 'realtime', 'realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time)', CLOCKS),
-        Option('instance', int, 0, 'MAVLink instance: sim on UDP 14580+i, bridge on 14540+i'),
-        _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS, _OPT_COMPOSE,
-    ), _build_fly),
-    ProfileDef('mavlink', 'bridge + delta + policy against an external autopilot (PX4 SITL or hardware) at fcu_url', (
-        _opt_namespace(),
-        Option('fcu_url', str, DEFAULT_FCU_URL, 'MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)'),
-        _OPT_POLICY, _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS, _OPT_COMPOSE,
-    ), _build_mavlink),
-    ProfileDef('train', 'N sims in lockstep (namespaces uavK), a bridge (+delta) + policy each, one trainer over all', (
-        Option('sims', int, 2, 'number of sims started here'),
-        Option('sim_offset', int, 0, 'index of the first sim here (namespaces uav<offset>...; spread over machines)'),
-        Option('total_sims', int, 0, "sims the trainer listens to, over all machines (0 = sim_offset + sims)"),
-        Option('trainer', bool, True, 'start the trainer here'),
-        Option('variant', str, 'gru_delta', 'model variant (delta nodes only for gru_delta)', VARIANTS),
-        _OPT_WORLD, _OPT_LAYOUT, _OPT_SEED,
-        Option('clock', str, 'lockstep', 'lockstep (as fast as the chain allows) or realtime', CLOCKS),
-        _OPT_COMPOSE,
-    ), _build_train),
-    ProfileDef('replay', 'replay a recorded bag (scan, odometry) into delta + policy, no sim', (
-        Option('bag', str, '', 'the bag to play (rosbag2 directory or file)'),
-        _opt_namespace(), _OPT_POLICY,
-        Option('use_sim_time', bool, False, 'the replay publishes /clock (--clock), delta and policy follow it'),
-        Option('replay_args', str, '', 'extra arguments for uav_bringup replay (one string, shell-split)'),
-        Option('replay_topics', str, REPLAY_INPUTS, "topics replayed (the graph's inputs; '' = every topic of the bag)"),
-        _OPT_RECORD, _OPT_RECORD_OUTPUT, _OPT_RECORD_TOPICS,
-    ), _build_replay),
-)}
+PROFILES: dict[str, ProfileDef] = {
+    p.name: p
+    for p in (
+        ProfileDef(
+            'fly',
+            'sim + bridge + delta + policy: one vehicle flies the shipped policy (the default graph)',
+            (
+                _opt_namespace(),
+                _OPT_WORLD,
+                _OPT_LAYOUT,
+                _OPT_SEED,
+                _OPT_POLICY,
+                Option(
+                    'clock', str, 'realtime', 'realtime (wall clock, 20 Hz) or lockstep (/clock, use_sim_time)', CLOCKS
+                ),
+                Option('instance', int, 0, 'MAVLink instance: sim on UDP 14580+i, bridge on 14540+i'),
+                _OPT_RECORD,
+                _OPT_RECORD_OUTPUT,
+                _OPT_RECORD_TOPICS,
+                _OPT_COMPOSE,
+            ),
+            _build_fly,
+        ),
+        ProfileDef(
+            'mavlink',
+            'bridge + delta + policy against an external autopilot (PX4 SITL or hardware) at fcu_url',
+            (
+                _opt_namespace(),
+                Option(
+                    'fcu_url',
+                    str,
+                    DEFAULT_FCU_URL,
+                    'MAVLink endpoint of the autopilot (MAVROS syntax: udp://, serial://)',
+                ),
+                _OPT_POLICY,
+                _OPT_RECORD,
+                _OPT_RECORD_OUTPUT,
+                _OPT_RECORD_TOPICS,
+                _OPT_COMPOSE,
+            ),
+            _build_mavlink,
+        ),
+        ProfileDef(
+            'train',
+            'N sims in lockstep (namespaces uavK), a bridge (+delta) + policy each, one trainer over all',
+            (
+                Option('sims', int, 2, 'number of sims started here'),
+                Option(
+                    'sim_offset',
+                    int,
+                    0,
+                    'index of the first sim here (namespaces uav<offset>...; spread over machines)',
+                ),
+                Option('total_sims', int, 0, "sims the trainer listens to, over all machines (0 = sim_offset + sims)"),
+                Option('trainer', bool, True, 'start the trainer here'),
+                Option('variant', str, 'gru_delta', 'model variant (delta nodes only for gru_delta)', VARIANTS),
+                _OPT_WORLD,
+                _OPT_LAYOUT,
+                _OPT_SEED,
+                Option('clock', str, 'lockstep', 'lockstep (as fast as the chain allows) or realtime', CLOCKS),
+                _OPT_COMPOSE,
+            ),
+            _build_train,
+        ),
+        ProfileDef(
+            'replay',
+            'replay a recorded bag (scan, odometry) into delta + policy, no sim',
+            (
+                Option('bag', str, '', 'the bag to play (rosbag2 directory or file)'),
+                _opt_namespace(),
+                _OPT_POLICY,
+                Option(
+                    'use_sim_time', bool, False, 'the replay publishes /clock (--clock), delta and policy follow it'
+                ),
+                Option('replay_args', str, '', 'extra arguments for uav_bringup replay (one string, shell-split)'),
+                Option(
+                    'replay_topics',
+                    str,
+                    REPLAY_INPUTS,
+                    "topics replayed (the graph's inputs; '' = every topic of the bag)",
+                ),
+                _OPT_RECORD,
+                _OPT_RECORD_OUTPUT,
+                _OPT_RECORD_TOPICS,
+            ),
+            _build_replay,
+        ),
+    )
+}
 
 
 def profile_def(name: str) -> ProfileDef:
@@ -451,8 +602,10 @@ def build(name: str, options: dict | None = None, overrides: list[str] | dict | 
     given = dict(options or {}, **kwargs)
     unknown = sorted(set(given) - {o.name for o in pdef.options})
     if unknown:
-        raise ProfileError(f'profile {name}: unknown option(s) {", ".join(unknown)} '
-                           f'(options: {", ".join(o.name for o in pdef.options)})')
+        raise ProfileError(
+            f'profile {name}: unknown option(s) {", ".join(unknown)} '
+            f'(options: {", ".join(o.name for o in pdef.options)})'
+        )
     values = {o.name: o.parse(given[o.name]) if o.name in given else copy.deepcopy(o.default) for o in pdef.options}
     nodes = pdef.builder(values)
     seen = set()
@@ -488,8 +641,10 @@ def compose(nodes: list[NodeSpec]) -> list[NodeSpec]:
         if n.namespace not in containers:
             containers[n.namespace] = NodeSpec('uav_bringup', 'container', CONTAINER_NAME, n.namespace)
             out.append(containers[n.namespace])
-        containers[n.namespace].arguments += ['--node', node_argument(n.package, n.executable,
-                                                                      n.arguments + n.ros_args())]
+        containers[n.namespace].arguments += [
+            '--node',
+            node_argument(n.package, n.executable, n.arguments + n.ros_args()),
+        ]
     return out
 
 
@@ -531,12 +686,16 @@ def apply_overrides(profile: Profile, overrides: list[str] | dict) -> Profile:
     for key, value in items:
         node_key, _, param = key.rpartition('.')
         if not node_key or not param:
-            raise ProfileError(f'override {key!r}: expected NODE.param=value (NODE: a node name such as sim or uav0/sim)')
+            raise ProfileError(
+                f'override {key!r}: expected NODE.param=value (NODE: a node name such as sim or uav0/sim)'
+            )
         node_key = node_key.strip('/')
         matched = [n for n in profile.nodes if node_key in (n.label, n.name)]
         if not matched:
-            raise ProfileError(f'override {key!r}: no node {node_key!r} in profile {profile.name} '
-                               f'(nodes: {", ".join(n.label for n in profile.nodes)})')
+            raise ProfileError(
+                f'override {key!r}: no node {node_key!r} in profile {profile.name} '
+                f'(nodes: {", ".join(n.label for n in profile.nodes)})'
+            )
         for n in matched:
             n.parameters[param] = parse_value(value) if isinstance(value, str) else value
     return profile
@@ -554,16 +713,22 @@ def _split_override(text: str) -> tuple[str, str]:
 # Launch arguments of every profile after its options: (name, default, description, choices).
 LAUNCH_EXTRA_ARGUMENTS = (
     ('respawn', 'false', 'restart nodes that exit (like `up --restart always`)', ('true', 'false')),
-    ('stop_on_exit', 'false', 'end the launch when a node exits (like `up --stop-on-exit`; false: the others keep '
-                              'running)', ('true', 'false')),
+    (
+        'stop_on_exit',
+        'false',
+        'end the launch when a node exits (like `up --stop-on-exit`; false: the others keep running)',
+        ('true', 'false'),
+    ),
     ('overrides', '', "parameter overrides 'NODE.param=value ...' (like `up --set`)", None),
 )
 
 
 def launch_arguments(name: str) -> list[tuple[str, str, str, tuple[str, ...] | None]]:
     """The launch arguments of profile ``name``: its options, then :data:`LAUNCH_EXTRA_ARGUMENTS`."""
-    return [(o.name, o.launch_default(), o.help, tuple(str(c) for c in o.choices) if o.choices else None)
-            for o in profile_def(name).options] + list(LAUNCH_EXTRA_ARGUMENTS)
+    return [
+        (o.name, o.launch_default(), o.help, tuple(str(c) for c in o.choices) if o.choices else None)
+        for o in profile_def(name).options
+    ] + list(LAUNCH_EXTRA_ARGUMENTS)
 
 
 _LAUNCH_TEMPLATE = '''\
@@ -574,6 +739,7 @@ Profile `{name}`: {help}.
 The same node set as `./deltanav up {name}` (both come from uav_bringup.profiles). The arguments:
 `ros2 launch uav_bringup {name}.launch.py --show-args`; the nodes: `python -m uav_bringup.profiles --show {name}`.
 """
+
 from uav_bringup.launch_description import profile_launch_description
 
 
@@ -620,11 +786,19 @@ def write_launch_files(directory: str | None = None, check: bool = False) -> lis
 
 # ---------------------------------------------------------------------------------------------- CLI
 
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog='python -m uav_bringup.profiles',
-                                 description='List/show deltanav profiles; generate launch/*.launch.py from them.')
-    ap.add_argument('--write-launch', nargs='?', const='', metavar='DIR',
-                    help='(re)generate the launch files (default: the source tree of uav_bringup)')
+    ap = argparse.ArgumentParser(
+        prog='python -m uav_bringup.profiles',
+        description='List/show deltanav profiles; generate launch/*.launch.py from them.',
+    )
+    ap.add_argument(
+        '--write-launch',
+        nargs='?',
+        const='',
+        metavar='DIR',
+        help='(re)generate the launch files (default: the source tree of uav_bringup)',
+    )
     ap.add_argument('--check', action='store_true', help='with --write-launch: only report stale files (exit 1)')
     ap.add_argument('--show', metavar='PROFILE', help='print the nodes of PROFILE as JSON')
     ap.add_argument('--option', action='append', default=[], metavar='NAME=VALUE', help='option for --show')

@@ -46,8 +46,14 @@ def qos_from_endpoint(profile) -> 'bag_io.Qos':
         return d.nanoseconds if d is not None else None
 
     return bag_io.make_qos(
-        int(profile.history), int(profile.depth), int(profile.reliability), int(profile.durability),
-        ns(profile.deadline), ns(profile.lifespan), int(profile.liveliness), ns(profile.liveliness_lease_duration),
+        int(profile.history),
+        int(profile.depth),
+        int(profile.reliability),
+        int(profile.durability),
+        ns(profile.deadline),
+        ns(profile.lifespan),
+        int(profile.liveliness),
+        ns(profile.liveliness_lease_duration),
         bool(profile.avoid_ros_namespace_conventions),
     )
 
@@ -60,7 +66,8 @@ def request_qos_for(endpoints, depth: int = 100):
     reliable = bool(profiles) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
     transient = bool(profiles) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
     )
@@ -69,9 +76,19 @@ def request_qos_for(endpoints, depth: int = 100):
 class RecorderNode(Node):
     """Subscribes (raw) to the requested topics as they appear and writes them to a BagWriter."""
 
-    def __init__(self, writer: bag_io.BagWriter, topics=(), *, all_topics: bool = False, exclude: str | None = None,
-                 include_hidden: bool = False, progress_interval: float = 1.0, discovery_interval: float = 0.5,
-                 node_name: str = 'deltanav_recorder', **kwargs):
+    def __init__(
+        self,
+        writer: bag_io.BagWriter,
+        topics=(),
+        *,
+        all_topics: bool = False,
+        exclude: str | None = None,
+        include_hidden: bool = False,
+        progress_interval: float = 1.0,
+        discovery_interval: float = 0.5,
+        node_name: str = 'deltanav_recorder',
+        **kwargs,
+    ):
         super().__init__(node_name, **kwargs)
         self.writer = writer
         self.all_topics = all_topics
@@ -123,16 +140,22 @@ class RecorderNode(Node):
                 continue
             offered = str(pubs[0].topic_type_hash)
             if offered.startswith('RIHS01_') and offered != thash:
-                self._warn_once(('hash', name), f'{name}: publisher type hash {offered} differs from the '
-                                f'.msg definition ({thash}); recording the publisher\'s hash')
+                self._warn_once(
+                    ('hash', name),
+                    f'{name}: publisher type hash {offered} differs from the '
+                    f'.msg definition ({thash}); recording the publisher\'s hash',
+                )
                 thash = offered
-            self.writer.add_topic(name, msgtype, [qos_from_endpoint(p.qos_profile) for p in pubs],
-                                  msgdef=msgdef, type_hash=thash)
+            self.writer.add_topic(
+                name, msgtype, [qos_from_endpoint(p.qos_profile) for p in pubs], msgdef=msgdef, type_hash=thash
+            )
             qos = request_qos_for(pubs)
             self.subs[name] = self.create_subscription(
-                cls, name, lambda data, topic=name: self.on_message(topic, data), qos, raw=True)
+                cls, name, lambda data, topic=name: self.on_message(topic, data), qos, raw=True
+            )
             self.get_logger().info(
-                f'recording {name} [{msgtype}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})')
+                f'recording {name} [{msgtype}] ({qos.reliability.name.lower()}, {qos.durability.name.lower()})'
+            )
 
     # -- messages
     def on_message(self, topic: str, data: bytes):
@@ -141,9 +164,11 @@ class RecorderNode(Node):
         self.received += 1
 
     def progress(self):
-        line = (f'[record] {self.writer.message_count} msgs, {self.writer.size_bytes / 1e6:.2f} MB, '
-                f'{self.writer.duration_ns / 1e9:.1f} s, {len(self.subs)} topic(s), '
-                f'{len(self.writer.files)} file(s)')
+        line = (
+            f'[record] {self.writer.message_count} msgs, {self.writer.size_bytes / 1e6:.2f} MB, '
+            f'{self.writer.duration_ns / 1e9:.1f} s, {len(self.subs)} topic(s), '
+            f'{len(self.writer.files)} file(s)'
+        )
         sys.stderr.write(line + ('\r' if self._isatty else '\n'))
         sys.stderr.flush()
 
@@ -170,23 +195,50 @@ def split_ros_args(argv):
 def build_parser() -> argparse.ArgumentParser:
     ap = ArgumentParser(prog='record', description='Record ROS 2 topics into a rosbag2 bag (version 9).')
     ap.add_argument('topics', nargs='*', help='topics to record (relative names resolve in the node namespace)')
-    ap.add_argument('-a', '--all', action='store_true', help='record every topic, also those that appear later '
-                    '(except /rosout, /parameter_events and hidden topics)')
+    ap.add_argument(
+        '-a',
+        '--all',
+        action='store_true',
+        help='record every topic, also those that appear later (except /rosout, /parameter_events and hidden topics)',
+    )
     ap.add_argument('-e', '--exclude', metavar='REGEX', help='with -a: skip topics matching REGEX')
     ap.add_argument('--include-hidden-topics', action='store_true')
-    ap.add_argument('-o', '--output', metavar='OUT', type=output_dir, help='bag directory to create (default rosbag2_<date>-<time>)')
-    ap.add_argument('--min-free-mb', type=float_range(0.0), default=8.0,
-                    help='refuse to start unless the output folder takes this many MiB (default 8)')
+    ap.add_argument(
+        '-o', '--output', metavar='OUT', type=output_dir, help='bag directory to create (default rosbag2_<date>-<time>)'
+    )
+    ap.add_argument(
+        '--min-free-mb',
+        type=float_range(0.0),
+        default=8.0,
+        help='refuse to start unless the output folder takes this many MiB (default 8)',
+    )
     ap.add_argument('-s', '--storage', choices=sorted(bag_io.STORAGES), default='mcap')
-    ap.add_argument('-b', '--max-bag-size', type=int_range(0), default=0, metavar='BYTES', help='split at this file size')
-    ap.add_argument('-d', '--max-bag-duration', type=float_range(0.0), default=0.0, metavar='SEC',
-                    help='split after this many seconds')
+    ap.add_argument(
+        '-b', '--max-bag-size', type=int_range(0), default=0, metavar='BYTES', help='split at this file size'
+    )
+    ap.add_argument(
+        '-d',
+        '--max-bag-duration',
+        type=float_range(0.0),
+        default=0.0,
+        metavar='SEC',
+        help='split after this many seconds',
+    )
     ap.add_argument('--compression-format', choices=['zstd', 'lz4'], help='mcap chunk compression')
-    ap.add_argument('--flush-interval', type=float_range(0.0, lo_open=True), default=1.0, metavar='SEC',
-                    help='at most this much recorded data is lost on a crash (default 1 s)')
-    ap.add_argument('--progress-interval', type=float_range(0.0), default=1.0, metavar='SEC', help='0: no progress line')
+    ap.add_argument(
+        '--flush-interval',
+        type=float_range(0.0, lo_open=True),
+        default=1.0,
+        metavar='SEC',
+        help='at most this much recorded data is lost on a crash (default 1 s)',
+    )
+    ap.add_argument(
+        '--progress-interval', type=float_range(0.0), default=1.0, metavar='SEC', help='0: no progress line'
+    )
     ap.add_argument('--node-name', default='deltanav_recorder', type=nonempty)
-    ap.add_argument('--reindex', metavar='BAG', help='repair BAG after a crash and rebuild its metadata.yaml, then exit')
+    ap.add_argument(
+        '--reindex', metavar='BAG', help='repair BAG after a crash and rebuild its metadata.yaml, then exit'
+    )
     return ap
 
 
@@ -203,8 +255,10 @@ def check_output_folder(folder: str, need_bytes: int) -> None:
             f.flush()
             os.fsync(f.fileno())
     except OSError as exc:
-        raise OSError(exc.errno, f'folder {folder} cannot take {need_bytes / 2**20:.0f} MiB '
-                                 f'({exc.strerror or exc}); not recording') from exc
+        raise OSError(
+            exc.errno,
+            f'folder {folder} cannot take {need_bytes / 2**20:.0f} MiB ({exc.strerror or exc}); not recording',
+        ) from exc
     finally:
         try:
             os.unlink(probe)
@@ -228,10 +282,15 @@ def main(args=None) -> int:
     out = opts.output or bag_io.default_bag_name()
     try:
         check_output_folder(os.path.dirname(os.path.abspath(out)), int(opts.min_free_mb * 2**20))
-        writer = bag_io.BagWriter(out, opts.storage, max_bag_size=opts.max_bag_size,
-                                  max_bag_duration=opts.max_bag_duration, flush_interval=opts.flush_interval,
-                                  compression=opts.compression_format,
-                                  custom_data={'recorded_with': 'uav_bringup record'})
+        writer = bag_io.BagWriter(
+            out,
+            opts.storage,
+            max_bag_size=opts.max_bag_size,
+            max_bag_duration=opts.max_bag_duration,
+            flush_interval=opts.flush_interval,
+            compression=opts.compression_format,
+            custom_data={'recorded_with': 'uav_bringup record'},
+        )
     except OSError as exc:
         sys.stderr.write(f'[record] cannot record to {os.path.abspath(out)}: {exc}\n')
         return 2
@@ -247,9 +306,15 @@ def main(args=None) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
-        node = RecorderNode(writer, opts.topics, all_topics=opts.all, exclude=opts.exclude,
-                            include_hidden=opts.include_hidden_topics,
-                            progress_interval=opts.progress_interval, node_name=opts.node_name)
+        node = RecorderNode(
+            writer,
+            opts.topics,
+            all_topics=opts.all,
+            exclude=opts.exclude,
+            include_hidden=opts.include_hidden_topics,
+            progress_interval=opts.progress_interval,
+            node_name=opts.node_name,
+        )
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while stop['sig'] is None and rclpy.ok():
@@ -265,8 +330,10 @@ def main(args=None) -> int:
             rclpy.shutdown()
         for s, h in old.items():
             signal.signal(s, h)
-        sys.stderr.write(f'\n[record] closed {out}: {writer.message_count} msgs in {len(writer.files)} file(s), '
-                         f'{writer.duration_ns / 1e9:.2f} s\n')
+        sys.stderr.write(
+            f'\n[record] closed {out}: {writer.message_count} msgs in {len(writer.files)} file(s), '
+            f'{writer.duration_ns / 1e9:.2f} s\n'
+        )
     return 0
 
 

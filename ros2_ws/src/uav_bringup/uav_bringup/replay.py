@@ -68,8 +68,14 @@ def playback_qos(offers) -> QoSProfile:
 
 
 class ReplayNode(Node):
-    def __init__(self, reader: bag_io.BagReader, topics, remaps: dict[str, str], clock_hz: float | None,
-                 node_name: str = 'deltanav_replay'):
+    def __init__(
+        self,
+        reader: bag_io.BagReader,
+        topics,
+        remaps: dict[str, str],
+        clock_hz: float | None,
+        node_name: str = 'deltanav_replay',
+    ):
         super().__init__(node_name)
         self.stopped = False  # set by SIGINT/SIGTERM
         self.reader = reader
@@ -85,8 +91,10 @@ class ReplayNode(Node):
             out = remaps.get(name, name)
             qos = playback_qos(t.offered_qos)
             self.pubs[name] = self.create_publisher(cls, out, qos)
-            self.get_logger().info(f'{name} -> {out} [{t.msgtype}] {t.count} msgs '
-                                   f'({qos.reliability.name.lower()}, {qos.durability.name.lower()})')
+            self.get_logger().info(
+                f'{name} -> {out} [{t.msgtype}] {t.count} msgs '
+                f'({qos.reliability.name.lower()}, {qos.durability.name.lower()})'
+            )
         self.clock_pub = None
         self.clock_period = None
         if clock_hz:
@@ -164,8 +172,11 @@ def check_bag(path: str) -> None:
     if not os.path.exists(p):
         raise BagError(f'no such bag: {path}')
     if os.path.isfile(p):
-        hint = (' (a storage file: give the bag directory that holds it and its metadata.yaml)'
-                if p.endswith(('.mcap', '.db3')) else '')
+        hint = (
+            ' (a storage file: give the bag directory that holds it and its metadata.yaml)'
+            if p.endswith(('.mcap', '.db3'))
+            else ''
+        )
         raise BagError(f'{path} is a file, not a rosbag2 bag directory{hint}')
     if not os.path.isdir(p):
         raise BagError(f'{path} is not a rosbag2 bag directory')
@@ -184,8 +195,9 @@ def check_bag(path: str) -> None:
         int(info['version'])
     except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
         what = f'missing key {exc}' if isinstance(exc, KeyError) else _one_line(exc)
-        raise BagError(f'{path}/metadata.yaml is not valid rosbag2 metadata ({what}); '
-                       + REINDEX_HINT.format(bag=path)) from None
+        raise BagError(
+            f'{path}/metadata.yaml is not valid rosbag2 metadata ({what}); ' + REINDEX_HINT.format(bag=path)
+        ) from None
     if not storage:
         raise BagError(f'{path}: metadata.yaml lists no storage file that exists here (no .mcap/.db3 files)')
 
@@ -197,25 +209,52 @@ def open_bag(path: str) -> bag_io.BagReader:
         reader = bag_io.BagReader(path)
         reader.start_time, reader.end_time  # noqa: B018 - touch the index: an unreadable file fails here
     except Exception as exc:  # noqa: BLE001 - rosbags / sqlite3 / mcap raise many kinds; one line for all
-        raise BagError(f'cannot read bag {path}: {_one_line(exc)} (empty, truncated or not a rosbag2 storage '
-                       f'file? after a crash: ./deltanav run uav_bringup record --reindex {path})') from None
+        raise BagError(
+            f'cannot read bag {path}: {_one_line(exc)} (empty, truncated or not a rosbag2 storage '
+            f'file? after a crash: ./deltanav run uav_bringup record --reindex {path})'
+        ) from None
     return reader
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = ArgumentParser(prog='replay', description='Play a rosbag2 bag back onto ROS 2 topics.')
     ap.add_argument('bag', help='bag directory (metadata.yaml + storage files)')
-    ap.add_argument('-r', '--rate', type=float_range(0.0, lo_open=True), default=1.0, help='playback speed factor (2.0: twice as fast)')
+    ap.add_argument(
+        '-r',
+        '--rate',
+        type=float_range(0.0, lo_open=True),
+        default=1.0,
+        help='playback speed factor (2.0: twice as fast)',
+    )
     ap.add_argument('-l', '--loop', action='store_true', help='play the bag again and again')
-    ap.add_argument('--start-offset', type=float_range(0.0), default=0.0, metavar='SEC', help='skip the first SEC of the bag')
+    ap.add_argument(
+        '--start-offset', type=float_range(0.0), default=0.0, metavar='SEC', help='skip the first SEC of the bag'
+    )
     ap.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
     ap.add_argument('--remap', '-m', nargs='+', default=[], metavar='FROM:=TO', help='publish FROM on TO')
-    ap.add_argument('--clock', nargs='?', type=float_range(0.0, 10_000.0, lo_open=True), const=40.0, default=None, metavar='HZ',
-                    help='publish the bag time on /clock (default 40 Hz)')
-    ap.add_argument('--delay', type=float_range(0.0), default=0.5, metavar='SEC',
-                    help='wait after creating the publishers (discovery) before playing')
-    ap.add_argument('--wait-for-subscribers', type=float_range(0.0), default=0.0, metavar='SEC',
-                    help='wait up to SEC until every topic has a subscriber')
+    ap.add_argument(
+        '--clock',
+        nargs='?',
+        type=float_range(0.0, 10_000.0, lo_open=True),
+        const=40.0,
+        default=None,
+        metavar='HZ',
+        help='publish the bag time on /clock (default 40 Hz)',
+    )
+    ap.add_argument(
+        '--delay',
+        type=float_range(0.0),
+        default=0.5,
+        metavar='SEC',
+        help='wait after creating the publishers (discovery) before playing',
+    )
+    ap.add_argument(
+        '--wait-for-subscribers',
+        type=float_range(0.0),
+        default=0.0,
+        metavar='SEC',
+        help='wait up to SEC until every topic has a subscriber',
+    )
     ap.add_argument('--node-name', default='deltanav_replay', type=nonempty)
     return ap
 
@@ -266,8 +305,10 @@ def main(args=None) -> int:
             try:
                 total += node.play_once(opts.rate, opts.start_offset, topics)
             except Exception as exc:  # noqa: BLE001 - a storage file damaged past its index
-                sys.stderr.write(f'replay: error: bag {opts.bag} is damaged: {_one_line(exc)} '
-                                 f'(repair: ./deltanav run uav_bringup record --reindex {opts.bag})\n')
+                sys.stderr.write(
+                    f'replay: error: bag {opts.bag} is damaged: {_one_line(exc)} '
+                    f'(repair: ./deltanav run uav_bringup record --reindex {opts.bag})\n'
+                )
                 code = 1
                 break
             if not opts.loop or node.stopped or not rclpy.ok():

@@ -69,6 +69,7 @@ class ExecutableNotFound(RuntimeError):
 
 # ------------------------------------------------------------------------------------------ lookup
 
+
 def ament_prefixes(env: dict | None = None) -> list[str]:
     env = os.environ if env is None else env
     return [p for p in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
@@ -80,8 +81,11 @@ def default_prefixes(env: dict | None = None) -> list[str]:
     root = (env or os.environ).get('DELTANAV_ROOT') or os.getcwd()
     install = os.path.join(root, 'ros2_ws', 'install')
     if os.path.isdir(install):
-        prefixes += [os.path.join(install, d) for d in sorted(os.listdir(install))
-                     if os.path.isdir(os.path.join(install, d, _INDEX))]
+        prefixes += [
+            os.path.join(install, d)
+            for d in sorted(os.listdir(install))
+            if os.path.isdir(os.path.join(install, d, _INDEX))
+        ]
     return prefixes
 
 
@@ -93,12 +97,19 @@ def find_executable(package: str, executable: str, prefixes: Iterable[str]) -> s
             path = os.path.join(prefix, 'lib', package, executable)
             if os.path.isfile(path) and os.access(path, os.X_OK):
                 return path
-            have = sorted(f for f in _listdir(os.path.join(prefix, 'lib', package))
-                          if os.access(os.path.join(prefix, 'lib', package, f), os.X_OK))
-            raise ExecutableNotFound(f"no executable '{executable}' in package '{package}' (looked for {path}; "
-                                     f"it has: {', '.join(have) or 'none'})")
-    raise ExecutableNotFound(f"package '{package}' not found (no ament index entry in {len(prefixes)} prefix(es) "
-                             f"of AMENT_PREFIX_PATH; run ./deltanav setup, or source install/setup.bash)")
+            have = sorted(
+                f
+                for f in _listdir(os.path.join(prefix, 'lib', package))
+                if os.access(os.path.join(prefix, 'lib', package, f), os.X_OK)
+            )
+            raise ExecutableNotFound(
+                f"no executable '{executable}' in package '{package}' (looked for {path}; "
+                f"it has: {', '.join(have) or 'none'})"
+            )
+    raise ExecutableNotFound(
+        f"package '{package}' not found (no ament index entry in {len(prefixes)} prefix(es) "
+        f"of AMENT_PREFIX_PATH; run ./deltanav setup, or source install/setup.bash)"
+    )
 
 
 def _listdir(path):
@@ -109,6 +120,7 @@ def _listdir(path):
 
 
 # ----------------------------------------------------------------------------------------- helpers
+
 
 def describe_status(code: int) -> str:
     if code < 0:
@@ -169,6 +181,7 @@ class Child:
 
 # -------------------------------------------------------------------------------------- supervisor
 
+
 class Supervisor:
     """Starts the nodes of a profile as supervised processes (see the module docstring).
 
@@ -186,13 +199,27 @@ class Supervisor:
     leaves no orphans): call :meth:`start` from a thread that outlives the run (normally the main one).
     """
 
-    def __init__(self, profile: str | Profile | list[NodeSpec], *, options: dict | None = None,
-                 overrides: list[str] | None = None, restart: str = 'never', max_restarts: int = 5,
-                 stop_on_exit: bool = False,
-                 log_dir: str | None = None, echo: bool = True, echo_nodes: bool | None = None, console: IO[str] | None = None,
-                 prefixes: Iterable[str] | None = None, env: dict | None = None, cwd: str | None = None,
-                 backoff: tuple[float, float] = (0.5, 10.0), sigint_timeout: float = 5.0,
-                 sigterm_timeout: float = 3.0, poll_interval: float = 0.05):
+    def __init__(
+        self,
+        profile: str | Profile | list[NodeSpec],
+        *,
+        options: dict | None = None,
+        overrides: list[str] | None = None,
+        restart: str = 'never',
+        max_restarts: int = 5,
+        stop_on_exit: bool = False,
+        log_dir: str | None = None,
+        echo: bool = True,
+        echo_nodes: bool | None = None,
+        console: IO[str] | None = None,
+        prefixes: Iterable[str] | None = None,
+        env: dict | None = None,
+        cwd: str | None = None,
+        backoff: tuple[float, float] = (0.5, 10.0),
+        sigint_timeout: float = 5.0,
+        sigterm_timeout: float = 3.0,
+        poll_interval: float = 0.05,
+    ):
         if isinstance(profile, str):
             profile = build(profile, options, overrides)
         elif isinstance(profile, list):
@@ -210,7 +237,7 @@ class Supervisor:
         self.echo_nodes = echo if echo_nodes is None else echo_nodes
         self.console = console if console is not None else sys.stderr
         self.env = dict(os.environ if env is None else env)
-        self.env.setdefault('PYTHONUNBUFFERED', '1')       # line-by-line logs from Python nodes
+        self.env.setdefault('PYTHONUNBUFFERED', '1')  # line-by-line logs from Python nodes
         self.env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
         self.prefixes = list(prefixes) if prefixes is not None else default_prefixes(self.env)
         self.cwd = cwd
@@ -275,11 +302,21 @@ class Supervisor:
         os.makedirs(self.log_dir, exist_ok=True)
         self._sup_log = open(os.path.join(self.log_dir, 'supervisor.log'), 'a', encoding='utf-8')
         with open(os.path.join(self.log_dir, 'nodes.json'), 'w', encoding='utf-8') as f:
-            json.dump(dict(self.profile.to_dict(), commands={c.label: c.command for c in self.children},
-                           restart=self.restart, max_restarts=self.max_restarts, stop_on_exit=self.stop_on_exit),
-                      f, indent=2)
-        self.say(f'profile {self.profile.name}: {len(self.children)} node(s), restart={self.restart}'
-                 f'{", stop on exit" if self.stop_on_exit else ""}, logs in {self.log_dir}')
+            json.dump(
+                dict(
+                    self.profile.to_dict(),
+                    commands={c.label: c.command for c in self.children},
+                    restart=self.restart,
+                    max_restarts=self.max_restarts,
+                    stop_on_exit=self.stop_on_exit,
+                ),
+                f,
+                indent=2,
+            )
+        self.say(
+            f'profile {self.profile.name}: {len(self.children)} node(s), restart={self.restart}'
+            f'{", stop on exit" if self.stop_on_exit else ""}, logs in {self.log_dir}'
+        )
         with self._lock:
             for child in self.children:
                 self._spawn(child)
@@ -294,17 +331,25 @@ class Supervisor:
         what = 'restart %d' % child.restarts if child.restarts else 'start'
         log.write(f'----- {stamp} {what}: {shlex.join(child.command)}\n'.encode())
         try:
-            child.proc = subprocess.Popen(child.command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                          stderr=subprocess.STDOUT, env=self.env, cwd=self.cwd,
-                                          start_new_session=True, preexec_fn=_set_pdeathsig)
+            child.proc = subprocess.Popen(
+                child.command,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                env=self.env,
+                cwd=self.cwd,
+                start_new_session=True,
+                preexec_fn=_set_pdeathsig,
+            )
         except OSError as exc:
             log.write(f'cannot start: {exc}\n'.encode())
             log.close()
             raise
         child.started_at = time.monotonic()
         child.restart_at = None
-        child.reader = threading.Thread(target=self._pump, args=(child, child.proc, log), daemon=True,
-                                        name=f'log-{child.label}')
+        child.reader = threading.Thread(
+            target=self._pump, args=(child, child.proc, log), daemon=True, name=f'log-{child.label}'
+        )
         child.reader.start()
         self.say(f'started {child.label} ({child.spec.package} {child.spec.executable}) pid {child.proc.pid}')
 
@@ -365,8 +410,10 @@ class Supervisor:
             child.reader.join(timeout=1.0)
         child.exit_codes.append(code)
         up = time.monotonic() - child.started_at
-        self.say(f'node {child.label} ({child.spec.package} {child.spec.executable}, pid {child.proc.pid}) '
-                 f'{describe_status(code)} after {up:.1f} s; log: {child.log_path}')
+        self.say(
+            f'node {child.label} ({child.spec.package} {child.spec.executable}, pid {child.proc.pid}) '
+            f'{describe_status(code)} after {up:.1f} s; log: {child.log_path}'
+        )
         for line in list(child.tail)[-5:]:
             self.say(f'    {child.label}| {line}')
         if child.spec.ends_run and code == 0:
@@ -375,8 +422,10 @@ class Supervisor:
         if not wants:
             return self._leave_down(child, code, f'restart policy {self.restart}')
         if child.restarts >= self.max_restarts:
-            self.say(f'giving up on {child.label}: restarted {child.restarts} time(s) already '
-                     f'(--max-restarts {self.max_restarts})')
+            self.say(
+                f'giving up on {child.label}: restarted {child.restarts} time(s) already '
+                f'(--max-restarts {self.max_restarts})'
+            )
             return self._leave_down(child, code, 'kept failing')
         _killpg(child.proc.pid, signal.SIGKILL)  # stragglers of the dead process group
         child.restarts += 1
@@ -396,8 +445,10 @@ class Supervisor:
             flag = '--stop-on-exit' if self.stop_on_exit else 'the run ends with it'
             return 1, f'{child.label} {describe_status(code)} ({why}; {flag})'
         running = [c.label for c in self.children if not c.down]
-        self.say(f'{child.label} is DOWN ({describe_status(code)}; {why}); '
-                 + (f'still running: {", ".join(running)}' if running else 'no node is left running'))
+        self.say(
+            f'{child.label} is DOWN ({describe_status(code)}; {why}); '
+            + (f'still running: {", ".join(running)}' if running else 'no node is left running')
+        )
         return None
 
     def down(self) -> dict[str, int]:
@@ -508,19 +559,27 @@ class Supervisor:
 
 # --------------------------------------------------------------------------------------------- CLI
 
+
 def _general_help() -> str:
-    lines = ['usage: ./deltanav up PROFILE [profile options] [--restart {never,on-failure,always}]',
-             '           [--max-restarts N] [--stop-on-exit] [--log-dir DIR] [--duration SEC]',
-             '           [--set NODE.param=VALUE ...]',
-             '           [--dry-run]', '', 'profiles (./deltanav up PROFILE --help for their options):']
+    lines = [
+        'usage: ./deltanav up PROFILE [profile options] [--restart {never,on-failure,always}]',
+        '           [--max-restarts N] [--stop-on-exit] [--log-dir DIR] [--duration SEC]',
+        '           [--set NODE.param=VALUE ...]',
+        '           [--dry-run]',
+        '',
+        'profiles (./deltanav up PROFILE --help for their options):',
+    ]
     lines += [f'  {p.name:8s} {p.help}' for p in PROFILES.values()]
     return '\n'.join(lines)
 
 
 def make_parser(profile_name: str) -> argparse.ArgumentParser:
     pdef = profile_def(profile_name)
-    ap = ArgumentParser(prog=f'./deltanav up {profile_name}', description=pdef.help,
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ap = ArgumentParser(
+        prog=f'./deltanav up {profile_name}',
+        description=pdef.help,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     po = ap.add_argument_group(f'options of profile {profile_name} (ros2 launch: name:=value)')
     for opt in pdef.options:
         kw = dict(dest=opt.name, default=opt.default, help=opt.help)
@@ -531,12 +590,23 @@ def make_parser(profile_name: str) -> argparse.ArgumentParser:
     so = ap.add_argument_group('supervisor')
     so.add_argument('--restart', choices=RESTART_POLICIES, default='never', help='what to do when a node exits')
     so.add_argument('--max-restarts', type=int_range(0), default=5, help='restarts per node before giving up')
-    so.add_argument('--stop-on-exit', action='store_true',
-                    help='stop every node when one is left down (default: the others, the sim included, keep running)')
-    so.add_argument('--log-dir', default=None, type=output_dir, help='per-node logs (default runs/<profile>-<time>/logs)')
+    so.add_argument(
+        '--stop-on-exit',
+        action='store_true',
+        help='stop every node when one is left down (default: the others, the sim included, keep running)',
+    )
+    so.add_argument(
+        '--log-dir', default=None, type=output_dir, help='per-node logs (default runs/<profile>-<time>/logs)'
+    )
     so.add_argument('--duration', type=float_range(0.0, lo_open=True), default=None, help='stop after SEC seconds')
-    so.add_argument('--set', action='append', default=[], metavar='NODE.param=VALUE', dest='overrides',
-                    help='set a node parameter (NODE: sim, or uav0/sim; repeatable)')
+    so.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='NODE.param=VALUE',
+        dest='overrides',
+        help='set a node parameter (NODE: sim, or uav0/sim; repeatable)',
+    )
     so.add_argument('--dry-run', action='store_true', help='print the command lines and exit')
     so.add_argument('--quiet', action='store_true', help='no node output on the console (logs only)')
     return ap
@@ -560,8 +630,15 @@ def main(argv: list[str] | None = None) -> int:
         options['record_output'] = os.path.join(os.path.dirname(os.path.abspath(log_dir)), 'bag')
     try:
         profile = build(name, options, args.overrides)
-        sup = Supervisor(profile, restart=args.restart, max_restarts=args.max_restarts,
-                         stop_on_exit=args.stop_on_exit, log_dir=log_dir, echo=True, echo_nodes=not args.quiet)
+        sup = Supervisor(
+            profile,
+            restart=args.restart,
+            max_restarts=args.max_restarts,
+            stop_on_exit=args.stop_on_exit,
+            log_dir=log_dir,
+            echo=True,
+            echo_nodes=not args.quiet,
+        )
         if args.dry_run:
             for child in sup.resolve(strict=False):
                 print(f'{child.label}: {shlex.join(child.command)}')

@@ -62,8 +62,11 @@ def float_range(lo: float | None = None, hi: float | None = None, *, lo_open: bo
             value = float(text)
         except (TypeError, ValueError):
             raise argparse.ArgumentTypeError(f"expected {want}, got {text!r}") from None
-        if not math.isfinite(value) or (lo is not None and (value <= lo if lo_open else value < lo)) \
-                or (hi is not None and value > hi):
+        if (
+            not math.isfinite(value)
+            or (lo is not None and (value <= lo if lo_open else value < lo))
+            or (hi is not None and value > hi)
+        ):
             raise argparse.ArgumentTypeError(f"expected {want}, got {text}")
         return value
 

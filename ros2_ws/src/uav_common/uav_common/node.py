@@ -28,8 +28,13 @@ from rclpy.parameter import Parameter
 from .parameters import ConfigError, Param, by_name
 
 _INT64_MAX = 2**63 - 1
-_TYPES = {"double": Parameter.Type.DOUBLE, "integer": Parameter.Type.INTEGER, "bool": Parameter.Type.BOOL,
-          "string": Parameter.Type.STRING, "string_array": Parameter.Type.STRING_ARRAY}
+_TYPES = {
+    "double": Parameter.Type.DOUBLE,
+    "integer": Parameter.Type.INTEGER,
+    "bool": Parameter.Type.BOOL,
+    "string": Parameter.Type.STRING,
+    "string_array": Parameter.Type.STRING_ARRAY,
+}
 
 
 class NodeConfigError(ConfigError):
@@ -65,8 +70,9 @@ def declare_parameters(node: Node, params: Iterable[Param]) -> dict[str, Any]:
         given = overrides.get(p.name)
         if given is not None and given.type_ != Parameter.Type.NOT_SET:
             value = given.value
-            if isinstance(value, (bytes, bytearray)) or (isinstance(value, (list, tuple))
-                                                         and not all(isinstance(v, str) for v in value)):
+            if isinstance(value, (bytes, bytearray)) or (
+                isinstance(value, (list, tuple)) and not all(isinstance(v, str) for v in value)
+            ):
                 value = list(value)
             reason = p.check(value)
             if reason:
@@ -146,16 +152,20 @@ def spin_nodes(nodes: list[Node]) -> None:
             stop()
 
 
-def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
-             spin: Callable[[Node], int | None] | None = None) -> int:
+def run_node(
+    make_node: Callable[[], Node], args: list[str] | None = None, spin: Callable[[Node], int | None] | None = None
+) -> int:
     """``rclpy.init``, build the node, spin it (``spin(node)``, default :func:`spin_nodes`) until SIGINT / SIGTERM or
     the spin returns, then destroy it and shut down. Returns the exit code: ``spin``'s, 0 on a signal, 2 on a
     :class:`ConfigError` (logged in one line under the node's name)."""
     return run_nodes([make_node], args, (lambda nodes: spin(nodes[0])) if spin else None)
 
 
-def run_nodes(makers: list[Callable[[], Node]], args: list[str] | None = None,
-              spin: Callable[[list[Node]], int | None] | None = None) -> int:
+def run_nodes(
+    makers: list[Callable[[], Node]],
+    args: list[str] | None = None,
+    spin: Callable[[list[Node]], int | None] | None = None,
+) -> int:
     """:func:`run_node` for several nodes in one process (a component container): built in order, spun together
     (default :func:`spin_nodes`: one executor), destroyed in reverse order. A :class:`ConfigError` of any of them
     stops them all with exit code 2."""

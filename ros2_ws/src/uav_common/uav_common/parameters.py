@@ -74,8 +74,9 @@ class Param:
             return f"{self.name} = {value!r}: expected {self.allowed()}"
         if self.choices and value not in self.choices:
             return f"{self.name} = {value!r}: expected {self.allowed()}"
-        if self.type in ("double", "integer") and ((self.min is not None and value < self.min)
-                                                    or (self.max is not None and value > self.max)):
+        if self.type in ("double", "integer") and (
+            (self.min is not None and value < self.min) or (self.max is not None and value > self.max)
+        ):
             return f"{self.name} = {value!r} is out of range: expected {self.allowed()}"
         if self.nonempty and not str(value).strip():
             return f"{self.name} is empty: expected {self.allowed()}"
@@ -128,8 +129,10 @@ def check_parameters(node: str, params: list[Param] | tuple[Param, ...], values:
             continue
         p = known.get(name)
         if p is None:
-            raise ConfigError(f"{node}: no parameter {name!r}; its parameters: "
-                              + ", ".join(sorted(list(known) + list(STANDARD_PARAMETERS))))
+            raise ConfigError(
+                f"{node}: no parameter {name!r}; its parameters: "
+                + ", ".join(sorted(list(known) + list(STANDARD_PARAMETERS)))
+            )
         reason = p.check(value)
         if reason:
             raise ConfigError(f"{node}: {reason}")

@@ -51,10 +51,22 @@ def test_scan_delta_keeps_inf():
 def test_episode_event_roundtrip():
     from uav_interfaces.msg import EpisodeEvent
 
-    msg = EpisodeEvent(episode=3, step=2**40, reward=-201.5, reward_goal=0.0, reward_collision=-200.0,
-                       reward_stability=-0.5, reward_smoothness=-1.25, reward_progress=0.25,
-                       collision=True, goal_reached=False, terminated=False, truncated=True,
-                       distance_to_goal=12.5, collisions=2)
+    msg = EpisodeEvent(
+        episode=3,
+        step=2**40,
+        reward=-201.5,
+        reward_goal=0.0,
+        reward_collision=-200.0,
+        reward_stability=-0.5,
+        reward_smoothness=-1.25,
+        reward_progress=0.25,
+        collision=True,
+        goal_reached=False,
+        terminated=False,
+        truncated=True,
+        distance_to_goal=12.5,
+        collisions=2,
+    )
     back = roundtrip(msg)
     assert back.episode == 3 and back.step == 2**40 and back.collisions == 2
     assert back.reward == pytest.approx(-201.5) and back.reward_collision == pytest.approx(-200.0)
@@ -66,8 +78,9 @@ def test_agent_step_roundtrip():
     from uav_interfaces.msg import AgentStep
 
     obs = [0.5] * 726
-    msg = AgentStep(step=7, episode=1, policy_version=4, observation=obs, action=[0.1, -0.2, 0.0, 0.3],
-                    log_prob=-1.5, value=2.25)
+    msg = AgentStep(
+        step=7, episode=1, policy_version=4, observation=obs, action=[0.1, -0.2, 0.0, 0.3], log_prob=-1.5, value=2.25
+    )
     back = roundtrip(msg)
     assert back.step == 7 and back.episode == 1 and back.policy_version == 4
     assert len(back.observation) == 726 and list(back.action) == pytest.approx([0.1, -0.2, 0.0, 0.3])
@@ -78,8 +91,9 @@ def test_policy_weights_roundtrip():
     from uav_interfaces.msg import PolicyWeights
 
     blob = bytes(range(256)) * 40
-    msg = PolicyWeights(version=9, variant='gru_delta', format='safetensors',
-                        metadata_json='{"obs_dim": 726}', data=blob)
+    msg = PolicyWeights(
+        version=9, variant='gru_delta', format='safetensors', metadata_json='{"obs_dim": 726}', data=blob
+    )
     back = roundtrip(msg)
     assert back.version == 9 and back.variant == 'gru_delta' and back.format == 'safetensors'
     assert back.metadata_json == '{"obs_dim": 726}'
@@ -104,20 +118,51 @@ def test_contract_fields():
     from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
     expect = {
-        ScanDelta: {'header': 'std_msgs/Header', 'angle_min': 'float', 'angle_increment': 'float',
-                    'range_min': 'float', 'range_max': 'float', 'ranges': 'sequence<float>',
-                    'delta': 'sequence<float>', 'ego_motion': 'geometry_msgs/Pose2D', 'dt': 'float'},
-        EpisodeEvent: {'header': 'std_msgs/Header', 'episode': 'uint32', 'step': 'uint64',
-                       'reward': 'float', 'reward_goal': 'float', 'reward_collision': 'float',
-                       'reward_stability': 'float', 'reward_smoothness': 'float',
-                       'reward_progress': 'float', 'collision': 'boolean', 'goal_reached': 'boolean',
-                       'terminated': 'boolean', 'truncated': 'boolean', 'distance_to_goal': 'float',
-                       'collisions': 'uint32'},
-        AgentStep: {'header': 'std_msgs/Header', 'step': 'uint64', 'episode': 'uint32',
-                    'policy_version': 'uint32', 'observation': 'sequence<float>',
-                    'action': 'sequence<float>', 'log_prob': 'float', 'value': 'float'},
-        PolicyWeights: {'version': 'uint32', 'variant': 'string', 'format': 'string',
-                        'metadata_json': 'string', 'data': 'sequence<uint8>'},
+        ScanDelta: {
+            'header': 'std_msgs/Header',
+            'angle_min': 'float',
+            'angle_increment': 'float',
+            'range_min': 'float',
+            'range_max': 'float',
+            'ranges': 'sequence<float>',
+            'delta': 'sequence<float>',
+            'ego_motion': 'geometry_msgs/Pose2D',
+            'dt': 'float',
+        },
+        EpisodeEvent: {
+            'header': 'std_msgs/Header',
+            'episode': 'uint32',
+            'step': 'uint64',
+            'reward': 'float',
+            'reward_goal': 'float',
+            'reward_collision': 'float',
+            'reward_stability': 'float',
+            'reward_smoothness': 'float',
+            'reward_progress': 'float',
+            'collision': 'boolean',
+            'goal_reached': 'boolean',
+            'terminated': 'boolean',
+            'truncated': 'boolean',
+            'distance_to_goal': 'float',
+            'collisions': 'uint32',
+        },
+        AgentStep: {
+            'header': 'std_msgs/Header',
+            'step': 'uint64',
+            'episode': 'uint32',
+            'policy_version': 'uint32',
+            'observation': 'sequence<float>',
+            'action': 'sequence<float>',
+            'log_prob': 'float',
+            'value': 'float',
+        },
+        PolicyWeights: {
+            'version': 'uint32',
+            'variant': 'string',
+            'format': 'string',
+            'metadata_json': 'string',
+            'data': 'sequence<uint8>',
+        },
     }
     for cls, fields in expect.items():
         got = cls.get_fields_and_field_types()

@@ -1,4 +1,5 @@
 """Make the shared test helpers in the repository's ``tests/`` (kinematic_sitl) importable."""
+
 import sys
 from pathlib import Path
 

@@ -74,8 +74,10 @@ def test_goal_reached_terminates_with_bonus():
     env.reset()
     env.sim.state.position[:] = np.array(env.spec_world.goal) - np.array([0.6, 0, 0])
     import pybullet as p
-    p.resetBasePositionAndOrientation(env.sim.vehicle_id, env.sim.state.position.tolist(), (0, 0, 0, 1),
-                                      physicsClientId=env.sim.client)
+
+    p.resetBasePositionAndOrientation(
+        env.sim.vehicle_id, env.sim.state.position.tolist(), (0, 0, 0, 1), physicsClientId=env.sim.client
+    )
     env.reward_fn.reset(env.sim.state.velocity, env.sim.distance_to_goal())
     for _ in range(30):
         _, r, term, trunc, info = env.step(np.array([0.5, 0, 0, 0], dtype=np.float32))
@@ -120,13 +122,20 @@ def test_out_of_bounds_action_is_clipped():
     a.close(), b.close()
 
 
-@pytest.mark.parametrize("kwargs,match", [({"layout": 6}, "layout"), ({"layout": -1}, "layout"),
-                                          ({"lidar_noise_std": -0.1}, "noise"), ({"world": "mars"}, "world"),
-                                          ({"lidar_noise_std": float("nan")}, "noise"),
-                                          ({"num_dynamic_obstacles": -2}, "num_dynamic_obstacles"),
-                                          ({"obstacle_speed_scale": float("inf")}, "speed"),
-                                          ({"action_layout": "joystick"}, "action_layout"),
-                                          ({"max_episode_steps": 0}, "max_episode_steps")])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"layout": 6}, "layout"),
+        ({"layout": -1}, "layout"),
+        ({"lidar_noise_std": -0.1}, "noise"),
+        ({"world": "mars"}, "world"),
+        ({"lidar_noise_std": float("nan")}, "noise"),
+        ({"num_dynamic_obstacles": -2}, "num_dynamic_obstacles"),
+        ({"obstacle_speed_scale": float("inf")}, "speed"),
+        ({"action_layout": "joystick"}, "action_layout"),
+        ({"max_episode_steps": 0}, "max_episode_steps"),
+    ],
+)
 def test_bad_env_arguments_raise_clear_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         UavNavEnv(**kwargs)

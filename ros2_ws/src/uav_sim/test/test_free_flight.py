@@ -37,11 +37,25 @@ def fly(free_flight: bool, seed: int, actions):
     def counted(*a):
         calls["pybullet"] += 1
         return pybullet_flight(*a)
+
     env.sim._pybullet_flight = counted
     for a in actions:
         obs, r, term, trunc, info = env.step(a)
-        trace.append((obs, r, term, trunc, info["collision"], info["in_contact"], info["collisions"],
-                      info["position"], info["velocity"], info["attitude"], info["path_length"]))
+        trace.append(
+            (
+                obs,
+                r,
+                term,
+                trunc,
+                info["collision"],
+                info["in_contact"],
+                info["collisions"],
+                info["position"],
+                info["velocity"],
+                info["attitude"],
+                info["path_length"],
+            )
+        )
         if term or trunc:
             trace.append(env.reset()[0])
     env.close()

@@ -24,8 +24,16 @@ from uav_sim.setpoints import VehicleState  # noqa: E402
 mavutil.set_dialect("common")
 ROOT = Path(__file__).resolve().parents[4]
 INSTANCE = 31  # offboard 14611 -> 14571, ground station 18601 -> 14550: clear of the other tests' instances
-PX4_STREAMS = {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "HOME_POSITION",
-               "BATTERY_STATUS", "EXTENDED_SYS_STATE"}
+PX4_STREAMS = {
+    "HEARTBEAT",
+    "SYS_STATUS",
+    "ATTITUDE",
+    "LOCAL_POSITION_NED",
+    "GLOBAL_POSITION_INT",
+    "HOME_POSITION",
+    "BATTERY_STATUS",
+    "EXTENDED_SYS_STATE",
+}
 
 
 def free_udp_port() -> int:
@@ -72,9 +80,13 @@ class Listener:
 def start_sim(tmp_path: Path, name: str, *params: str) -> subprocess.Popen:
     log = open(tmp_path / f"{name}.log", "wb")
     args = ["--ros-args", "-r", f"__node:={name}"] + [a for p in params for a in ("-p", p)]
-    return subprocess.Popen([str(ROOT / "deltanav"), "run", "uav_sim", "sim_node", *args], stdout=log,
-                            stderr=subprocess.STDOUT, env=dict(os.environ, DELTANAV_NO_SETUP="1"),
-                            start_new_session=True)
+    return subprocess.Popen(
+        [str(ROOT / "deltanav"), "run", "uav_sim", "sim_node", *args],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        env=dict(os.environ, DELTANAV_NO_SETUP="1"),
+        start_new_session=True,
+    )
 
 
 def stop(*procs):
@@ -94,10 +106,11 @@ def test_a_listener_on_14550_hears_the_sims_px4_heartbeats_without_setup(tmp_pat
     moved_port = free_udp_port()
     moved = Listener(moved_port)
     # instance 31 with every ground-station parameter at its default; instance 32 streams elsewhere; 33 has none
-    sims = [start_sim(tmp_path, "sim_a", f"mavlink_instance:={INSTANCE}"),
-            start_sim(tmp_path, "sim_b", f"mavlink_instance:={INSTANCE + 1}",
-                      f"mavlink_gcs_remote_port:={moved_port}"),
-            start_sim(tmp_path, "sim_c", f"mavlink_instance:={INSTANCE + 2}", "mavlink_gcs:=false")]
+    sims = [
+        start_sim(tmp_path, "sim_a", f"mavlink_instance:={INSTANCE}"),
+        start_sim(tmp_path, "sim_b", f"mavlink_instance:={INSTANCE + 1}", f"mavlink_gcs_remote_port:={moved_port}"),
+        start_sim(tmp_path, "sim_c", f"mavlink_instance:={INSTANCE + 2}", "mavlink_gcs:=false"),
+    ]
     try:
         got = gcs.collect(PX4_GCS_LOCAL_PORT + INSTANCE, PX4_STREAMS, 60)
         logs = "\n".join((tmp_path / f"sim_{k}.log").read_text(errors="replace")[-800:] for k in "abc")
@@ -108,8 +121,10 @@ def test_a_listener_on_14550_hears_the_sims_px4_heartbeats_without_setup(tmp_pat
         assert decode_custom_mode(hb.custom_mode) == NavMode.POSCTL.value[1:]  # the sim boots in POSCTL
         assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
         assert got["BATTERY_STATUS"].battery_remaining == 100
-        assert got["EXTENDED_SYS_STATE"].landed_state in (mavlink2.MAV_LANDED_STATE_ON_GROUND,
-                                                           mavlink2.MAV_LANDED_STATE_IN_AIR)
+        assert got["EXTENDED_SYS_STATE"].landed_state in (
+            mavlink2.MAV_LANDED_STATE_ON_GROUND,
+            mavlink2.MAV_LANDED_STATE_IN_AIR,
+        )
 
         # the second sim streams from its own port to where it was told, not to 14550
         other = moved.collect(PX4_GCS_LOCAL_PORT + INSTANCE + 1, {"HEARTBEAT"}, 30)

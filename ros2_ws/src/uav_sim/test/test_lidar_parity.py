@@ -63,8 +63,11 @@ def test_cached_static_cut_is_the_cut_at_every_height():
     from uav_sim.lidar import AnalyticLidar, LidarConfig
     from uav_sim.world import Box, Cylinder
 
-    shapes = [Box((3.0, 0.0, 0.8), (0.3, 0.3, 0.8)), Cylinder((5.0, 1.0, 1.5), 0.3, 3.0),
-              Box((15.0, 3.1, 3.25), (15.2, 0.1, 3.25))]
+    shapes = [
+        Box((3.0, 0.0, 0.8), (0.3, 0.3, 0.8)),
+        Cylinder((5.0, 1.0, 1.5), 0.3, 3.0),
+        Box((15.0, 3.1, 3.25), (15.2, 0.1, 3.25)),
+    ]
     lidar = AnalyticLidar(LidarConfig())
     assert [len(a) for a in lidar.section([], 1.5)] == [0, 0, 0, 0, 0]  # no static shapes yet: an empty cut
     lidar.set_static(shapes)

@@ -56,8 +56,9 @@ class Client:
         while time.monotonic() < end:
             if self.velocity_ned is not None and time.monotonic() >= next_sp:
                 vx, vy, vz = self.velocity_ned
-                self.m.mav.set_position_target_local_ned_send(0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED,
-                                                              TM_VEL_YAWRATE, 0, 0, 0, vx, vy, vz, 0, 0, 0, 0, 0)
+                self.m.mav.set_position_target_local_ned_send(
+                    0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, TM_VEL_YAWRATE, 0, 0, 0, vx, vy, vz, 0, 0, 0, 0, 0
+                )
                 next_sp = time.monotonic() + 0.05
             self._drain()
             if until is not None and until():
@@ -97,13 +98,18 @@ def test_default_ports_are_px4_sitl_instance_pairs():
     finally:
         ep.close()
     import inspect
+
     sig = inspect.signature(MavlinkEndpoint.__init__)
     assert sig.parameters["bind_host"].default == "127.0.0.1"
     from uav_sim.mavlink_endpoint import PX4_OFFBOARD_LOCAL_PORT, PX4_OFFBOARD_REMOTE_PORT
+
     assert (PX4_OFFBOARD_LOCAL_PORT, PX4_OFFBOARD_REMOTE_PORT) == (14580, 14540)
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="kernel receive stamps (SO_TIMESTAMPNS) are Linux-only; elsewhere the arrival is the read time")
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux"),
+    reason="kernel receive stamps (SO_TIMESTAMPNS) are Linux-only; elsewhere the arrival is the read time",
+)
 def test_setpoint_arrival_is_the_datagrams_receive_time_not_the_poll_time():
     """The graph's latency figure is measured against setpoint arrivals: they must be when the datagram came in,
     not when the sim next polled its socket (every 2 ms in realtime; here 100 ms later)."""
@@ -115,8 +121,9 @@ def test_setpoint_arrival_is_the_datagrams_receive_time_not_the_poll_time():
         sent = []
         for _ in range(3):
             sent.append(time.time())
-            tx.mav.set_position_target_local_ned_send(0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, TM_VEL_YAWRATE,
-                                                      0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0)
+            tx.mav.set_position_target_local_ned_send(
+                0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, TM_VEL_YAWRATE, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0
+            )
             time.sleep(0.02)
         time.sleep(0.1)
         polled = time.time()
@@ -163,9 +170,14 @@ def test_offboard_velocity_flight_with_mavutil(sitl_and_client):
     cl.pump(0.5)
     assert cl.command(mavlink2.MAV_CMD_DO_SET_MODE, 1, 6, 0) == mavlink2.MAV_RESULT_ACCEPTED
     assert cl.command(mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink2.MAV_RESULT_ACCEPTED
-    assert cl.pump(2.0, until=lambda: "HEARTBEAT" in cl.latest and
-                   cl.latest["HEARTBEAT"].base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED and
-                   cl.latest["HEARTBEAT"].custom_mode == NavMode.OFFBOARD.custom_mode)
+    assert cl.pump(
+        2.0,
+        until=lambda: (
+            "HEARTBEAT" in cl.latest
+            and cl.latest["HEARTBEAT"].base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
+            and cl.latest["HEARTBEAT"].custom_mode == NavMode.OFFBOARD.custom_mode
+        ),
+    )
     assert cl.latest["EXTENDED_SYS_STATE"].landed_state == mavlink2.MAV_LANDED_STATE_IN_AIR
 
     # fly +x ENU (= east = NED y) at 1 m/s for 2 s
@@ -221,8 +233,7 @@ def test_bad_crc_wrong_target_and_unknown_command(sitl_and_client):
     assert cl.command(mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == 0
     assert cl.pump(1.0, until=lambda: "AUTOPILOT_VERSION" in cl.latest)
     # SET_MESSAGE_INTERVAL changes a stream rate
-    assert cl.command(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-                      100000) == 0
+    assert cl.command(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 100000) == 0
     assert sitl.endpoint._interval["LOCAL_POSITION_NED"] == pytest.approx(0.1)
 
 
@@ -241,8 +252,9 @@ def test_set_mode_message_params_and_nan_setpoint(sitl_and_client):
     assert cl.command(mavlink2.MAV_CMD_DO_SET_MODE, 1, 6, 0) == mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
     # parameters: read and set COM_OF_LOSS_T
     cl.m.mav.param_set_send(1, 1, b"COM_OF_LOSS_T", 0.5, mavlink2.MAV_PARAM_TYPE_REAL32)
-    assert cl.pump(1.0, until=lambda: "PARAM_VALUE" in cl.latest and
-                   cl.latest["PARAM_VALUE"].param_id == "COM_OF_LOSS_T")
+    assert cl.pump(
+        1.0, until=lambda: "PARAM_VALUE" in cl.latest and cl.latest["PARAM_VALUE"].param_id == "COM_OF_LOSS_T"
+    )
     assert cl.latest["PARAM_VALUE"].param_value == pytest.approx(0.5)
     assert sitl.commander.params.COM_OF_LOSS_T == pytest.approx(0.5)
 
@@ -254,6 +266,7 @@ def test_flood_is_bounded():
         raw = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
         hb = raw.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(raw)
         from uav_sim.setpoints import VehicleState
+
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             for _ in range(500):
                 s.sendto(hb, ep.local_address)
@@ -288,7 +301,7 @@ def test_parameters_under_px4_names_and_deltanav_ones_apart(sitl_and_client):
     px4 = [n for n in Px4Params.names() if n not in DELTANAV_PARAM_IDS]
     assert ids == px4 + list(DELTANAV_PARAM_IDS.values())  # PX4's first, deltanav's after them
     assert all(len(i) <= 16 for i in ids) and not set(DELTANAV_PARAM_IDS) & set(ids)
-    assert all(i.startswith("DN_") for i in ids[len(px4):]) and not any(i.startswith("DN_") for i in px4)
+    assert all(i.startswith("DN_") for i in ids[len(px4) :]) and not any(i.startswith("DN_") for i in px4)
     types = {v.param_id: v.param_type for v in values}
     assert types["COM_OBL_RC_ACT"] == mavlink2.MAV_PARAM_TYPE_INT32
     assert types["MIS_TAKEOFF_ALT"] == types["COM_OF_LOSS_T"] == mavlink2.MAV_PARAM_TYPE_REAL32

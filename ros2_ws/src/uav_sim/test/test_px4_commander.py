@@ -6,9 +6,20 @@ import numpy as np
 import pytest
 
 from uav_sim.px4_commander import (
-    MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-    MAV_MODE_FLAG_SAFETY_ARMED, MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_TEMPORARILY_REJECTED,
-    NavMode, Px4Commander, Px4Params, Setpoint, decode_custom_mode, encode_custom_mode, mavros_mode_string,
+    MAV_LANDED_STATE_IN_AIR,
+    MAV_LANDED_STATE_ON_GROUND,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    MAV_MODE_FLAG_SAFETY_ARMED,
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_DENIED,
+    MAV_RESULT_TEMPORARILY_REJECTED,
+    NavMode,
+    Px4Commander,
+    Px4Params,
+    Setpoint,
+    decode_custom_mode,
+    encode_custom_mode,
+    mavros_mode_string,
 )
 from uav_sim.setpoints import VehicleState
 
@@ -58,6 +69,7 @@ def run(cmd, veh, t0, t1, setpoint=None):
 
 # ------------------------------------------------------------------ encodings
 
+
 def test_custom_mode_encoding_matches_px4():
     assert NavMode.OFFBOARD.custom_mode == 6 << 16 == 393216
     assert NavMode.POSCTL.custom_mode == 3 << 16
@@ -86,6 +98,7 @@ def test_heartbeat_base_mode_flags():
 
 
 # ------------------------------------------------------------------ offboard contract
+
 
 def test_offboard_refused_without_stream():
     c = Px4Commander()
@@ -136,10 +149,17 @@ def test_stream_loss_falls_back_to_position_hold_after_timeout():
     assert c.handle_set_mode("OFFBOARD", t) == MAV_RESULT_ACCEPTED
 
 
-@pytest.mark.parametrize("action,mode,armed", [
-    (1, NavMode.ALTCTL, True), (3, NavMode.AUTO_RTL, True), (4, NavMode.AUTO_LAND, True),
-    (5, NavMode.AUTO_LOITER, True), (7, NavMode.OFFBOARD, False), (6, NavMode.MANUAL, False),
-])
+@pytest.mark.parametrize(
+    "action,mode,armed",
+    [
+        (1, NavMode.ALTCTL, True),
+        (3, NavMode.AUTO_RTL, True),
+        (4, NavMode.AUTO_LAND, True),
+        (5, NavMode.AUTO_LOITER, True),
+        (7, NavMode.OFFBOARD, False),
+        (6, NavMode.MANUAL, False),
+    ],
+)
 def test_offboard_loss_actions(action, mode, armed):
     c, veh = Px4Commander(Px4Params(COM_OBL_RC_ACT=action)), Stand()
     sp = Setpoint.velocity_yaw_rate([0.5, 0.0, 0.0])
@@ -176,6 +196,7 @@ def test_land_action_lands_and_disarms():
 
 
 # ------------------------------------------------------------------ arming
+
 
 def test_arming_on_the_stand_counts_as_in_air():
     c, veh = Px4Commander(), Stand()
@@ -219,6 +240,7 @@ def test_arming_refused_in_land_and_rtl_and_offboard_without_signal():
 
 
 # ------------------------------------------------------------------ setpoints
+
 
 def test_nan_setpoint_rejected_and_counted():
     c = Px4Commander()

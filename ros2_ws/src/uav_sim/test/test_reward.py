@@ -7,8 +7,14 @@ from uav_sim.reward import REWARD_TERMS, RewardConfig, RewardFunction
 def test_terms_and_total():
     rf = RewardFunction()
     rf.reset(np.zeros(3), 10.0)
-    r, t = rf(velocity=np.array([1.0, 0, 0]), roll=0.1, pitch=-0.2, distance_to_goal=9.5,
-              collision_onset=True, goal_reached=False)
+    r, t = rf(
+        velocity=np.array([1.0, 0, 0]),
+        roll=0.1,
+        pitch=-0.2,
+        distance_to_goal=9.5,
+        collision_onset=True,
+        goal_reached=False,
+    )
     assert set(t) == set(REWARD_TERMS)
     assert t["collision"] == -200 and t["goal"] == 0
     assert abs(t["stability"] + 0.3) < 1e-12
@@ -23,12 +29,19 @@ def test_smoothness_is_a_penalty_on_measured_velocity_changes(vels):
     rf = RewardFunction(RewardConfig())
     rf.reset(np.array(vels[0]), 5.0)
     for v in vels[1:]:
-        _, t = rf(velocity=np.array(v), roll=0.0, pitch=0.0, distance_to_goal=5.0, collision_onset=False,
-                  goal_reached=False)
+        _, t = rf(
+            velocity=np.array(v), roll=0.0, pitch=0.0, distance_to_goal=5.0, collision_onset=False, goal_reached=False
+        )
         assert t["smoothness"] <= 0.0
         assert t["progress"] == 0.0 and t["stability"] == 0.0
     # constant velocity -> no smoothness penalty once the window holds only it
     for _ in range(6):
-        _, t = rf(velocity=np.array(vels[-1]), roll=0.0, pitch=0.0, distance_to_goal=5.0, collision_onset=False,
-                  goal_reached=False)
+        _, t = rf(
+            velocity=np.array(vels[-1]),
+            roll=0.0,
+            pitch=0.0,
+            distance_to_goal=5.0,
+            collision_onset=False,
+            goal_reached=False,
+        )
     assert t["smoothness"] == 0.0

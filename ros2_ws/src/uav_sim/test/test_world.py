@@ -3,8 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from uav_sim.world import (MIN_PASSAGE, NUM_CORRIDOR_LAYOUTS, WorldConfig, corridor_static, generate_world, is_wall,
-                           shape_footprint_radius)
+from uav_sim.world import (
+    MIN_PASSAGE,
+    NUM_CORRIDOR_LAYOUTS,
+    WorldConfig,
+    corridor_static,
+    generate_world,
+    is_wall,
+    shape_footprint_radius,
+)
 
 
 def test_six_distinct_layouts():
@@ -86,9 +93,15 @@ def test_no_narrowing_draws_the_paper_corridor_from_the_same_stream():
     assert spec.static[-1].center[:2] == pytest.approx((24.338140676635955, 2.080629569127298), abs=1e-12)
 
 
-@pytest.mark.parametrize("cfg", [WorldConfig(corridor_narrowing=-0.1), WorldConfig(corridor_narrowing=1.6),
-                                 WorldConfig(corridor_narrowing=math.nan),
-                                 WorldConfig(world="tunnel", corridor_narrowing=0.5)])
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        WorldConfig(corridor_narrowing=-0.1),
+        WorldConfig(corridor_narrowing=1.6),
+        WorldConfig(corridor_narrowing=math.nan),
+        WorldConfig(world="tunnel", corridor_narrowing=0.5),
+    ],
+)
 def test_bad_corridor_narrowing_is_refused(cfg):
     with pytest.raises(ValueError, match="corridor_narrowing"):
         generate_world(cfg, np.random.default_rng(0))

@@ -17,8 +17,14 @@ from gymnasium import spaces
 from lidar_delta.registration import ScanGeometry, clip_ranges, clipped_scan_and_delta, ego_motion
 
 from .lidar import LidarConfig
-from .observation import (ACTION_LAYOUTS, ActionLimits, action_to_velocity_command, build_observation,
-                          observation_layout, observation_space)
+from .observation import (
+    ACTION_LAYOUTS,
+    ActionLimits,
+    action_to_velocity_command,
+    build_observation,
+    observation_layout,
+    observation_space,
+)
 from .vehicle import OffboardVehicle
 from .reward import RewardConfig, RewardFunction
 from .simulator import SimConfig, Simulator
@@ -37,13 +43,28 @@ class UavNavEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, world: str = "corridor", layout: int | None = None, seed: int | None = None,
-                 lidar_noise_std: float | None = None, obstacle_speed_scale: float = 1.0,
-                 num_dynamic_obstacles: int | None = None, max_episode_steps: int = 600, delta_lidar: bool = True,
-                 action_layout: str = "px4_4", caster: str = "analytic", physics_hz: float = 120.0,
-                 reward: dict[str, float] | None = None, curriculum_steps: int = 0, obstacle_fraction: float = 1.0,
-                 goal_radius_start: float = 0.5, goal_curriculum_steps: int = 0, corridor_narrowing: float = 0.0,
-                 delta_registration: bool = True, render_mode: str | None = None):
+    def __init__(
+        self,
+        world: str = "corridor",
+        layout: int | None = None,
+        seed: int | None = None,
+        lidar_noise_std: float | None = None,
+        obstacle_speed_scale: float = 1.0,
+        num_dynamic_obstacles: int | None = None,
+        max_episode_steps: int = 600,
+        delta_lidar: bool = True,
+        action_layout: str = "px4_4",
+        caster: str = "analytic",
+        physics_hz: float = 120.0,
+        reward: dict[str, float] | None = None,
+        curriculum_steps: int = 0,
+        obstacle_fraction: float = 1.0,
+        goal_radius_start: float = 0.5,
+        goal_curriculum_steps: int = 0,
+        corridor_narrowing: float = 0.0,
+        delta_registration: bool = True,
+        render_mode: str | None = None,
+    ):
         if action_layout not in ACTION_LAYOUTS:
             raise ValueError(f"unknown action_layout {action_layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")
         if world not in DEFAULT_NOISE:
@@ -54,11 +75,18 @@ class UavNavEnv(gym.Env):
         if not (isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps > 0):
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps!r}")
         self.sim_cfg = SimConfig(
-            world=WorldConfig(world=world, layout=layout, num_dynamic_obstacles=num_dynamic_obstacles,
-                              obstacle_speed_scale=float(obstacle_speed_scale),
-                              obstacle_fraction=float(obstacle_fraction),
-                              corridor_narrowing=corridor_narrowing),
-            lidar=LidarConfig(noise_std=float(noise)), caster=caster, physics_hz=physics_hz)
+            world=WorldConfig(
+                world=world,
+                layout=layout,
+                num_dynamic_obstacles=num_dynamic_obstacles,
+                obstacle_speed_scale=float(obstacle_speed_scale),
+                obstacle_fraction=float(obstacle_fraction),
+                corridor_narrowing=corridor_narrowing,
+            ),
+            lidar=LidarConfig(noise_std=float(noise)),
+            caster=caster,
+            physics_hz=physics_hz,
+        )
         self.sim_cfg.validate()
         self.sim = Simulator(self.sim_cfg)
         self.vehicle = OffboardVehicle(self.sim)
@@ -134,9 +162,14 @@ class UavNavEnv(gym.Env):
         velocity, yaw_rate = action_to_velocity_command(action, self.sim.state.yaw, self.action_layout, self.limits)
         outcome = self.vehicle.step_velocity(velocity, yaw_rate)
         st = self.sim.state
-        reward, terms = self.reward_fn(velocity=st.velocity, roll=st.roll, pitch=st.pitch,
-                                       distance_to_goal=outcome.distance_to_goal,
-                                       collision_onset=outcome.collision_onset, goal_reached=outcome.goal_reached)
+        reward, terms = self.reward_fn(
+            velocity=st.velocity,
+            roll=st.roll,
+            pitch=st.pitch,
+            distance_to_goal=outcome.distance_to_goal,
+            collision_onset=outcome.collision_onset,
+            goal_reached=outcome.goal_reached,
+        )
         self._steps += 1
         self._lifetime_steps += 1
         terminated = bool(outcome.goal_reached)
@@ -165,10 +198,19 @@ class UavNavEnv(gym.Env):
             lidar, delta = clip_ranges(ranges, self.geometry.range_max), None
         self._prev_ranges, self._prev_pose = ranges, pose
         self.last_ranges = ranges
-        return build_observation(lidar_clipped=lidar, delta=delta, range_max=self.geometry.range_max,
-                                 velocity_world=st.velocity, roll=st.roll, pitch=st.pitch, yaw=st.yaw,
-                                 position=st.position, goal=self.spec_world.goal, goal_scale=GOAL_SCALE,
-                                 limits=self.limits)
+        return build_observation(
+            lidar_clipped=lidar,
+            delta=delta,
+            range_max=self.geometry.range_max,
+            velocity_world=st.velocity,
+            roll=st.roll,
+            pitch=st.pitch,
+            yaw=st.yaw,
+            position=st.position,
+            goal=self.spec_world.goal,
+            goal_scale=GOAL_SCALE,
+            limits=self.limits,
+        )
 
     def _info(self, outcome, terms: dict[str, float]) -> dict[str, Any]:
         st = self.sim.state

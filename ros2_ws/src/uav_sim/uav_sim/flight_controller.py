@@ -146,8 +146,9 @@ def setpoint_args(sp: FlightSetpoint) -> SetpointArgs:
         mode, (x, y, z) = POSITION, (float(v) for v in sp.position)
     else:
         mode, x, y, z = HOLD, 0.0, 0.0, 0.0
-    return SetpointArgs(bool(sp.armed), mode, x, y, z, math.nan if sp.yaw is None else float(sp.yaw),
-                        float(sp.yaw_rate))
+    return SetpointArgs(
+        bool(sp.armed), mode, x, y, z, math.nan if sp.yaw is None else float(sp.yaw), float(sp.yaw_rate)
+    )
 
 
 @njit(cache=True)
@@ -171,8 +172,19 @@ def _desired_velocity(g: ControllerGains, sp: SetpointArgs, x: float, y: float, 
 
 
 @njit(cache=True)
-def controller_substep(att: np.ndarray, g: ControllerGains, sp: SetpointArgs, x: float, y: float, z: float,
-                       vx: float, vy: float, vz: float, yaw: float, dt: float):
+def controller_substep(
+    att: np.ndarray,
+    g: ControllerGains,
+    sp: SetpointArgs,
+    x: float,
+    y: float,
+    z: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    yaw: float,
+    dt: float,
+):
     """Advance the integrator state ``att`` (ROLL ... PITCH_RATE, in place) by dt; return the new world
     velocity and the yaw rate, for the physics to integrate."""
     if not sp.armed:
@@ -215,6 +227,7 @@ def controller_substep(att: np.ndarray, g: ControllerGains, sp: SetpointArgs, x:
 # The two entry points from Python below take the gains and the setpoint as plain tuples (a ControllerGains, a
 # SetpointArgs, unnamed) and name them again inside: numba types a NamedTuple argument in Python on every call,
 # about 2 us, and a plain tuple in C.
+
 
 @njit(cache=True)
 def substep_from_tuples(att, gains, sp, x, y, z, vx, vy, vz, yaw, dt):
@@ -266,21 +279,49 @@ class VelocityController:
         points take (cached: dt is the same every sub-step)."""
         if self._gains is None or self._gains[0] != dt:
             p = self.p
-            self._gains = (dt, tuple(ControllerGains(
-                p.max_speed_xy, p.max_speed_up, p.max_speed_down, p.max_accel_xy, p.max_accel_z, p.max_tilt,
-                p.max_yaw_rate, p.velocity_gain, p.position_gain, p.yaw_gain, p.drag, p.altitude_min,
-                p.altitude_max, 1.0 - math.exp(-dt / p.attitude_time_constant),
-                1.0 - math.exp(-dt / p.yaw_rate_time_constant))))
+            self._gains = (
+                dt,
+                tuple(
+                    ControllerGains(
+                        p.max_speed_xy,
+                        p.max_speed_up,
+                        p.max_speed_down,
+                        p.max_accel_xy,
+                        p.max_accel_z,
+                        p.max_tilt,
+                        p.max_yaw_rate,
+                        p.velocity_gain,
+                        p.position_gain,
+                        p.yaw_gain,
+                        p.drag,
+                        p.altitude_min,
+                        p.altitude_max,
+                        1.0 - math.exp(-dt / p.attitude_time_constant),
+                        1.0 - math.exp(-dt / p.yaw_rate_time_constant),
+                    )
+                ),
+            )
         return self._gains[1]
 
-    def substep(self, sp: FlightSetpoint | SetpointArgs, pos, vel, yaw: float,
-                dt: float) -> tuple[tuple[float, float, float], float]:
+    def substep(
+        self, sp: FlightSetpoint | SetpointArgs, pos, vel, yaw: float, dt: float
+    ) -> tuple[tuple[float, float, float], float]:
         """Advance attitude by dt; return (new world velocity, yaw rate) for the physics to integrate. ``sp`` may
         come converted already (``setpoint_args``), once for the sub-steps of a control step."""
         args = sp if isinstance(sp, SetpointArgs) else setpoint_args(sp)
-        nvx, nvy, nvz, yaw_rate = substep_from_tuples(self.att, self.gains(dt), tuple(args), float(pos[0]),
-                                                     float(pos[1]), float(pos[2]), float(vel[0]), float(vel[1]),
-                                                     float(vel[2]), float(yaw), float(dt))
+        nvx, nvy, nvz, yaw_rate = substep_from_tuples(
+            self.att,
+            self.gains(dt),
+            tuple(args),
+            float(pos[0]),
+            float(pos[1]),
+            float(pos[2]),
+            float(vel[0]),
+            float(vel[1]),
+            float(vel[2]),
+            float(yaw),
+            float(dt),
+        )
         return (nvx, nvy, nvz), yaw_rate
 
     def fill_state(self, state: VehicleState) -> None:

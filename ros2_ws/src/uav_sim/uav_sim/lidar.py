@@ -56,8 +56,13 @@ def plane_section(shapes: list[Shape], z: float) -> tuple[np.ndarray, np.ndarray
     n = round_.cut(round_.y, z, centres, radii, 0)
     boxes = [s for s in shapes if isinstance(s, Box) and abs(z - s.center[2]) <= s.half_extents[2]]
     f = np.float64
-    return (centres[:n], radii[:n], np.asarray([b.center[:2] for b in boxes], f).reshape(-1, 2),
-            np.asarray([b.half_extents[:2] for b in boxes], f).reshape(-1, 2), np.asarray([b.yaw for b in boxes], f))
+    return (
+        centres[:n],
+        radii[:n],
+        np.asarray([b.center[:2] for b in boxes], f).reshape(-1, 2),
+        np.asarray([b.half_extents[:2] for b in boxes], f).reshape(-1, 2),
+        np.asarray([b.yaw for b in boxes], f),
+    )
 
 
 class RoundShapes:
@@ -78,8 +83,18 @@ class RoundShapes:
         ``start...`` of centres and radii, in shape order; return the row after the last one written."""
         if not (len(y) == len(self.x) and len(radii) >= start + len(self.x) and len(centres) == len(radii)):
             raise ValueError("RoundShapes.cut: one y per shape and room for every circle")  # no bounds checks below
-        return _cut_round_shapes(self.x, np.asarray(y, np.float64), self.z, self.radius, self.half_height,
-                                 self.is_sphere, float(z), centres, radii, start)
+        return _cut_round_shapes(
+            self.x,
+            np.asarray(y, np.float64),
+            self.z,
+            self.radius,
+            self.half_height,
+            self.is_sphere,
+            float(z),
+            centres,
+            radii,
+            start,
+        )
 
 
 @njit(cache=True)
@@ -122,8 +137,20 @@ def cast_analytic_batch(origins_xy: np.ndarray, yaws, sections: list, cfg: Lidar
     circ_off = np.cumsum([0] + [len(sec[1]) for sec in packed])
     box_off = np.cumsum([0] + [len(sec[4]) for sec in packed])
     best = np.empty((len(origins), cfg.num_beams))
-    _cast_batch(origins, yaws, _beam_angles(cfg), circ_c, circ_r, circ_off, box_c, box_h, box_yaw, box_off,
-                float(cfg.range_max), best)
+    _cast_batch(
+        origins,
+        yaws,
+        _beam_angles(cfg),
+        circ_c,
+        circ_r,
+        circ_off,
+        box_c,
+        box_h,
+        box_yaw,
+        box_off,
+        float(cfg.range_max),
+        best,
+    )
     return best
 
 
@@ -134,8 +161,13 @@ def _section_arrays(section) -> tuple[np.ndarray, ...]:
     if _is_f64(circ_c, 2) and _is_f64(circ_r, 1) and _is_f64(box_c, 2) and _is_f64(box_h, 2) and _is_f64(box_yaw, 1):
         return circ_c, circ_r, box_c, box_h, box_yaw
     f = np.float64
-    return (np.asarray(circ_c, f).reshape(-1, 2), np.asarray(circ_r, f).reshape(-1),
-            np.asarray(box_c, f).reshape(-1, 2), np.asarray(box_h, f).reshape(-1, 2), np.asarray(box_yaw, f).reshape(-1))
+    return (
+        np.asarray(circ_c, f).reshape(-1, 2),
+        np.asarray(circ_r, f).reshape(-1),
+        np.asarray(box_c, f).reshape(-1, 2),
+        np.asarray(box_h, f).reshape(-1, 2),
+        np.asarray(box_yaw, f).reshape(-1),
+    )
 
 
 def _is_f64(a, ndim: int) -> bool:
@@ -213,8 +245,19 @@ def _cast_batch(origins, yaws, beam_angles, circ_c, circ_r, circ_off, box_c, box
     """``_cast_scan`` for scan k of a batch: its origin and yaw, and its shapes between the offsets k and k + 1."""
     for k in range(origins.shape[0]):
         c0, c1, b0, b1 = circ_off[k], circ_off[k + 1], box_off[k], box_off[k + 1]
-        _cast_scan(origins[k, 0], origins[k, 1], yaws[k], beam_angles, circ_c[c0:c1], circ_r[c0:c1],
-                   box_c[b0:b1], box_h[b0:b1], box_yaw[b0:b1], reach, best[k])
+        _cast_scan(
+            origins[k, 0],
+            origins[k, 1],
+            yaws[k],
+            beam_angles,
+            circ_c[c0:c1],
+            circ_r[c0:c1],
+            box_c[b0:b1],
+            box_h[b0:b1],
+            box_yaw[b0:b1],
+            reach,
+            best[k],
+        )
 
 
 def apply_range_model(distances: np.ndarray, cfg: LidarConfig, rng: np.random.Generator | None) -> np.ndarray:

@@ -44,8 +44,16 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from .px4_commander import (
-    FORCE_ARM_DISARM_MAGIC, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED,
-    MAV_RESULT_FAILED, MAV_RESULT_UNSUPPORTED, NavMode, Px4Commander, RateLimitedLog, Setpoint,
+    FORCE_ARM_DISARM_MAGIC,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_DENIED,
+    MAV_RESULT_FAILED,
+    MAV_RESULT_UNSUPPORTED,
+    NavMode,
+    Px4Commander,
+    RateLimitedLog,
+    Setpoint,
 )
 from .setpoints import VehicleState
 
@@ -97,21 +105,31 @@ LINKS = {
 _EARTH_RADIUS = 6378137.0
 _FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # reported as PX4 v1.14.0 (official)
 
-_SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-            | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-            | mavlink2.MAV_SYS_STATUS_SENSOR_GPS | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-            | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-            | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-            | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-            | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY)
+_SENSORS = (
+    mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+    | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+    | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY
+)
 _BATTERY_CELLS = 4
 _BATTERY_CELL_MV = 4050
 _BATTERY_REMAINING = 100  # %: the sim's battery never drains
 
-_CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                 | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-                 | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE)
+_CAPABILITIES = (
+    mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+)
 
 _MAV_FRAME_LOCAL_NED = 1
 _MAV_FRAME_LOCAL_OFFSET_NED = 7
@@ -146,8 +164,12 @@ def _quat_ned_frd(roll: float, pitch: float, yaw_ned: float) -> list[float]:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw_ned / 2), math.sin(yaw_ned / 2)
-    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+    return [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]
 
 
 class _PeerWriter:
@@ -192,13 +214,26 @@ class MavlinkEndpoint:
     :param local_port / remote_port: override the ports (0 as local_port = any free port).
     """
 
-    def __init__(self, commander: Px4Commander, *, instance: int = 0, link: str = "offboard",
-                 bind_host: str = "127.0.0.1",
-                 local_port: int | None = None, remote_host: str = "127.0.0.1", remote_port: int | None = None,
-                 system_id: int = 1, component_id: int = 1, home_lla: tuple[float, float, float] = PX4_SITL_HOME,
-                 rates: dict[str, float] | None = None, max_datagrams_per_poll: int = 200,
-                 learn_peers: bool = True, max_peers: int = 8, peer_timeout: float = 10.0,
-                 logger: logging.Logger | None = None):
+    def __init__(
+        self,
+        commander: Px4Commander,
+        *,
+        instance: int = 0,
+        link: str = "offboard",
+        bind_host: str = "127.0.0.1",
+        local_port: int | None = None,
+        remote_host: str = "127.0.0.1",
+        remote_port: int | None = None,
+        system_id: int = 1,
+        component_id: int = 1,
+        home_lla: tuple[float, float, float] = PX4_SITL_HOME,
+        rates: dict[str, float] | None = None,
+        max_datagrams_per_poll: int = 200,
+        learn_peers: bool = True,
+        max_peers: int = 8,
+        peer_timeout: float = 10.0,
+        logger: logging.Logger | None = None,
+    ):
         if link not in LINKS:
             raise ValueError(f"link must be one of {', '.join(LINKS)}, not {link!r}")
         self.commander = commander
@@ -240,7 +275,8 @@ class MavlinkEndpoint:
         rates = dict(link_rates if rates is None else rates)
         self._default_rates = dict(link_rates)
         self._interval: dict[str, float | None] = {
-            name: (1.0 / hz if hz and hz > 0 else None) for name, hz in rates.items()}
+            name: (1.0 / hz if hz and hz > 0 else None) for name, hz in rates.items()
+        }
         self._next_due: dict[str, float] = {}
         self._t0: float | None = None
         self._now = 0.0
@@ -248,20 +284,41 @@ class MavlinkEndpoint:
         self.gcs_heartbeats: dict[tuple[int, int], float] = {}
         self._statustext_seen = commander.statustext_count  # texts said before this link existed are not sent
         self.stats: dict[str, int] = {
-            "datagrams": 0, "messages": 0, "bad_data": 0, "bad_crc": 0, "unknown": 0, "ignored": 0,
-            "wrong_target": 0, "other_component": 0, "flood_dropped": 0, "commands": 0, "setpoints": 0,
-            "setpoints_bad_frame": 0, "sent": 0, "send_errors": 0, "gcs_heartbeats": 0,
+            "datagrams": 0,
+            "messages": 0,
+            "bad_data": 0,
+            "bad_crc": 0,
+            "unknown": 0,
+            "ignored": 0,
+            "wrong_target": 0,
+            "other_component": 0,
+            "flood_dropped": 0,
+            "commands": 0,
+            "setpoints": 0,
+            "setpoints_bad_frame": 0,
+            "sent": 0,
+            "send_errors": 0,
+            "gcs_heartbeats": 0,
         }
         self._stream_senders = {
-            "HEARTBEAT": self._send_heartbeat, "ATTITUDE": self._send_attitude,
+            "HEARTBEAT": self._send_heartbeat,
+            "ATTITUDE": self._send_attitude,
             "ATTITUDE_QUATERNION": self._send_attitude_quaternion,
-            "LOCAL_POSITION_NED": self._send_local_position, "GLOBAL_POSITION_INT": self._send_global_position,
-            "SYS_STATUS": self._send_sys_status, "EXTENDED_SYS_STATE": self._send_extended_sys_state,
-            "HOME_POSITION": self._send_home_position, "AUTOPILOT_VERSION": self._send_autopilot_version,
+            "LOCAL_POSITION_NED": self._send_local_position,
+            "GLOBAL_POSITION_INT": self._send_global_position,
+            "SYS_STATUS": self._send_sys_status,
+            "EXTENDED_SYS_STATE": self._send_extended_sys_state,
+            "HOME_POSITION": self._send_home_position,
+            "AUTOPILOT_VERSION": self._send_autopilot_version,
             "BATTERY_STATUS": self._send_battery_status,
         }
-        self._logger.info("MAVLink %s link (sys %d) on udp %s:%d -> %s", link, self.system_id, *self.local_address,
-                          self.remote_address)
+        self._logger.info(
+            "MAVLink %s link (sys %d) on udp %s:%d -> %s",
+            link,
+            self.system_id,
+            *self.local_address,
+            self.remote_address,
+        )
 
     # ------------------------------------------------------------------ public
 
@@ -336,8 +393,13 @@ class MavlinkEndpoint:
             self.stats["datagrams"] += 1
             handled += self._handle_datagram(data, addr, now)
         if n > self.max_datagrams_per_poll:
-            self._rlog(logging.WARNING, "flood", "MAVLink flood: %d datagrams in one poll, %d dropped",
-                       n, n - self.max_datagrams_per_poll)
+            self._rlog(
+                logging.WARNING,
+                "flood",
+                "MAVLink flood: %d datagrams in one poll, %d dropped",
+                n,
+                n - self.max_datagrams_per_poll,
+            )
         return handled
 
     def _handle_datagram(self, data: bytes, addr, now: float) -> int:
@@ -393,8 +455,14 @@ class MavlinkEndpoint:
         tsys = int(getattr(msg, sys_field, 0))
         if tsys not in (0, self.system_id):
             self.stats["wrong_target"] += 1
-            self._rlog(logging.WARNING, "wrong_target", "%s for system %d dropped (we are %d)",
-                       msg.get_type(), tsys, self.system_id)
+            self._rlog(
+                logging.WARNING,
+                "wrong_target",
+                "%s for system %d dropped (we are %d)",
+                msg.get_type(),
+                tsys,
+                self.system_id,
+            )
             return False
         if comp_field is not None:
             tcomp = int(getattr(msg, comp_field, 0))
@@ -433,8 +501,13 @@ class MavlinkEndpoint:
         elif mtype == "PARAM_SET":
             if self._for_us(msg):
                 self._handle_param_set(msg)
-        elif mtype in ("MISSION_REQUEST_LIST", "MISSION_CLEAR_ALL", "MISSION_COUNT", "MISSION_REQUEST_INT",
-                       "MISSION_REQUEST"):
+        elif mtype in (
+            "MISSION_REQUEST_LIST",
+            "MISSION_CLEAR_ALL",
+            "MISSION_COUNT",
+            "MISSION_REQUEST_INT",
+            "MISSION_REQUEST",
+        ):
             if self._for_us(msg):
                 self._handle_mission(msg, mtype)
         elif mtype.startswith("UNKNOWN"):
@@ -548,12 +621,16 @@ class MavlinkEndpoint:
                 pos_ned = cur_ned + rot @ pos_ned
         else:
             self.stats["setpoints_bad_frame"] += 1
-            self._rlog(logging.WARNING, "sp_frame", "SET_POSITION_TARGET_LOCAL_NED in frame %d not supported",
-                       frame)
+            self._rlog(logging.WARNING, "sp_frame", "SET_POSITION_TARGET_LOCAL_NED in frame %d not supported", frame)
             return
-        sp = Setpoint.from_type_mask(int(msg.type_mask), position=_ned(pos_ned), velocity=_ned(vel_ned),
-                                     acceleration=_ned(acc_ned), yaw=_yaw_swap(float(msg.yaw)),
-                                     yaw_rate=-float(msg.yaw_rate))
+        sp = Setpoint.from_type_mask(
+            int(msg.type_mask),
+            position=_ned(pos_ned),
+            velocity=_ned(vel_ned),
+            acceleration=_ned(acc_ned),
+            yaw=_yaw_swap(float(msg.yaw)),
+            yaw_rate=-float(msg.yaw_rate),
+        )
         self.commander.submit_setpoint(sp, now)
 
     # ------------------------------------------------------------------ parameters
@@ -633,8 +710,9 @@ class MavlinkEndpoint:
             result = mavlink2.MAV_MISSION_ACCEPTED
         elif mtype == "MISSION_COUNT":
             result = mavlink2.MAV_MISSION_UNSUPPORTED
-            self._rlog(logging.INFO, "mission_upload", "mission upload of %d items refused (no missions here)",
-                       int(msg.count))
+            self._rlog(
+                logging.INFO, "mission_upload", "mission upload of %d items refused (no missions here)", int(msg.count)
+            )
         else:  # an item of a mission that has none
             result = mavlink2.MAV_MISSION_INVALID_SEQUENCE
         self._tx.mission_ack_send(*to, result, kind)
@@ -683,8 +761,9 @@ class MavlinkEndpoint:
 
     def _send_heartbeat(self) -> None:
         c = self.commander
-        self._tx.heartbeat_send(mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_PX4, c.base_mode,
-                                c.custom_mode, c.system_status)
+        self._tx.heartbeat_send(
+            mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_PX4, c.base_mode, c.custom_mode, c.system_status
+        )
 
     def _att(self):
         st = self._state
@@ -718,9 +797,15 @@ class MavlinkEndpoint:
         vn = _ned(st.velocity)
         hdg = int(round(math.degrees(_yaw_swap(float(st.yaw))) % 360.0 * 100)) % 36000
         rel = float(st.position[2] - (self.commander.home[2] if self.commander.home is not None else 0.0))
-        self._tx.global_position_int_send(self._time_boot_ms(), int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                          int(round(alt * 1000)), int(round(rel * 1000)),
-                                          *[int(round(x * 100)) for x in vn], hdg)
+        self._tx.global_position_int_send(
+            self._time_boot_ms(),
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            int(round(alt * 1000)),
+            int(round(rel * 1000)),
+            *[int(round(x * 100)) for x in vn],
+            hdg,
+        )
 
     def _send_home_position(self) -> None:
         home = self.commander.home
@@ -728,27 +813,67 @@ class MavlinkEndpoint:
             return
         lat, lon, alt = self._lla(home)
         hn = _ned(home)
-        self._tx.home_position_send(int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
-                                    *hn.tolist(), [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-                                    self._time_since_boot(1e6))
+        self._tx.home_position_send(
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            int(round(alt * 1000)),
+            *hn.tolist(),
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            self._time_since_boot(1e6),
+        )
 
     def _send_sys_status(self) -> None:
-        self._tx.sys_status_send(_SENSORS, _SENSORS, _SENSORS, 100, _BATTERY_CELLS * _BATTERY_CELL_MV, -1,
-                                 _BATTERY_REMAINING, 0, 0, 0, 0, 0, 0)
+        self._tx.sys_status_send(
+            _SENSORS,
+            _SENSORS,
+            _SENSORS,
+            100,
+            _BATTERY_CELLS * _BATTERY_CELL_MV,
+            -1,
+            _BATTERY_REMAINING,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
 
     def _send_battery_status(self) -> None:
         cells = [_BATTERY_CELL_MV] * _BATTERY_CELLS + [0xFFFF] * (10 - _BATTERY_CELLS)
-        self._tx.battery_status_send(0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO,
-                                     0x7FFF, cells, -1, -1, -1, _BATTERY_REMAINING,
-                                     charge_state=mavlink2.MAV_BATTERY_CHARGE_STATE_OK)
+        self._tx.battery_status_send(
+            0,
+            mavlink2.MAV_BATTERY_FUNCTION_ALL,
+            mavlink2.MAV_BATTERY_TYPE_LIPO,
+            0x7FFF,
+            cells,
+            -1,
+            -1,
+            -1,
+            _BATTERY_REMAINING,
+            charge_state=mavlink2.MAV_BATTERY_CHARGE_STATE_OK,
+        )
 
     def _send_extended_sys_state(self) -> None:
         self._tx.extended_sys_state_send(mavlink2.MAV_VTOL_STATE_UNDEFINED, self.commander.landed_state)
 
     def _send_autopilot_version(self) -> None:
-        self._tx.autopilot_version_send(_CAPABILITIES, _FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
-                                        0, 0, 1 + self.instance)
+        self._tx.autopilot_version_send(
+            _CAPABILITIES, _FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 1 + self.instance
+        )
 
 
-__all__ = ["MavlinkEndpoint", "DEFAULT_RATES_HZ", "GCS_RATES_HZ", "LINKS", "PX4_GCS_LOCAL_PORT",
-           "PX4_GCS_REMOTE_PORT", "PX4_OFFBOARD_LOCAL_PORT", "PX4_OFFBOARD_REMOTE_PORT", "PX4_SITL_HOME"]
+__all__ = [
+    "MavlinkEndpoint",
+    "DEFAULT_RATES_HZ",
+    "GCS_RATES_HZ",
+    "LINKS",
+    "PX4_GCS_LOCAL_PORT",
+    "PX4_GCS_REMOTE_PORT",
+    "PX4_OFFBOARD_LOCAL_PORT",
+    "PX4_OFFBOARD_REMOTE_PORT",
+    "PX4_SITL_HOME",
+]

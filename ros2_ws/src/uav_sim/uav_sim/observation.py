@@ -40,8 +40,13 @@ def observation_layout(delta_lidar: bool, num_beams: int = 360) -> list[tuple[st
     return layout + [("velocity", 3), ("attitude", 3), ("goal", 3)]
 
 
-OBSERVATION_BOUNDS = {"lidar": (0.0, 1.0), "delta": (-1.0, 1.0), "velocity": (-3.0, 3.0), "attitude": (-1.0, 1.0),
-                      "goal": (-1.0, 1.0)}
+OBSERVATION_BOUNDS = {
+    "lidar": (0.0, 1.0),
+    "delta": (-1.0, 1.0),
+    "velocity": (-3.0, 3.0),
+    "attitude": (-1.0, 1.0),
+    "goal": (-1.0, 1.0),
+}
 
 
 def observation_space(layout: list[tuple[str, int]]):
@@ -64,19 +69,31 @@ def _heading_frame(x: float, y: float, z: float, yaw: float) -> tuple[float, flo
     return c * x + s * y, -s * x + c * y, z
 
 
-def build_observation(*, lidar_clipped: np.ndarray, delta: np.ndarray | None, range_max: float,
-                      velocity_world: np.ndarray, roll: float, pitch: float, yaw: float,
-                      position: np.ndarray, goal: np.ndarray, goal_scale: tuple[float, float, float],
-                      limits: ActionLimits = ActionLimits()) -> np.ndarray:
+def build_observation(
+    *,
+    lidar_clipped: np.ndarray,
+    delta: np.ndarray | None,
+    range_max: float,
+    velocity_world: np.ndarray,
+    roll: float,
+    pitch: float,
+    yaw: float,
+    position: np.ndarray,
+    goal: np.ndarray,
+    goal_scale: tuple[float, float, float],
+    limits: ActionLimits = ActionLimits(),
+) -> np.ndarray:
     lidar = np.asarray(lidar_clipped, dtype=np.float64).reshape(-1)
     delta = _NO_DELTA if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
     vectors = [np.asarray(v, dtype=np.float64) for v in (velocity_world, position, goal, goal_scale)]
     if any(v.shape != (3,) for v in vectors):  # the kernel has no bounds checks
-        raise ValueError(f"velocity, position, goal and goal_scale must have 3 values each, got shapes "
-                         f"{[v.shape for v in vectors]}")
+        raise ValueError(
+            f"velocity, position, goal and goal_scale must have 3 values each, got shapes {[v.shape for v in vectors]}"
+        )
     out = np.empty(lidar.shape[0] + delta.shape[0] + 9, np.float32)
-    _fill_observation(lidar, delta, float(range_max), *vectors, float(roll), float(pitch), float(yaw),
-                      float(limits.max_speed_xy), out)
+    _fill_observation(
+        lidar, delta, float(range_max), *vectors, float(roll), float(pitch), float(yaw), float(limits.max_speed_xy), out
+    )
     return out
 
 
@@ -90,8 +107,9 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 
 
 @njit(cache=True)
-def _fill_observation(lidar, delta, range_max, velocity, position, goal, goal_scale, roll, pitch, yaw,
-                      max_speed_xy, out):
+def _fill_observation(
+    lidar, delta, range_max, velocity, position, goal, goal_scale, roll, pitch, yaw, max_speed_xy, out
+):
     """The layout above into ``out`` (float32), each value computed in float64 and rounded once. One compiled
     call, because as numpy and Python floats most of the time would be per-call overhead."""
     n, m = lidar.shape[0], delta.shape[0]
@@ -102,15 +120,22 @@ def _fill_observation(lidar, delta, range_max, velocity, position, goal, goal_sc
     vx, vy, vz = _heading_frame(velocity[0], velocity[1], velocity[2], yaw)
     gx, gy, gz = _heading_frame(goal[0] - position[0], goal[1] - position[1], goal[2] - position[2], yaw)
     k = n + m
-    out[k], out[k + 1], out[k + 2] = (_clamp(vx / max_speed_xy, -3.0, 3.0), _clamp(vy / max_speed_xy, -3.0, 3.0),
-                                      _clamp(vz / max_speed_xy, -3.0, 3.0))
+    out[k], out[k + 1], out[k + 2] = (
+        _clamp(vx / max_speed_xy, -3.0, 3.0),
+        _clamp(vy / max_speed_xy, -3.0, 3.0),
+        _clamp(vz / max_speed_xy, -3.0, 3.0),
+    )
     out[k + 3], out[k + 4], out[k + 5] = roll / math.pi, pitch / math.pi, yaw / math.pi
-    out[k + 6], out[k + 7], out[k + 8] = (_clamp(gx / goal_scale[0], -1.0, 1.0), _clamp(gy / goal_scale[1], -1.0, 1.0),
-                                          _clamp(gz / goal_scale[2], -1.0, 1.0))
+    out[k + 6], out[k + 7], out[k + 8] = (
+        _clamp(gx / goal_scale[0], -1.0, 1.0),
+        _clamp(gy / goal_scale[1], -1.0, 1.0),
+        _clamp(gz / goal_scale[2], -1.0, 1.0),
+    )
 
 
-def action_to_velocity_command(action: np.ndarray, yaw: float, layout: str = "px4_4",
-                               limits: ActionLimits = ActionLimits()) -> tuple[np.ndarray, float]:
+def action_to_velocity_command(
+    action: np.ndarray, yaw: float, layout: str = "px4_4", limits: ActionLimits = ActionLimits()
+) -> tuple[np.ndarray, float]:
     """Map a policy action to (ENU world velocity, ENU yaw rate). NaN/inf raise; out-of-range values are clipped."""
     if layout not in ACTION_LAYOUTS:
         raise ValueError(f"unknown action_layout {layout!r}; expected one of {tuple(ACTION_LAYOUTS)}")

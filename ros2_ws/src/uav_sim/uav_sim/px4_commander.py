@@ -100,6 +100,7 @@ VELOCITY_YAW_RATE_MASK = 1479
 
 # ------------------------------------------------------------------ PX4 custom modes
 
+
 class Px4MainMode(enum.IntEnum):
     MANUAL = 1
     ALTCTL = 2
@@ -203,8 +204,7 @@ _MODE_FLAGS = {
     NavMode.RATTITUDE: MAV_MODE_FLAG_MANUAL_INPUT_ENABLED,
     NavMode.STABILIZED: MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED,
     NavMode.ALTCTL: MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED,
-    NavMode.POSCTL: MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED
-    | MAV_MODE_FLAG_GUIDED_ENABLED,
+    NavMode.POSCTL: MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED | MAV_MODE_FLAG_GUIDED_ENABLED,
 }
 
 
@@ -216,14 +216,24 @@ def heartbeat_base_mode(mode: NavMode, armed: bool) -> int:
     return flags
 
 
-SUPPORTED_MODES = frozenset({
-    NavMode.MANUAL, NavMode.STABILIZED, NavMode.ALTCTL, NavMode.POSCTL, NavMode.AUTO_LOITER,
-    NavMode.AUTO_TAKEOFF, NavMode.AUTO_LAND, NavMode.AUTO_RTL, NavMode.OFFBOARD,
-})
+SUPPORTED_MODES = frozenset(
+    {
+        NavMode.MANUAL,
+        NavMode.STABILIZED,
+        NavMode.ALTCTL,
+        NavMode.POSCTL,
+        NavMode.AUTO_LOITER,
+        NavMode.AUTO_TAKEOFF,
+        NavMode.AUTO_LAND,
+        NavMode.AUTO_RTL,
+        NavMode.OFFBOARD,
+    }
+)
 """Modes this emulation can fly. Others (ACRO, AUTO.MISSION without a mission, ...) are rejected."""
 
-PREVENT_ARMING_MODES = frozenset({NavMode.AUTO_RTL, NavMode.AUTO_LAND, NavMode.AUTO_FOLLOW_TARGET,
-                                  NavMode.AUTO_PRECLAND})
+PREVENT_ARMING_MODES = frozenset(
+    {NavMode.AUTO_RTL, NavMode.AUTO_LAND, NavMode.AUTO_FOLLOW_TARGET, NavMode.AUTO_PRECLAND}
+)
 """PX4 mode_requirements.cpp: mode_req_prevent_arming."""
 
 IN_AIR_DISARM_MODES = frozenset({NavMode.MANUAL, NavMode.ACRO, NavMode.STABILIZED, NavMode.RATTITUDE})
@@ -255,31 +265,34 @@ _OBL_TO_MODE = {
 
 # ------------------------------------------------------------------ parameters
 
+
 @dataclass
 class Px4Params:
     """PX4 parameters that the emulation honours. Defaults are PX4's (names as in PX4; angles in deg/s
     like PX4's own parameters). The fields in :data:`DELTANAV_PARAM_IDS` are deltanav's own knobs, which
     PX4 does not have: the parameter protocol offers them apart, under ``DN_`` names."""
 
-    COM_OF_LOSS_T: float = 1.0        # s, offboard loss timeout
-    COM_OBL_RC_ACT: int = 0           # offboard loss action: 0 Position (hold), 1 Alt, 2 Stab, 3 RTL, 4 Land, 5 Hold, 6 Term, 7 Disarm
-    COM_DISARM_PRFLT: float = 10.0    # s, auto-disarm if no take-off after arming (<= 0 disables)
-    COM_DISARM_LAND: float = 2.0      # s, auto-disarm after landing (<= 0 disables)
-    MPC_XY_VEL_MAX: float = 12.0      # m/s, horizontal velocity limit (all velocity controlled modes)
-    MPC_Z_VEL_MAX_UP: float = 3.0     # m/s
-    MPC_Z_VEL_MAX_DN: float = 1.5     # m/s
-    MPC_YAWRAUTO_MAX: float = 45.0    # deg/s, yaw rate limit in auto modes
-    MC_YAWRATE_MAX: float = 200.0     # deg/s, yaw rate limit (applies to offboard yaw_rate)
-    MPC_XY_CRUISE: float = 5.0        # m/s, auto-mode horizontal speed (RTL)
-    MPC_LAND_SPEED: float = 0.7       # m/s, AUTO.LAND descent speed
-    MPC_TKO_SPEED: float = 1.5        # m/s, AUTO.TAKEOFF climb speed
-    MIS_TAKEOFF_ALT: float = 2.5      # m above home, AUTO.TAKEOFF target
-    RTL_RETURN_ALT: float = 60.0      # m above home; RTL climbs to max(current, this) first
-    MPC_XY_P: float = 0.95            # 1/s, position -> velocity gain (used when we compose velocities)
-    MPC_Z_P: float = 1.0              # 1/s
-    LANDED_HEIGHT: float = 0.3        # m above ground_z under which the vehicle can be landed (deltanav)
-    LANDED_DWELL: float = 0.5         # s low and slow before "landed" (deltanav)
-    HOLD_BRAKE_SPEED: float = 0.2     # m/s: POSCTL/LOITER lock the position once slower than this (deltanav)
+    COM_OF_LOSS_T: float = 1.0  # s, offboard loss timeout
+    COM_OBL_RC_ACT: int = (
+        0  # offboard loss action: 0 Position (hold), 1 Alt, 2 Stab, 3 RTL, 4 Land, 5 Hold, 6 Term, 7 Disarm
+    )
+    COM_DISARM_PRFLT: float = 10.0  # s, auto-disarm if no take-off after arming (<= 0 disables)
+    COM_DISARM_LAND: float = 2.0  # s, auto-disarm after landing (<= 0 disables)
+    MPC_XY_VEL_MAX: float = 12.0  # m/s, horizontal velocity limit (all velocity controlled modes)
+    MPC_Z_VEL_MAX_UP: float = 3.0  # m/s
+    MPC_Z_VEL_MAX_DN: float = 1.5  # m/s
+    MPC_YAWRAUTO_MAX: float = 45.0  # deg/s, yaw rate limit in auto modes
+    MC_YAWRATE_MAX: float = 200.0  # deg/s, yaw rate limit (applies to offboard yaw_rate)
+    MPC_XY_CRUISE: float = 5.0  # m/s, auto-mode horizontal speed (RTL)
+    MPC_LAND_SPEED: float = 0.7  # m/s, AUTO.LAND descent speed
+    MPC_TKO_SPEED: float = 1.5  # m/s, AUTO.TAKEOFF climb speed
+    MIS_TAKEOFF_ALT: float = 2.5  # m above home, AUTO.TAKEOFF target
+    RTL_RETURN_ALT: float = 60.0  # m above home; RTL climbs to max(current, this) first
+    MPC_XY_P: float = 0.95  # 1/s, position -> velocity gain (used when we compose velocities)
+    MPC_Z_P: float = 1.0  # 1/s
+    LANDED_HEIGHT: float = 0.3  # m above ground_z under which the vehicle can be landed (deltanav)
+    LANDED_DWELL: float = 0.5  # s low and slow before "landed" (deltanav)
+    HOLD_BRAKE_SPEED: float = 0.2  # m/s: POSCTL/LOITER lock the position once slower than this (deltanav)
 
     @classmethod
     def names(cls) -> list[str]:
@@ -292,12 +305,16 @@ class Px4Params:
         return px4 + [(pid, n) for n, pid in DELTANAV_PARAM_IDS.items()]
 
 
-DELTANAV_PARAM_IDS = {"LANDED_HEIGHT": "DN_LANDED_HGT", "LANDED_DWELL": "DN_LANDED_DWELL",
-                      "HOLD_BRAKE_SPEED": "DN_HOLD_BRAKE_V"}
+DELTANAV_PARAM_IDS = {
+    "LANDED_HEIGHT": "DN_LANDED_HGT",
+    "LANDED_DWELL": "DN_LANDED_DWELL",
+    "HOLD_BRAKE_SPEED": "DN_HOLD_BRAKE_V",
+}
 """Px4Params fields PX4 has no parameter for -> their MAVLink param_id (at most 16 characters, no PX4 prefix)."""
 
 
 # ------------------------------------------------------------------ setpoints in
+
 
 @dataclass
 class Setpoint:
@@ -325,8 +342,9 @@ class Setpoint:
         return cls(velocity=np.asarray(velocity, dtype=float).reshape(3), yaw_rate=float(yaw_rate))
 
     @classmethod
-    def from_type_mask(cls, type_mask: int, position=None, velocity=None, acceleration=None,
-                       yaw: float = 0.0, yaw_rate: float = 0.0) -> "Setpoint":
+    def from_type_mask(
+        cls, type_mask: int, position=None, velocity=None, acceleration=None, yaw: float = 0.0, yaw_rate: float = 0.0
+    ) -> "Setpoint":
         """Build from a POSITION_TARGET_TYPEMASK and full ENU fields (ignored components are dropped)."""
         tm = int(type_mask)
         p_axes = (not tm & IGNORE_PX, not tm & IGNORE_PY, not tm & IGNORE_PZ)
@@ -338,11 +356,16 @@ class Setpoint:
                 return None
             return np.where(axes, np.asarray(v, dtype=float).reshape(3), 0.0)
 
-        return cls(position=vec(position, p_axes), velocity=vec(velocity, v_axes),
-                   acceleration=vec(acceleration, a_axes),
-                   yaw=None if tm & IGNORE_YAW else float(yaw),
-                   yaw_rate=None if tm & IGNORE_YAW_RATE else float(yaw_rate),
-                   position_axes=p_axes, velocity_axes=v_axes, force=bool(tm & FORCE_SET))
+        return cls(
+            position=vec(position, p_axes),
+            velocity=vec(velocity, v_axes),
+            acceleration=vec(acceleration, a_axes),
+            yaw=None if tm & IGNORE_YAW else float(yaw),
+            yaw_rate=None if tm & IGNORE_YAW_RATE else float(yaw_rate),
+            position_axes=p_axes,
+            velocity_axes=v_axes,
+            force=bool(tm & FORCE_SET),
+        )
 
     @property
     def uses_position(self) -> bool:
@@ -354,12 +377,17 @@ class Setpoint:
 
     def problem(self) -> str | None:
         """Why this setpoint cannot be flown (None if it can)."""
+
         def bad(v, axes):
             return v is not None and any(a and not math.isfinite(float(x)) for x, a in zip(v, axes))
-        if bad(self.position, self.position_axes) or bad(self.velocity, self.velocity_axes) \
-                or (self.acceleration is not None and not np.all(np.isfinite(self.acceleration))) \
-                or (self.yaw is not None and not math.isfinite(self.yaw)) \
-                or (self.yaw_rate is not None and not math.isfinite(self.yaw_rate)):
+
+        if (
+            bad(self.position, self.position_axes)
+            or bad(self.velocity, self.velocity_axes)
+            or (self.acceleration is not None and not np.all(np.isfinite(self.acceleration)))
+            or (self.yaw is not None and not math.isfinite(self.yaw))
+            or (self.yaw_rate is not None and not math.isfinite(self.yaw_rate))
+        ):
             return "nan"
         if self.force:
             return "unsupported"
@@ -369,6 +397,7 @@ class Setpoint:
 
 
 # ------------------------------------------------------------------ rate-limited logging
+
 
 class RateLimitedLog:
     """Logs each key at most once per ``period`` seconds (wall clock) and says how many were suppressed."""
@@ -394,6 +423,7 @@ class RateLimitedLog:
 
 # ------------------------------------------------------------------ the commander
 
+
 def _wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -407,18 +437,34 @@ class Px4Commander:
         fsp = commander.update(now, state) # what the flight controller tracks this tick
     """
 
-    def __init__(self, params: Px4Params | None = None, *, initial_mode: NavMode = NavMode.MANUAL,
-                 ground_z: float = 0.0, home: np.ndarray | None = None, logger: logging.Logger | None = None):
+    def __init__(
+        self,
+        params: Px4Params | None = None,
+        *,
+        initial_mode: NavMode = NavMode.MANUAL,
+        ground_z: float = 0.0,
+        home: np.ndarray | None = None,
+        logger: logging.Logger | None = None,
+    ):
         self.params = params or Px4Params()
         self.ground_z = float(ground_z)
         self._initial_mode = initial_mode
         self._logger = logger or _log
         self._rlog = RateLimitedLog(self._logger)
         self.counters: dict[str, int] = {
-            "setpoints": 0, "setpoints_rejected_nan": 0, "setpoints_rejected_unsupported": 0,
-            "setpoints_rejected_empty": 0, "setpoints_clipped": 0, "arm_requests": 0, "arm_denied": 0,
-            "mode_requests": 0, "mode_denied": 0, "offboard_loss": 0, "auto_disarm_preflight": 0,
-            "auto_disarm_land": 0, "clock_backwards": 0,
+            "setpoints": 0,
+            "setpoints_rejected_nan": 0,
+            "setpoints_rejected_unsupported": 0,
+            "setpoints_rejected_empty": 0,
+            "setpoints_clipped": 0,
+            "arm_requests": 0,
+            "arm_denied": 0,
+            "mode_requests": 0,
+            "mode_denied": 0,
+            "offboard_loss": 0,
+            "auto_disarm_preflight": 0,
+            "auto_disarm_land": 0,
+            "clock_backwards": 0,
         }
         self.statustext: deque[tuple[int, str]] = deque(maxlen=32)
         """The latest (MAV_SEVERITY, text), for the MAVLink links to send as STATUSTEXT."""
@@ -489,8 +535,7 @@ class Px4Commander:
 
     def offboard_signal_ok(self, now: float) -> bool:
         """PX4's offboard availability: a valid setpoint arrived within COM_OF_LOSS_T."""
-        return self.last_setpoint_time is not None and \
-            (now - self.last_setpoint_time) <= self.params.COM_OF_LOSS_T
+        return self.last_setpoint_time is not None and (now - self.last_setpoint_time) <= self.params.COM_OF_LOSS_T
 
     # -------------------------------------------------------------- requests (MAV_RESULT answers)
 
@@ -593,11 +638,22 @@ class Px4Commander:
             clipped = self._clip_velocity_xyz(*v)
             if clipped != v:  # inside the limits _clip_velocity_xyz returns v exactly
                 was_clipped = True
-                self._rlog(logging.INFO, "sp_clip", "offboard velocity %s clipped to PX4 limits %s",
-                           [round(x, 2) for x in v], [round(x, 2) for x in clipped])
-            sp = Setpoint(position=sp.position, velocity=np.array(clipped), acceleration=sp.acceleration,
-                          yaw=sp.yaw, yaw_rate=sp.yaw_rate, position_axes=sp.position_axes,
-                          velocity_axes=sp.velocity_axes)
+                self._rlog(
+                    logging.INFO,
+                    "sp_clip",
+                    "offboard velocity %s clipped to PX4 limits %s",
+                    [round(x, 2) for x in v],
+                    [round(x, 2) for x in clipped],
+                )
+            sp = Setpoint(
+                position=sp.position,
+                velocity=np.array(clipped),
+                acceleration=sp.acceleration,
+                yaw=sp.yaw,
+                yaw_rate=sp.yaw_rate,
+                position_axes=sp.position_axes,
+                velocity_axes=sp.velocity_axes,
+            )
         if sp.yaw_rate is not None:
             lim = math.radians(self.params.MC_YAWRATE_MAX)
             if abs(sp.yaw_rate) > lim:
@@ -623,8 +679,12 @@ class Px4Commander:
             if not self._took_off and p.COM_DISARM_PRFLT > 0 and now - self._armed_time > p.COM_DISARM_PRFLT:
                 self.counters["auto_disarm_preflight"] += 1
                 self._disarm("Disarmed: no takeoff within COM_DISARM_PRFLT")
-            elif self._took_off and p.COM_DISARM_LAND > 0 and self._landed_time is not None \
-                    and now - self._landed_time > p.COM_DISARM_LAND:
+            elif (
+                self._took_off
+                and p.COM_DISARM_LAND > 0
+                and self._landed_time is not None
+                and now - self._landed_time > p.COM_DISARM_LAND
+            ):
                 self.counters["auto_disarm_land"] += 1
                 self._disarm("Disarmed: landed")
         # offboard loss failsafe (only matters while armed; disarmed, PX4 just shows the mode)
@@ -751,8 +811,9 @@ class Px4Commander:
 
     def _goto_velocity(self, target: np.ndarray, pos: np.ndarray, xy_speed: float) -> np.ndarray:
         p = self.params
-        v = np.array([p.MPC_XY_P * (target[0] - pos[0]), p.MPC_XY_P * (target[1] - pos[1]),
-                      p.MPC_Z_P * (target[2] - pos[2])])
+        v = np.array(
+            [p.MPC_XY_P * (target[0] - pos[0]), p.MPC_XY_P * (target[1] - pos[1]), p.MPC_Z_P * (target[2] - pos[2])]
+        )
         hn = float(np.hypot(v[0], v[1]))
         if hn > xy_speed > 0:
             v[:2] *= xy_speed / hn
@@ -778,8 +839,9 @@ class Px4Commander:
             return FlightSetpoint(velocity=None, position=self._hold_pos.copy(), yaw=self._hold_yaw, armed=True)
         if mode == NavMode.ALTCTL:
             vz = p.MPC_Z_P * (self._hold_pos[2] - pos[2])
-            return FlightSetpoint(velocity=self._clip_velocity(np.array([0.0, 0.0, vz])), position=None,
-                                  yaw=self._hold_yaw, armed=True)
+            return FlightSetpoint(
+                velocity=self._clip_velocity(np.array([0.0, 0.0, vz])), position=None, yaw=self._hold_yaw, armed=True
+            )
         if mode in (NavMode.MANUAL, NavMode.STABILIZED):
             return FlightSetpoint(velocity=np.zeros(3), position=None, yaw_rate=0.0, armed=True)
         if mode == NavMode.AUTO_TAKEOFF:
@@ -818,8 +880,9 @@ class Px4Commander:
             if self._target_z - pos[2] < 0.2:
                 self._rtl_phase = "return"
             else:
-                v = self._goto_velocity(np.array([self._hold_pos[0], self._hold_pos[1], self._target_z]), pos,
-                                        p.MPC_XY_CRUISE)
+                v = self._goto_velocity(
+                    np.array([self._hold_pos[0], self._hold_pos[1], self._target_z]), pos, p.MPC_XY_CRUISE
+                )
                 return FlightSetpoint(velocity=v, position=None, yaw=self._hold_yaw, armed=True)
         if self._rtl_phase == "return":
             if float(np.hypot(home[0] - pos[0], home[1] - pos[1])) < 0.3:
@@ -838,8 +901,9 @@ class Px4Commander:
         pa = sp.position_axes if sp.position is not None else (False, False, False)
         va = sp.velocity_axes if sp.velocity is not None else (False, False, False)
         if all(pa) and not any(va):
-            return FlightSetpoint(velocity=None, position=np.array(sp.position, dtype=float), yaw=yaw,
-                                  yaw_rate=yaw_rate, armed=True)
+            return FlightSetpoint(
+                velocity=None, position=np.array(sp.position, dtype=float), yaw=yaw, yaw_rate=yaw_rate, armed=True
+            )
         v = [0.0, 0.0, 0.0]
         vel = sp.velocity.tolist() if any(va) else None
         target, here = (sp.position.tolist(), pos.tolist()) if any(pa) else (None, None)
@@ -849,13 +913,27 @@ class Px4Commander:
                 v[i] += vel[i]
             if pa[i]:
                 v[i] += gains[i] * (target[i] - here[i])
-        return FlightSetpoint(velocity=np.array(self._clip_velocity_xyz(*v)), position=None, yaw=yaw,
-                              yaw_rate=yaw_rate, armed=True)
+        return FlightSetpoint(
+            velocity=np.array(self._clip_velocity_xyz(*v)), position=None, yaw=yaw, yaw_rate=yaw_rate, armed=True
+        )
 
 
 __all__ = [
-    "Px4Params", "Px4Commander", "Setpoint", "NavMode", "Px4MainMode", "Px4AutoSubMode", "OffboardLossAction",
-    "encode_custom_mode", "decode_custom_mode", "mavros_mode_string", "heartbeat_base_mode",
-    "SUPPORTED_MODES", "PREVENT_ARMING_MODES", "RateLimitedLog", "VELOCITY_YAW_RATE_MASK",
-    "FlightSetpoint", "VehicleState",
+    "Px4Params",
+    "Px4Commander",
+    "Setpoint",
+    "NavMode",
+    "Px4MainMode",
+    "Px4AutoSubMode",
+    "OffboardLossAction",
+    "encode_custom_mode",
+    "decode_custom_mode",
+    "mavros_mode_string",
+    "heartbeat_base_mode",
+    "SUPPORTED_MODES",
+    "PREVENT_ARMING_MODES",
+    "RateLimitedLog",
+    "VELOCITY_YAW_RATE_MASK",
+    "FlightSetpoint",
+    "VehicleState",
 ]

@@ -46,8 +46,16 @@ class RewardFunction:
         self._last_velocity = (float(vx), float(vy), float(vz))
         self._last_distance = float(distance_to_goal)
 
-    def __call__(self, *, velocity: np.ndarray, roll: float, pitch: float, distance_to_goal: float,
-                 collision_onset: bool, goal_reached: bool) -> tuple[float, dict[str, float]]:
+    def __call__(
+        self,
+        *,
+        velocity: np.ndarray,
+        roll: float,
+        pitch: float,
+        distance_to_goal: float,
+        collision_onset: bool,
+        goal_reached: bool,
+    ) -> tuple[float, dict[str, float]]:
         """Reward of one step and each term separately (keys ``REWARD_TERMS``)."""
         c = self.cfg
         vx, vy, vz = velocity

@@ -53,8 +53,12 @@ def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> Quaternion:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return Quaternion(x=sr * cp * cy - cr * sp * sy, y=cr * sp * cy + sr * cp * sy,
-                      z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy)
+    return Quaternion(
+        x=sr * cp * cy - cr * sp * sy,
+        y=cr * sp * cy + sr * cp * sy,
+        z=cr * cp * sy - sr * sp * cy,
+        w=cr * cp * cy + sr * sp * sy,
+    )
 
 
 class SimNode(Node):
@@ -70,16 +74,19 @@ class SimNode(Node):
         noise = v["lidar_noise_std"]
         cfg = RunnerConfig(
             sim=SimConfig(
-                world=WorldConfig(world=world, layout=None if v["layout"] < 0 else v["layout"],
-                                  num_dynamic_obstacles=None if v["num_dynamic_obstacles"] < 0
-                                  else v["num_dynamic_obstacles"],
-                                  obstacle_speed_scale=v["obstacle_speed_scale"],
-                                  # < 1: only this share of the obstacles (a fixed curriculum stage; 0: empty corridor)
-                                  obstacle_fraction=v["obstacle_fraction"],
-                                  # > 0: training-time randomisation of the corridor's width (WorldConfig)
-                                  corridor_narrowing=v["corridor_narrowing"]),
+                world=WorldConfig(
+                    world=world,
+                    layout=None if v["layout"] < 0 else v["layout"],
+                    num_dynamic_obstacles=None if v["num_dynamic_obstacles"] < 0 else v["num_dynamic_obstacles"],
+                    obstacle_speed_scale=v["obstacle_speed_scale"],
+                    # < 1: only this share of the obstacles (a fixed curriculum stage; 0: empty corridor)
+                    obstacle_fraction=v["obstacle_fraction"],
+                    # > 0: training-time randomisation of the corridor's width (WorldConfig)
+                    corridor_narrowing=v["corridor_narrowing"],
+                ),
                 lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise is None else noise),
-                caster=v["caster"]),
+                caster=v["caster"],
+            ),
             px4=Px4Params(),
             seed=v["seed"],
             max_episode_steps=v["max_episode_steps"],
@@ -99,19 +106,24 @@ class SimNode(Node):
             try:
                 self.runner = SimRunner(cfg, logger=None)
             except OSError as e:
-                raise ValueError(f"mavlink_bind_host / mavlink_local_port / mavlink_gcs_local_port: "
-                                 f"{e.strerror or e}") from None
+                raise ValueError(
+                    f"mavlink_bind_host / mavlink_local_port / mavlink_gcs_local_port: {e.strerror or e}"
+                ) from None
         guard_parameters(self, SIM_NODE, self._apply_parameters)
         self._wall = rclpy.clock.Clock()
         # a reliable subscriber on a best-effort sensor topic receives nothing: say so instead of staying silent
         warn = PublisherEventCallbacks(incompatible_qos=self.on_incompatible_qos)
         self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data, event_callbacks=warn)
-        self.odom_pub = self.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data,
-                                              event_callbacks=warn)
+        self.odom_pub = self.create_publisher(
+            Odometry, "sim/ground_truth/odom", qos_profile_sensor_data, event_callbacks=warn
+        )
         self.episode_pub = self.create_publisher(EpisodeEvent, "sim/episode", QoSProfile(depth=100))
-        self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.goal_pub = self.create_publisher(PoseStamped, "sim/goal",
-                                              QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.clock_pub = self.create_publisher(
+            Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
+        self.goal_pub = self.create_publisher(
+            PoseStamped, "sim/goal", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        )
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.latencies_ms: list[float] = []
         self._tick_stamp: Time | None = None
@@ -139,7 +151,8 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
             f"-> {self.runner.endpoint.remote_address}, ground station "
-            + (f"{gcs.local_address} -> {gcs.remote_address}" if gcs else "off"))
+            + (f"{gcs.local_address} -> {gcs.remote_address}" if gcs else "off")
+        )
 
     def _apply_parameters(self, changes: dict) -> None:
         """Run-time changes of the parameters that are not read-only (their Param has checked them)."""
@@ -170,7 +183,9 @@ class SimNode(Node):
         self.get_logger().warning(
             f"a subscriber asked for a QoS this sensor topic does not offer (policy id {event.last_policy_kind}, "
             f"{event.total_count} so far): a RELIABLE subscription to a BEST_EFFORT topic receives nothing; "
-            "subscribe with rclpy.qos.qos_profile_sensor_data", throttle_duration_sec=5.0)
+            "subscribe with rclpy.qos.qos_profile_sensor_data",
+            throttle_duration_sec=5.0,
+        )
 
     def on_agent_step(self, msg: AgentStep) -> None:
         if int(msg.step) >= self._global_step():
@@ -202,9 +217,11 @@ class SimNode(Node):
         if (answered and sp_ok) or timed_out:
             if timed_out and not (answered and sp_ok):
                 self.missed_steps += 1
-                self.get_logger().warning(f"lockstep: no answer to step {step_id} within {self.lockstep_timeout}s "
-                                          f"({self.missed_steps} missed so far); stepping with the last setpoint",
-                                          throttle_duration_sec=5.0)
+                self.get_logger().warning(
+                    f"lockstep: no answer to step {step_id} within {self.lockstep_timeout}s "
+                    f"({self.missed_steps} missed so far); stepping with the last setpoint",
+                    throttle_duration_sec=5.0,
+                )
             self._step()
             self._waiting_since = time.monotonic()
 
@@ -241,7 +258,10 @@ class SimNode(Node):
         t = res.terms
         ev.reward_goal, ev.reward_collision = float(t["goal"]), float(t["collision"])
         ev.reward_stability, ev.reward_smoothness, ev.reward_progress = (
-            float(t["stability"]), float(t["smoothness"]), float(t["progress"]))
+            float(t["stability"]),
+            float(t["smoothness"]),
+            float(t["progress"]),
+        )
         ev.collision, ev.goal_reached = bool(res.collision), bool(res.goal_reached)
         ev.terminated, ev.truncated = bool(res.terminated), bool(res.truncated)
         ev.distance_to_goal, ev.collisions = float(res.distance_to_goal), int(res.collisions)
@@ -279,11 +299,17 @@ class SimNode(Node):
         st = r.sim.state
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
-        odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = (float(v) for v in st.position)
+        odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = (
+            float(v) for v in st.position
+        )
         odom.pose.pose.orientation = quaternion_from_rpy(st.roll, st.pitch, st.yaw)
         c, s = math.cos(st.yaw), math.sin(st.yaw)
         vx, vy, vz = (float(v) for v in st.velocity)
-        odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = c * vx + s * vy, -s * vx + c * vy, vz
+        odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = (
+            c * vx + s * vy,
+            -s * vx + c * vy,
+            vz,
+        )
         odom.twist.twist.angular.z = float(st.angular_velocity[2])
         self.odom_pub.publish(odom)
 
@@ -310,10 +336,15 @@ class SimNode(Node):
         import os
 
         lat = np.asarray(self.latencies_ms)
-        stats = {"steps": self._global_step(), "missed_steps": self.missed_steps, "latency_samples": len(lat),
-                 "latency_ms_p50": float(np.percentile(lat, 50)) if len(lat) else None,
-                 "latency_ms_p99": float(np.percentile(lat, 99)) if len(lat) else None,
-                 "commander": dict(self.runner.commander.counters), "mavlink": dict(self.runner.endpoint.stats)}
+        stats = {
+            "steps": self._global_step(),
+            "missed_steps": self.missed_steps,
+            "latency_samples": len(lat),
+            "latency_ms_p50": float(np.percentile(lat, 50)) if len(lat) else None,
+            "latency_ms_p99": float(np.percentile(lat, 99)) if len(lat) else None,
+            "commander": dict(self.runner.commander.counters),
+            "mavlink": dict(self.runner.endpoint.stats),
+        }
         tmp = self.stats_file + ".tmp"
         with open(tmp, "w") as f:
             json.dump(stats, f, indent=1)

@@ -16,7 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .mavlink_endpoint import (
-    DEFAULT_RATES_HZ, PX4_GCS_LOCAL_PORT, PX4_GCS_REMOTE_PORT, PX4_OFFBOARD_LOCAL_PORT, MavlinkEndpoint,
+    DEFAULT_RATES_HZ,
+    PX4_GCS_LOCAL_PORT,
+    PX4_GCS_REMOTE_PORT,
+    PX4_OFFBOARD_LOCAL_PORT,
+    MavlinkEndpoint,
 )
 from .px4_commander import NavMode, Px4Commander, Px4Params
 from .reward import RewardConfig, RewardFunction
@@ -101,10 +105,15 @@ class SimRunner:
         self.sim = Simulator(cfg.sim)
         self.commander = Px4Commander(cfg.px4, initial_mode=NavMode.POSCTL, logger=logger)
         try:
-            self.endpoint = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance,
-                                            bind_host=cfg.mavlink_bind_host, local_port=cfg.mavlink_local_port,
-                                            remote_port=cfg.mavlink_remote_port, logger=logger,
-                                            rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP))
+            self.endpoint = MavlinkEndpoint(
+                self.commander,
+                instance=cfg.mavlink_instance,
+                bind_host=cfg.mavlink_bind_host,
+                local_port=cfg.mavlink_local_port,
+                remote_port=cfg.mavlink_remote_port,
+                logger=logger,
+                rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP),
+            )
         except OSError as e:
             self.sim.close()
             port = cfg.mavlink_local_port or PX4_OFFBOARD_LOCAL_PORT + cfg.mavlink_instance
@@ -112,15 +121,24 @@ class SimRunner:
         self.gcs: MavlinkEndpoint | None = None
         if cfg.gcs_link:
             try:
-                self.gcs = MavlinkEndpoint(self.commander, instance=cfg.mavlink_instance, link="gcs",
-                                           bind_host=cfg.mavlink_bind_host, local_port=cfg.gcs_port(),
-                                           remote_host=cfg.gcs_remote_host,
-                                           remote_port=cfg.gcs_remote_port or PX4_GCS_REMOTE_PORT, logger=logger)
+                self.gcs = MavlinkEndpoint(
+                    self.commander,
+                    instance=cfg.mavlink_instance,
+                    link="gcs",
+                    bind_host=cfg.mavlink_bind_host,
+                    local_port=cfg.gcs_port(),
+                    remote_host=cfg.gcs_remote_host,
+                    remote_port=cfg.gcs_remote_port or PX4_GCS_REMOTE_PORT,
+                    logger=logger,
+                )
             except OSError as e:
                 self.endpoint.close()
                 self.sim.close()
-                raise OSError(e.errno, f"ground-station link: cannot bind {cfg.mavlink_bind_host}:{cfg.gcs_port()}: "
-                                       f"{e.strerror} (gcs_link=False, sim_node mavlink_gcs:=false, turns it off)") from e
+                raise OSError(
+                    e.errno,
+                    f"ground-station link: cannot bind {cfg.mavlink_bind_host}:{cfg.gcs_port()}: "
+                    f"{e.strerror} (gcs_link=False, sim_node mavlink_gcs:=false, turns it off)",
+                ) from e
         self.reward_fn = RewardFunction(cfg.reward)
         self.rng = np.random.default_rng(cfg.seed)
         self.noise_rng = np.random.default_rng(cfg.seed + 1)  # re-seeded per episode (new_episode)
@@ -167,15 +185,31 @@ class SimRunner:
         outcome = self.sim.step(setpoint)
         self.step_in_episode += 1
         st = self.sim.state
-        reward, terms = self.reward_fn(velocity=st.velocity, roll=st.roll, pitch=st.pitch,
-                                       distance_to_goal=outcome.distance_to_goal,
-                                       collision_onset=outcome.collision_onset, goal_reached=outcome.goal_reached)
+        reward, terms = self.reward_fn(
+            velocity=st.velocity,
+            roll=st.roll,
+            pitch=st.pitch,
+            distance_to_goal=outcome.distance_to_goal,
+            collision_onset=outcome.collision_onset,
+            goal_reached=outcome.goal_reached,
+        )
         terminated = bool(outcome.goal_reached)
         truncated = bool(not terminated and self.step_in_episode >= self.cfg.max_episode_steps)
         ranges = self.sim.scan(self.noise_rng)
-        return TickResult(self.episode, self.step_in_episode, self.time, ranges, reward, terms,
-                          outcome.collision_onset, outcome.goal_reached, terminated, truncated,
-                          outcome.distance_to_goal, self.sim.collisions)
+        return TickResult(
+            self.episode,
+            self.step_in_episode,
+            self.time,
+            ranges,
+            reward,
+            terms,
+            outcome.collision_onset,
+            outcome.goal_reached,
+            terminated,
+            truncated,
+            outcome.distance_to_goal,
+            self.sim.collisions,
+        )
 
     def first_scan(self) -> np.ndarray:
         """The scan of the episode's initial state: the same every time it is asked for (the world stands

@@ -120,16 +120,18 @@ class Simulator:
         if self._static_bodies is None or self._worlds % FRESH_SIMULATION_EVERY == 0:
             p.resetSimulation(physicsClientId=c)
             p.setGravity(0, 0, 0, physicsClientId=c)  # the flight controller holds altitude; see flight_controller
-            p.setPhysicsEngineParameter(fixedTimeStep=1.0 / (self.substeps * self.cfg.control_hz),
-                                        numSubSteps=1, physicsClientId=c)
+            p.setPhysicsEngineParameter(
+                fixedTimeStep=1.0 / (self.substeps * self.cfg.control_hz), numSubSteps=1, physicsClientId=c
+            )
             self._static_bodies, self._episode_bodies = {}, []
         self._rebuild_bodies()
         self.analytic.set_static(list(self.spec.static))
         self.analytic.set_movers(self.spec.movers)
         self.pybullet_lidar = PybulletLidar(self.cfg.lidar, c, exclude_body=self.vehicle_id)
         self.controller.reset()
-        self.state = VehicleState(position=np.array(self.spec.start, dtype=np.float64), velocity=np.zeros(3),
-                                  yaw=0.0, time=0.0)
+        self.state = VehicleState(
+            position=np.array(self.spec.start, dtype=np.float64), velocity=np.zeros(3), yaw=0.0, time=0.0
+        )
         self.collisions = 0
         self.path_length = 0.0
         self._steps_since_contact = 10**9
@@ -164,8 +166,15 @@ class Simulator:
         col = p.createCollisionShape(p.GEOM_SPHERE, radius=self.cfg.vehicle.collision_radius, physicsClientId=c)
         self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.spec.start, physicsClientId=c)
         self._episode_bodies = self.mover_ids + [self.vehicle_id]
-        p.changeDynamics(self.vehicle_id, -1, lateralFriction=0.0, restitution=0.2, linearDamping=0.0,
-                         angularDamping=0.0, physicsClientId=c)
+        p.changeDynamics(
+            self.vehicle_id,
+            -1,
+            lateralFriction=0.0,
+            restitution=0.2,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            physicsClientId=c,
+        )
         # Bullet puts static bodies in group 2 and dynamic ones in group 1; the vehicle gets a group of its
         # own (4) so the reference LiDAR's rays (mask 1|2) never see the vehicle's own body
         p.setCollisionFilterGroupMask(self.vehicle_id, -1, VEHICLE_COLLISION_GROUP, 1 | 2, physicsClientId=c)
@@ -221,8 +230,15 @@ class Simulator:
         saved = ctl.snapshot()
         start = self.state.position.tolist()
         x, y, z, vx, vy, vz, yaw, travelled = integrate_free_flight(
-            ctl.att, ctl.gains(h), tuple(setpoint_args(setpoint)), *start, *self.state.velocity.tolist(),
-            float(self.state.yaw), h, self.substeps)
+            ctl.att,
+            ctl.gains(h),
+            tuple(setpoint_args(setpoint)),
+            *start,
+            *self.state.velocity.tolist(),
+            float(self.state.yaw),
+            h,
+            self.substeps,
+        )
         # Every sub-step position lies within `travelled` of the start, and the movers stand still during a step,
         # a mover's jump to it no longer than its speed times dt. So a clearance known at the start, less both,
         # still holds over the whole step and at its end: the exact distance is needed only once that runs out.
@@ -245,8 +261,9 @@ class Simulator:
         c, vid = self.client, self.vehicle_id
         self._place_movers(t_next)
         if not self._bodies_synced:  # the vehicle flew free since pybullet last saw it
-            p.resetBasePositionAndOrientation(vid, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
-                                              physicsClientId=c)
+            p.resetBasePositionAndOrientation(
+                vid, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0), physicsClientId=c
+            )
         h = self.dt / self.substeps
         pos, vel, yaw = self.state.position.tolist(), self.state.velocity.tolist(), self.state.yaw
         args = setpoint_args(setpoint)  # pybullet's tuples and plain floats until the end: 6+ sub-steps per step
@@ -267,8 +284,9 @@ class Simulator:
             return
         c = self.client
         self._place_movers(self.state.time)
-        p.resetBasePositionAndOrientation(self.vehicle_id, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0),
-                                          physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            self.vehicle_id, self.state.position.tolist(), (0.0, 0.0, 0.0, 1.0), physicsClientId=c
+        )
         self._bodies_synced = True
 
     def _mover_ys(self, t: float) -> np.ndarray:
@@ -306,8 +324,14 @@ class Simulator:
         """``true_distances()`` of several simulators; analytic ones are cast in one batch."""
         if not all(s.cfg.caster == "analytic" for s in sims) or len({s.cfg.lidar for s in sims}) != 1:
             return [s.true_distances() for s in sims]
-        return list(cast_analytic_batch(np.stack([s.state.position[:2] for s in sims]), [s.state.yaw for s in sims],
-                                        [s._scan_section() for s in sims], sims[0].cfg.lidar))
+        return list(
+            cast_analytic_batch(
+                np.stack([s.state.position[:2] for s in sims]),
+                [s.state.yaw for s in sims],
+                [s._scan_section() for s in sims],
+                sims[0].cfg.lidar,
+            )
+        )
 
     def scan(self, rng: np.random.Generator | None, distances: np.ndarray | None = None) -> np.ndarray:
         """A LaserScan's ``ranges`` (float32, REP 117 infinities) with the configured noise, from ``distances``

@@ -30,12 +30,16 @@ class OffboardVehicle:
         self.commander.reset(st)
         now = st.time
         self.commander.submit_setpoint(Setpoint.velocity_yaw_rate(np.zeros(3), 0.0), now)
-        for request in (lambda: self.commander.handle_set_mode("OFFBOARD", now),
-                        lambda: self.commander.handle_arm(True, now)):
+        for request in (
+            lambda: self.commander.handle_set_mode("OFFBOARD", now),
+            lambda: self.commander.handle_arm(True, now),
+        ):
             result = request()
             if result != MAV_RESULT_ACCEPTED:
-                raise RuntimeError(f"the commander refused the offboard handshake (MAV_RESULT {result}): "
-                                   f"{list(self.commander.statustext)[-1:]}")
+                raise RuntimeError(
+                    f"the commander refused the offboard handshake (MAV_RESULT {result}): "
+                    f"{list(self.commander.statustext)[-1:]}"
+                )
 
     def step_velocity(self, velocity_enu: np.ndarray, yaw_rate: float) -> StepOutcome:
         """Send one velocity setpoint and advance one control period."""

@@ -184,25 +184,34 @@ class WorldConfig:
         if self.layout is not None:
             n = NUM_CORRIDOR_LAYOUTS if self.world == "corridor" else 1
             if not (isinstance(self.layout, (int, np.integer)) and 0 <= int(self.layout) < n):
-                raise ValueError(f"unknown layout {self.layout!r} for world {self.world!r}; expected 0..{n - 1} or None")
+                raise ValueError(
+                    f"unknown layout {self.layout!r} for world {self.world!r}; expected 0..{n - 1} or None"
+                )
         if self.num_dynamic_obstacles is not None and not (
-                isinstance(self.num_dynamic_obstacles, (int, np.integer)) and 0 <= self.num_dynamic_obstacles <= 20):
+            isinstance(self.num_dynamic_obstacles, (int, np.integer)) and 0 <= self.num_dynamic_obstacles <= 20
+        ):
             raise ValueError(f"num_dynamic_obstacles must be an integer in 0..20, got {self.num_dynamic_obstacles!r}")
         if not (math.isfinite(self.obstacle_fraction) and 0.0 <= self.obstacle_fraction <= 1.0):
             raise ValueError(f"obstacle_fraction must be in [0, 1], got {self.obstacle_fraction!r}")
         if not (math.isfinite(self.obstacle_speed_scale) and 0.0 <= self.obstacle_speed_scale <= 5.0):
             raise ValueError(f"obstacle_speed_scale must be in [0, 5], got {self.obstacle_speed_scale!r}")
-        if not (isinstance(self.corridor_narrowing, (int, float)) and math.isfinite(self.corridor_narrowing)
-                and 0.0 <= self.corridor_narrowing <= MAX_CORRIDOR_NARROWING):
-            raise ValueError(f"corridor_narrowing must be in [0, {MAX_CORRIDOR_NARROWING}] m, "
-                             f"got {self.corridor_narrowing!r}")
+        if not (
+            isinstance(self.corridor_narrowing, (int, float))
+            and math.isfinite(self.corridor_narrowing)
+            and 0.0 <= self.corridor_narrowing <= MAX_CORRIDOR_NARROWING
+        ):
+            raise ValueError(
+                f"corridor_narrowing must be in [0, {MAX_CORRIDOR_NARROWING}] m, got {self.corridor_narrowing!r}"
+            )
         if self.corridor_narrowing and self.world != "corridor":
-            raise ValueError(f"corridor_narrowing randomises the corridor only; the {self.world!r} world has its own "
-                             "fixed width")
+            raise ValueError(
+                f"corridor_narrowing randomises the corridor only; the {self.world!r} world has its own fixed width"
+            )
 
 
 # ---------------------------------------------------------------------------------------------------------
 # geometry helpers
+
 
 def is_wall(shape: Shape) -> bool:
     """Walls are the long boxes that bound the world (everything else is an obstacle)."""
@@ -219,8 +228,11 @@ def shape_footprint_radius(shape: Shape) -> float:
 def _wall(x0: float, y0: float, x1: float, y1: float, thickness: float = 0.2, height: float = 6.5) -> Box:
     """A wall box centred on the segment (x0, y0)-(x1, y1)."""
     length = math.hypot(x1 - x0, y1 - y0)
-    return Box(((x0 + x1) / 2, (y0 + y1) / 2, height / 2), (length / 2, thickness / 2, height / 2),
-               math.atan2(y1 - y0, x1 - x0))
+    return Box(
+        ((x0 + x1) / 2, (y0 + y1) / 2, height / 2),
+        (length / 2, thickness / 2, height / 2),
+        math.atan2(y1 - y0, x1 - x0),
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -276,8 +288,16 @@ def corridor_static(layout: int, half_width: float = CORRIDOR_HALF_WIDTH) -> tup
 # the tunnel: a chicane, narrower (4 m) than the corridor, with pillars
 
 TUNNEL_HALF_WIDTH = 2.0
-TUNNEL_CENTRELINE = ((0.0, 0.0), (6.0, 0.0), (10.0, 0.8), (14.0, 0.8), (18.0, -0.8), (22.0, -0.8),
-                     (25.0, 0.0), (30.0, 0.0))
+TUNNEL_CENTRELINE = (
+    (0.0, 0.0),
+    (6.0, 0.0),
+    (10.0, 0.8),
+    (14.0, 0.8),
+    (18.0, -0.8),
+    (22.0, -0.8),
+    (25.0, 0.0),
+    (30.0, 0.0),
+)
 
 
 def tunnel_centre_y(x: float) -> float:
@@ -319,8 +339,10 @@ def tunnel_static() -> tuple[Shape, ...]:
 # ---------------------------------------------------------------------------------------------------------
 # movers
 
-def _free_interval(x: float, radius: float, static: tuple[Shape, ...], clearance: float,
-                   y_min: float, y_max: float) -> tuple[float, float]:
+
+def _free_interval(
+    x: float, radius: float, static: tuple[Shape, ...], clearance: float, y_min: float, y_max: float
+) -> tuple[float, float]:
     """Longest y interval at this x where a mover of this radius keeps ``clearance`` from every static shape."""
     blocked: list[tuple[float, float]] = []
     for s in static:
@@ -342,8 +364,9 @@ def _free_interval(x: float, radius: float, static: tuple[Shape, ...], clearance
     return best
 
 
-def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldConfig,
-                lateral_limit, width_share: float = 1.0) -> tuple[Mover, ...]:
+def draw_movers(
+    rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldConfig, lateral_limit, width_share: float = 1.0
+) -> tuple[Mover, ...]:
     """Movers crossing the corridor at 0.3-1.0 m/s, each path kept ``mover_clearance`` from static shapes.
 
     ``lateral_limit(x)`` returns the (y_min, y_max) a mover's centre may reach at x; ``width_share`` (a narrowed
@@ -383,7 +406,7 @@ def draw_movers(rng: np.random.Generator, static: tuple[Shape, ...], cfg: WorldC
 def _thin(static: tuple[Shape, ...], fraction: float) -> tuple[Shape, ...]:
     """Keep the walls and the first ``fraction`` of the other static obstacles."""
     others = [s for s in static if not is_wall(s)]
-    return tuple([s for s in static if is_wall(s)] + others[:int(round(len(others) * fraction))])
+    return tuple([s for s in static if is_wall(s)] + others[: int(round(len(others) * fraction))])
 
 
 def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
@@ -392,6 +415,7 @@ def generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
     spec = _generate_world(cfg, rng)
     if cfg.obstacle_fraction < 1.0:
         from dataclasses import replace
+
         spec = replace(spec, static=_thin(spec.static, cfg.obstacle_fraction))
     return spec
 
@@ -410,9 +434,17 @@ def _generate_world(cfg: WorldConfig, rng: np.random.Generator) -> WorldSpec:
     else:
         layout = 0
         static = tunnel_static()
-        movers = draw_movers(rng, static, cfg, lambda x: (tunnel_centre_y(x) - TUNNEL_HALF_WIDTH,
-                                                           tunnel_centre_y(x) + TUNNEL_HALF_WIDTH))
+        movers = draw_movers(
+            rng, static, cfg, lambda x: (tunnel_centre_y(x) - TUNNEL_HALF_WIDTH, tunnel_centre_y(x) + TUNNEL_HALF_WIDTH)
+        )
         lat = min(cfg.start_lateral_range, TUNNEL_HALF_WIDTH - START_WALL_MARGIN)
         sy, gy = (float(v) for v in rng.uniform(-lat, lat, size=2))
-    return WorldSpec(cfg.world, layout, static, movers, (1.5, sy, FLIGHT_ALTITUDE), (28.5, gy, FLIGHT_ALTITUDE),
-                     (0.0, CORRIDOR_LENGTH))
+    return WorldSpec(
+        cfg.world,
+        layout,
+        static,
+        movers,
+        (1.5, sy, FLIGHT_ALTITUDE),
+        (28.5, gy, FLIGHT_ALTITUDE),
+        (0.0, CORRIDOR_LENGTH),
+    )
