@@ -33,10 +33,6 @@ def test_ruff_check_passes():
 
 def test_ruff_format_check_passes():
     res = subprocess.run(
-        [*ruff_command(), 'format', '--check', '--no-cache', '.'],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
+        [*ruff_command(), 'format', '--check', '--no-cache', '.'], cwd=ROOT, capture_output=True, text=True, timeout=120
     )
     assert res.returncode == 0, f'files not in ruff format (`ruff format .` rewrites them):\n{res.stdout}{res.stderr}'

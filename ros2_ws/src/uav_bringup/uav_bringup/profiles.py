@@ -469,11 +469,7 @@ def _build_train(o) -> list[NodeSpec]:
                 'trainer_node',
                 'trainer',
                 '',
-                {
-                    'variant': o['variant'],
-                    'seed': o['seed'],
-                    'namespaces': [f'/uav{k}' for k in range(total)],
-                },
+                {'variant': o['variant'], 'seed': o['seed'], 'namespaces': [f'/uav{k}' for k in range(total)]},
                 ends_run=True,
             )
         )

@@ -96,10 +96,7 @@ GCS_RATES_HZ = {
 }
 """PX4's normal-mode rates (its ground-station link) for the messages the sim produces."""
 
-LINKS = {
-    "offboard": (PX4_OFFBOARD_LOCAL_PORT, DEFAULT_RATES_HZ),
-    "gcs": (PX4_GCS_LOCAL_PORT, GCS_RATES_HZ),
-}
+LINKS = {"offboard": (PX4_OFFBOARD_LOCAL_PORT, DEFAULT_RATES_HZ), "gcs": (PX4_GCS_LOCAL_PORT, GCS_RATES_HZ)}
 """Link kind -> (base of the local port, default stream rates)."""
 
 _EARTH_RADIUS = 6378137.0
