@@ -315,6 +315,7 @@ class FcuLink:
         self.on_local_position: list = []  # callbacks(LocalPosition)
         self.on_attitude: list = []  # callbacks(Attitude)
         self.on_extended_state: list = []  # callbacks(FcuState): every EXTENDED_SYS_STATE
+        self.on_message: list = []  # callbacks(pymavlink message): every message of the target system, last
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._next_hb = 0.0
@@ -429,6 +430,8 @@ class FcuLink:
                 continue
             self.stats["messages"] += 1
             self._handle(msg, t)
+            if self.on_message:
+                self._emit(self.on_message, msg)
 
     def _handle(self, msg, t: str) -> None:
         now = time.monotonic()
@@ -551,6 +554,15 @@ class FcuLink:
                 base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
         self._tx.set_mode_send(self.target_system_id, base, cm)
         return True
+
+    def send_message(self, msg) -> None:
+        """Send a pymavlink message object (built with :attr:`mavlink`'s ``*_encode``) from this end's ids."""
+        self._tx.send(msg)
+
+    @property
+    def mavlink(self):
+        """The pymavlink encoder of this link (its ``*_encode`` methods build messages for :meth:`send_message`)."""
+        return self._tx
 
     # ------------------------------------------------------------------ setpoints
 
