@@ -20,6 +20,12 @@
 * Telemetry out in ROS conventions: local position / velocity ENU, attitude ENU/FLU quaternion, body-FLU
   angular velocity, and :meth:`FcuLink.odometry` with the twist in base_link (body FLU) as MAVROS does.
 
+* MAVLink 2 signing (``signing_key_file``; MAVROS has none, PX4 has it): everything sent is signed with the key,
+  and everything heard is checked (:class:`uav_common.mavlink_signing.MavlinkSigner`). Nothing is accepted unsigned,
+  the FCU's HEARTBEAT included, since it is the vehicle's state here; unsigned, wrongly signed and replayed messages
+  are dropped, counted in :attr:`FcuLink.stats` (``signing_unsigned``, ``signing_bad_signature``,
+  ``signing_replayed``) and logged at most every 5 s.
+
 A background thread (:meth:`start`) reads the link and sends MAVROS-like heartbeats (1 Hz, type
 ONBOARD_CONTROLLER). Callbacks run on that thread. Without :meth:`start`, call :meth:`poll` yourself.
 """
@@ -40,6 +46,7 @@ import numpy as np
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from uav_common.mavlink_signing import MavlinkSigner  # noqa: E402
 
 from . import frames  # noqa: E402
 
@@ -288,6 +295,8 @@ class FcuLink:
         heartbeat_rate: float = 1.0,
         command_ack_timeout: float = 5.0,
         logger: logging.Logger | None = None,
+        signing_key_file: str = "",
+        signing_link_id: int = 0,
     ):
         self.url = parse_fcu_url(fcu_url)
         if self.url.ids is not None:
@@ -298,8 +307,13 @@ class FcuLink:
         self.heartbeat_rate = float(heartbeat_rate)
         self.command_ack_timeout = float(command_ack_timeout)
         self._logger = logger or _log
+        self.signing = (
+            MavlinkSigner(signing_key_file, name="signing_key_file", logger=self._logger) if signing_key_file else None
+        )
         self._transport = _UdpTransport(self.url) if self.url.scheme.startswith("udp") else _MavutilTransport(self.url)
         self._tx = mavlink2.MAVLink(_Writer(self), srcSystem=self.system_id, srcComponent=self.component_id)
+        if self.signing is not None:  # the receive side keeps no key: signing.check verifies each frame
+            self.signing.attach(self._tx, signing_link_id)
         self._rx = mavlink2.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
         self._rx.robust_parsing = True
         self._lock = threading.RLock()
@@ -310,7 +324,16 @@ class FcuLink:
         self._last_hb: float | None = None
         self.local_position: LocalPosition | None = None
         self.attitude: Attitude | None = None
-        self.stats = {"messages": 0, "bad_data": 0, "other_system": 0, "heartbeats": 0, "setpoints_sent": 0}
+        self.stats = {
+            "messages": 0,
+            "bad_data": 0,
+            "other_system": 0,
+            "heartbeats": 0,
+            "setpoints_sent": 0,
+            "signing_unsigned": 0,
+            "signing_bad_signature": 0,
+            "signing_replayed": 0,
+        }
         self.on_state: list = []  # callbacks(FcuState): every FCU heartbeat and on disconnect
         self.on_local_position: list = []  # callbacks(LocalPosition)
         self.on_attitude: list = []  # callbacks(Attitude)
@@ -428,6 +451,11 @@ class FcuLink:
             if msg.get_srcSystem() != self.target_system_id:
                 self.stats["other_system"] += 1
                 continue
+            if self.signing is not None:
+                refused = self.signing.check(msg.get_msgbuf())
+                if refused:
+                    self.stats["signing_" + refused] += 1
+                    continue
             self.stats["messages"] += 1
             self._handle(msg, t)
             if self.on_message:
@@ -523,6 +551,41 @@ class FcuLink:
         with self._cond:
             seq0 = self._ack_seq
         self._tx.command_long_send(self.target_system_id, self.target_component_id, int(command), confirmation, *p)
+        return self._wait_ack(command, seq0, timeout)
+
+    def command_int(
+        self,
+        command: int,
+        frame: int,
+        params=(0.0, 0.0, 0.0, 0.0),
+        x: int = 0,
+        y: int = 0,
+        z: float = 0.0,
+        *,
+        current: int = 0,
+        autocontinue: int = 0,
+        timeout: float | None = None,
+    ) -> tuple[bool, int]:
+        """Send COMMAND_INT (mavros/cmd/command_int) and wait for its COMMAND_ACK, as :meth:`command_long`."""
+        p = [float(v) for v in params] + [0.0] * (4 - len(params))
+        timeout = self.command_ack_timeout if timeout is None else timeout
+        with self._cond:
+            seq0 = self._ack_seq
+        self._tx.command_int_send(
+            self.target_system_id,
+            self.target_component_id,
+            int(frame),
+            int(command),
+            int(current),
+            int(autocontinue),
+            *p[:4],
+            int(x),
+            int(y),
+            float(z),
+        )
+        return self._wait_ack(command, seq0, timeout)
+
+    def _wait_ack(self, command: int, seq0: int, timeout: float) -> tuple[bool, int]:
         end = time.monotonic() + timeout
         with self._cond:
             while True:
