@@ -24,6 +24,7 @@ import numpy as np
 import torch
 from safetensors.torch import load as st_load
 from safetensors.torch import save as st_save
+from uav_common.cli import check_free_space
 
 from .model import ModelConfig, RecurrentActorCritic
 from .normalizer import RunningNormalizer
@@ -114,32 +115,8 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
 
 
 def check_output_dir(path: str | os.PathLike, need_bytes: int = 16 << 20) -> None:
-    """Fail early, with a clear message, when ``path`` cannot take the files a run will write: create it,
-    then write (and remove) a probe of ``need_bytes``, which catches a read-only folder, a full disk and a
-    file-size limit alike. Raises :class:`OSError` whose message names the folder and the cause."""
-    path = Path(path)
-    probe = path / f".write-probe-{os.getpid()}"
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        with open(probe, "wb") as f:
-            chunk = b"\0" * (1 << 20)
-            left = int(need_bytes)
-            while left > 0:
-                f.write(chunk[: min(left, len(chunk))])
-                left -= len(chunk)
-            f.flush()
-            os.fsync(f.fileno())
-    except OSError as exc:
-        raise OSError(
-            exc.errno,
-            f"output folder {path} cannot take {need_bytes / 2**20:.0f} MiB of output "
-            f"({exc.strerror or exc}); nothing was started",
-        ) from exc
-    finally:
-        try:
-            os.unlink(probe)
-        except OSError:
-            pass
+    """Fail early, with a clear message, when ``path`` cannot take the files a run will write (``OSError``)."""
+    check_free_space(path, need_bytes, label="output folder", refusal="nothing was started")
 
 
 def save_checkpoint(

@@ -41,6 +41,11 @@ def env_arg(text: str) -> str:
     return text
 
 
+def add_env_arg(parser: argparse.ArgumentParser, help: str) -> None:
+    """The repeatable ``--env-arg KEY=VALUE`` option of the commands that build the env (train, evaluate)."""
+    parser.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE", type=env_arg, help=help)
+
+
 def policy_spec(text: str) -> str:
     """``baseline``, a shipped name or a checkpoint file that exists (its contents are checked when loaded)."""
     if text == "baseline" or text in VARIANTS:

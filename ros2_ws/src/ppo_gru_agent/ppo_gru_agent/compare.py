@@ -35,11 +35,23 @@ WORLDS = ("corridor", "tunnel")
 CHECKPOINTS = ("best", "last")
 """``best``: the validation-selected checkpoint; ``last``: the run's final one."""
 
+ROLLOUT = ("--num-envs", "16", "--workers", "2")
+"""The rollout layout of every run."""
+ENV_AND_VALIDATION = (
+    "--env-arg",
+    "lidar_noise_std=0.01",
+    "--env-arg",
+    "corridor_narrowing=1.0",
+    "--eval-every",
+    "1000000",
+    "--eval-episodes",
+    "100",
+    "--eval-seed",
+    "6000000",
+)
+"""The training env and the validation that picks each run's best checkpoint, the same in every run."""
 RECIPE = (
-    "--num-envs",
-    "16",
-    "--workers",
-    "2",
+    *ROLLOUT,
     "--guide",
     "baseline",
     "--guide-coef",
@@ -50,36 +62,10 @@ RECIPE = (
     "-1.6",
     "--ent-coef",
     "0",
-    "--env-arg",
-    "lidar_noise_std=0.01",
-    "--env-arg",
-    "corridor_narrowing=1.0",
-    "--eval-every",
-    "1000000",
-    "--eval-episodes",
-    "100",
-    "--eval-seed",
-    "6000000",
+    *ENV_AND_VALIDATION,
 )
 """The one training recipe of every run (PROTOCOL.md); the budget comes from --total-steps."""
-NO_GUIDE = (
-    "--num-envs",
-    "16",
-    "--workers",
-    "2",
-    "--ent-coef",
-    "0.01",
-    "--env-arg",
-    "lidar_noise_std=0.01",
-    "--env-arg",
-    "corridor_narrowing=1.0",
-    "--eval-every",
-    "1000000",
-    "--eval-episodes",
-    "100",
-    "--eval-seed",
-    "6000000",
-)
+NO_GUIDE = (*ROLLOUT, "--ent-coef", "0.01", *ENV_AND_VALIDATION)
 """The guide ablation: pure PPO with the paper's Table 1 entropy and the default initial std."""
 
 

@@ -20,7 +20,7 @@ from . import VARIANTS
 from uav_common.cli import ArgumentParser, int_range, output_file
 
 from .checkpoint import CheckpointError, LearnedPolicy
-from .cli_args import env_arg, policy_spec
+from .cli_args import add_env_arg, policy_spec
 from .train import parse_env_args
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "checkpoints"
@@ -59,14 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--world", choices=["corridor", "tunnel"], default="corridor")
     p.add_argument("--episodes", type=int_range(1, 1_000_000), default=50)
     p.add_argument("--seed", type=int_range(0), default=0, help="seed of the first episode (episode i uses seed+i)")
-    p.add_argument(
-        "--env-arg",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        type=env_arg,
-        help="env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval",
-    )
+    add_env_arg(p, "env kwarg of design.md section 4 (repeatable), value parsed with ast.literal_eval")
     p.add_argument("--json", dest="json_path", default=None, type=output_file, help="write the metrics here")
     p.add_argument("--plot", default=None, type=output_file, help="write a trajectory plot (PNG) here")
     p.add_argument(
@@ -116,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     if reason:
         print(f"evaluate: --env-arg: {reason}", file=sys.stderr)
         return 2
-    from .evaluation import evaluate_policy, plot_trajectories
+    from .evaluation import METRIC_KEYS, evaluate_policy, plot_trajectories
 
     bar, progress = episode_progress(args.episodes) if args.progress else (None, None)
     try:
@@ -132,16 +125,8 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json_path).write_text(json.dumps(result, indent=2, default=str))
     if args.plot:
         plot_trajectories(result, args.plot)
-    keys = [
-        "success_rate",
-        "avg_distance_to_goal_m",
-        "avg_collisions",
-        "trajectory_length_m",
-        "smoothness",
-        "frac_high_curvature",
-    ]
     print(f"evaluate: policy={result.get('policy')} world={args.world} episodes={args.episodes} seed={args.seed}")
-    for k in keys:
+    for k in METRIC_KEYS:
         if k in result:
             std = result.get(f"{k}_std")
             print(f"  {k:24s} {result[k]:10.4g}" + (f"  (std {std:.3g})" if isinstance(std, (int, float)) else ""))

@@ -38,7 +38,7 @@ from .checkpoint import (
 from .model import ModelConfig
 from .ppo import PPOConfig, RecurrentPPO
 from .topic_rollouts import TopicRolloutBuilder
-from .train import CSV_FIELDS, machine_info, summarize_episodes
+from .train import CSV_FIELDS, EPISODE_FIELDS, UPDATE_FIELDS, machine_info, summarize_episodes
 
 TOPIC_FIELDS = CSV_FIELDS + [
     "policy_version",
@@ -201,33 +201,8 @@ class TopicTrainer:
             "steps": a.global_step,
             "time_s": round(self.wall_before + time.time() - self.t_start, 2),
             "sps": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
-            **{
-                k: ep[k]
-                for k in (
-                    "episodes",
-                    "ep_reward_mean",
-                    "ep_length_mean",
-                    "success_rate",
-                    "collisions_per_episode",
-                    "trajectory_length_m",
-                    "smoothness",
-                    "smoothness_penalty",
-                )
-            },
-            **{
-                k: upd[k]
-                for k in (
-                    "entropy",
-                    "value_loss",
-                    "policy_loss",
-                    "approx_kl",
-                    "clip_frac",
-                    "explained_variance",
-                    "std",
-                    "learning_rate",
-                    "grad_norm",
-                )
-            },
+            **{k: ep[k] for k in EPISODE_FIELDS},
+            **{k: upd[k] for k in UPDATE_FIELDS},
             "rollout_time_s": round(t_upd - t0, 3),
             "update_time_s": round(upd["update_time"], 3),
             "policy_version": self.version,

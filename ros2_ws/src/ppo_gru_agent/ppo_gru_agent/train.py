@@ -43,7 +43,7 @@ from .checkpoint import (
     remove_stale_temporaries,
     save_checkpoint,
 )
-from .cli_args import MODEL_TYPES, TRAIN_TYPES, env_arg, ppo_types
+from .cli_args import MODEL_TYPES, TRAIN_TYPES, add_env_arg, ppo_types
 from .dataclass_args import add_dataclass_args, given_fields
 from .model import ModelConfig, count_parameters
 from .ppo import PPOConfig, RecurrentPPO
@@ -55,11 +55,7 @@ OBSERVATION_ENV_KWARGS = ("action_layout", "delta_registration")
 EVAL_SEED_BASE = 1_000_000
 """Held-out evaluation seeds start here; training episodes never use seeds >= this."""
 
-CSV_FIELDS = [
-    "update",
-    "steps",
-    "time_s",
-    "sps",
+EPISODE_FIELDS = (
     "episodes",
     "ep_reward_mean",
     "ep_length_mean",
@@ -68,6 +64,9 @@ CSV_FIELDS = [
     "trajectory_length_m",
     "smoothness",
     "smoothness_penalty",
+)
+"""The episode summary (``summarize_episodes``) columns of a training log row."""
+UPDATE_FIELDS = (
     "entropy",
     "value_loss",
     "policy_loss",
@@ -77,8 +76,18 @@ CSV_FIELDS = [
     "std",
     "learning_rate",
     "grad_norm",
-    "imitation_loss",
-    "guide_coef",
+)
+"""The PPO update (``RecurrentPPO.update``) columns of a training log row."""
+GUIDE_FIELDS = ("imitation_loss", "guide_coef")
+"""The guide's update columns (``train`` only: the topic trainer has no guide)."""
+CSV_FIELDS = [
+    "update",
+    "steps",
+    "time_s",
+    "sps",
+    *EPISODE_FIELDS,
+    *UPDATE_FIELDS,
+    *GUIDE_FIELDS,
     "rollout_time_s",
     "update_time_s",
 ]
@@ -134,14 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="train", description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     add_dataclass_args(p, TrainConfig, choices={"variant": sorted(VARIANTS)}, types=TRAIN_TYPES)
-    p.add_argument(
-        "--env-arg",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        type=env_arg,
-        help="env kwarg (repeatable), value parsed with ast.literal_eval",
-    )
+    add_env_arg(p, "env kwarg (repeatable), value parsed with ast.literal_eval")
     add_dataclass_args(p, PPOConfig, aliases={"num_workers": ["--workers"]}, types=ppo_types())
     add_dataclass_args(p, ModelConfig, skip={"obs_dim", "action_dim", "rnn_type", "mlp_hidden"}, types=MODEL_TYPES)
     return p
@@ -470,35 +472,8 @@ def update_row(agent: RecurrentPPO, roll: dict, upd: dict, seconds: float, progr
         "steps": agent.global_step,
         "time_s": round(progress.wall_time(), 2),
         "sps": round(agent.cfg.steps_per_update() / max(seconds, 1e-9), 1),
-        **{
-            k: ep[k]
-            for k in (
-                "episodes",
-                "ep_reward_mean",
-                "ep_length_mean",
-                "success_rate",
-                "collisions_per_episode",
-                "trajectory_length_m",
-                "smoothness",
-                "smoothness_penalty",
-            )
-        },
-        **{
-            k: upd[k]
-            for k in (
-                "entropy",
-                "value_loss",
-                "policy_loss",
-                "approx_kl",
-                "clip_frac",
-                "explained_variance",
-                "std",
-                "learning_rate",
-                "grad_norm",
-                "imitation_loss",
-                "guide_coef",
-            )
-        },
+        **{k: ep[k] for k in EPISODE_FIELDS},
+        **{k: upd[k] for k in UPDATE_FIELDS + GUIDE_FIELDS},
         "rollout_time_s": round(roll["rollout_time"], 3),
         "update_time_s": round(upd["update_time"], 3),
     }

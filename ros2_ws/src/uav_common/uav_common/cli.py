@@ -1,6 +1,8 @@
 """Command-line arguments checked where they are parsed: argparse ``type=`` functions with ranges and path checks,
 and a parser whose usage error is one line and exit code 2.
 
+Also the check that an output folder can take what a command will write (``check_free_space``).
+
 Plain Python (no rclpy). A refused value is an ``argparse.ArgumentTypeError``, which argparse reports as
 ``PROG: error: argument --NAME: REASON`` with exit code 2, before any work starts.
 """
@@ -125,6 +127,32 @@ def _creatable(folder: str, text: str) -> None:
         raise argparse.ArgumentTypeError(f"{text!r}: {probe} is not a folder")
     if not os.access(probe, os.W_OK):
         raise argparse.ArgumentTypeError(f"{text!r}: {probe} is not writable")
+
+
+def check_free_space(folder: str | os.PathLike, need_bytes: int, *, label: str, refusal: str) -> None:
+    """Fail early, with a clear message, when ``folder`` cannot take ``need_bytes`` of output: create it, then
+    write (and remove) a probe of that size, which catches a read-only folder, a full disk and a file-size limit
+    alike. Raises :class:`OSError` reading ``<label> <folder> cannot take N MiB (<cause>); <refusal>``."""
+    probe = os.path.join(folder, f".write-probe-{os.getpid()}")
+    try:
+        os.makedirs(folder, exist_ok=True)
+        with open(probe, "wb") as f:
+            chunk = b"\0" * (1 << 20)
+            left = int(need_bytes)
+            while left > 0:
+                f.write(chunk[: min(left, len(chunk))])
+                left -= len(chunk)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as exc:
+        raise OSError(
+            exc.errno, f"{label} {folder} cannot take {need_bytes / 2**20:.0f} MiB ({exc.strerror or exc}); {refusal}"
+        ) from exc
+    finally:
+        try:
+            os.unlink(probe)
+        except OSError:
+            pass
 
 
 def nonempty(text: str) -> str:
