@@ -13,6 +13,7 @@ except Exception as e:  # pragma: no cover
 
 from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
 from ppo_gru_agent.evaluate import main as evaluate_main
+from ppo_gru_agent.evaluation import METRIC_KEYS
 from ppo_gru_agent.train import main as train_main
 
 
@@ -72,19 +73,7 @@ def test_train_and_evaluate_on_corridor(tmp_path, variant, obs_dim):
         == 0
     )
     res = json.loads(js.read_text())
-    for k in (
-        "success_rate",
-        "avg_distance_to_goal_m",
-        "avg_collisions",
-        "trajectory_length_m",
-        "smoothness",
-        "frac_high_curvature",
-        "episodes",
-        "seed",
-        "world",
-        "policy",
-        "per_episode",
-    ):
+    for k in (*METRIC_KEYS, "episodes", "seed", "world", "policy", "per_episode"):
         assert k in res, k
     assert res["episodes"] == 1 and res["world"] == "corridor"
 

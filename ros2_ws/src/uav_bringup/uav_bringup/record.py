@@ -28,7 +28,7 @@ import time
 from rclpy.node import Node
 
 from uav_bringup import bag_io
-from uav_common.cli import ArgumentParser, float_range, int_range, nonempty, output_dir
+from uav_common.cli import ArgumentParser, check_free_space, float_range, int_range, nonempty, output_dir
 
 DEFAULT_EXCLUDED = ('/rosout', '/parameter_events')
 
@@ -242,30 +242,6 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def check_output_folder(folder: str, need_bytes: int) -> None:
-    """Create ``folder`` and write / remove a probe of ``need_bytes`` there; OSError with a clear message if not."""
-    probe = os.path.join(folder, f'.record-probe-{os.getpid()}')
-    try:
-        os.makedirs(folder, exist_ok=True)
-        with open(probe, 'wb') as f:
-            left = need_bytes
-            while left > 0:
-                f.write(b'\0' * min(left, 1 << 20))
-                left -= 1 << 20
-            f.flush()
-            os.fsync(f.fileno())
-    except OSError as exc:
-        raise OSError(
-            exc.errno,
-            f'folder {folder} cannot take {need_bytes / 2**20:.0f} MiB ({exc.strerror or exc}); not recording',
-        ) from exc
-    finally:
-        try:
-            os.unlink(probe)
-        except OSError:
-            pass
-
-
 def main(args=None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -281,7 +257,12 @@ def main(args=None) -> int:
         build_parser().error('give topics to record, or -a')
     out = opts.output or bag_io.default_bag_name()
     try:
-        check_output_folder(os.path.dirname(os.path.abspath(out)), int(opts.min_free_mb * 2**20))
+        check_free_space(
+            os.path.dirname(os.path.abspath(out)),
+            int(opts.min_free_mb * 2**20),
+            label='folder',
+            refusal='not recording',
+        )
         writer = bag_io.BagWriter(
             out,
             opts.storage,
