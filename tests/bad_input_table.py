@@ -100,14 +100,11 @@ CASES: list[Case] = [
     good("delta_node", *p("max_wait:=1"), core=True),
     bad("bridge_node", *p("fcu_url:=foo://x"), names="fcu_url", shows="foo://x", kind="unknown scheme", core=True),
     bad("bridge_node", *p("system_id:=0"), names="system_id", shows="0", kind="out of range"),
-    bad("bridge_node", *p("setpoint_velocity.mav_frame:=XYZ"), names="mav_frame", shows="XYZ", kind="unknown choice"),
-    bad(
-        "bridge_node",
-        *p("time.timesync_mode:=SOMETIMES"),
-        names="timesync_mode",
-        shows="SOMETIMES",
-        kind="unknown choice",
-    ),
+    bad("bridge_node", *p("mav_frame:=XYZ"), names="mav_frame", shows="XYZ", kind="unknown choice"),
+    bad("bridge_node", *p("timesync_mode:=SOMETIMES"), names="timesync_mode", shows="SOMETIMES", kind="unknown choice"),
+    bad("bridge_node", *p("thrust_scaling:=much"), names="thrust_scaling", shows="much", kind="wrong type"),
+    bad("bridge_node", *p("min_voltage:=[.nan]"), names="min_voltage", shows="nan", kind="NaN"),
+    bad("bridge_node", *p("frame_id:=''"), names="frame_id", kind="empty"),
     bad("bridge_node", *p("conn_timeout:=-1.0"), names="conn_timeout", shows="-1.0", kind="out of range"),
     good("bridge_node", *BRIDGE_URL, core=True, ready=r"MAVROS emulation"),
     bad(
@@ -280,7 +277,11 @@ def docs_section() -> str:
 
     parts = [DOC_BEGIN, ""]
     for exe in NODE_EXECUTABLES:
-        parts += [f"`{exe}` ({NODE_EXECUTABLES[exe]}.parameters):", "", markdown_table(node_parameters(exe)), ""]
+        module = importlib.import_module(f"{NODE_EXECUTABLES[exe]}.parameters")
+        tables = getattr(module, "NODE_TABLES", {}).get(exe)  # an executable of several nodes: a table each
+        for title, params in tables or [("", node_parameters(exe))]:
+            where = f"{NODE_EXECUTABLES[exe]}.parameters" + (f", {title}" if title else "")
+            parts += [f"`{exe}` ({where}):", "", markdown_table(params), ""]
     parts += [
         "What each command-line tool refuses (exit code 2, one line naming the argument), as "
         "`tests/test_bad_input.py` runs it:",

@@ -12,7 +12,7 @@ pytestmark = pytest.mark.slow
 
 INSTANCE = 4  # MAVLink port pair of its own (other graph tests use 1 and 2)
 NAMESPACE = "compose"
-VEHICLE_NODES = [f"/{NAMESPACE}/{n}" for n in ("bridge", "bridge_commands", "delta", "policy")]
+VEHICLE_NODES = [f"/{NAMESPACE}/{n}" for n in ("bridge", "mavros/cmd", "mavros/sys", "delta", "policy")]
 
 
 def _profile(compose: bool):

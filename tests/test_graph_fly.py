@@ -135,7 +135,7 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
             "--ros-args",
             *sim_time,
             "-p",
-            "time.timesync_mode:=PASSTHROUGH",
+            "timesync_mode:=PASSTHROUGH",
             *bridge_port,
         )
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time, *wait)

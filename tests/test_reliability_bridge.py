@@ -192,8 +192,8 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
     fcu_port, bridge_port = free_udp_ports(2)
     fcu = FakeFcu(fcu_port, bridge_port)
     with Graph(tmp_path) as g:
-        # renamed as `./deltanav up` and launch do (a process-wide __node remap): the services' node keeps a name
-        # of its own
+        # renamed as `./deltanav up` and launch do (a process-wide __node remap): the services' plugin nodes keep
+        # their own names
         _, node, states, cmd = bridge_and_probe(
             g, fcu_port, bridge_port, "probe_ack", "-p", "command_ack_timeout:=3.0", "-r", "__node:=uav_fcu"
         )
@@ -220,7 +220,7 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
             assert arming.wait_for_service(timeout_sec=10)
             spin(lambda: False, 0.5)
             names = [n for n, _ in node.get_node_names_and_namespaces()]
-            assert names.count("uav_fcu") == 1 and names.count("uav_fcu_commands") == 1, names
+            assert names.count("uav_fcu") == 1 and names.count("cmd") == 1 and names.count("sys") == 1, names
             before = len(fcu.setpoints())
             t0 = time.monotonic()
             call = arming.call_async(CommandBool.Request(value=True))

@@ -29,7 +29,7 @@ def test_fly_options_and_record():
     assert prof.node('uav3/bridge').parameters == {
         'fcu_url': 'udp://127.0.0.1:14543@127.0.0.1:14583',
         'use_sim_time': True,
-        'time.timesync_mode': 'PASSTHROUGH',
+        'timesync_mode': 'PASSTHROUGH',
     }
     rec = prof.node('uav3/recorder')
     assert (rec.package, rec.executable) == ('uav_bringup', 'record')

@@ -334,7 +334,7 @@ def _recorder(o, ns) -> list[NodeSpec]:
 
 def _timesync(clock: str) -> dict:
     """In lockstep the FCU's time is the sim time: pass it through so each pose is stamped with its own step."""
-    return {'time.timesync_mode': 'PASSTHROUGH'} if clock == 'lockstep' else {}
+    return {'timesync_mode': 'PASSTHROUGH'} if clock == 'lockstep' else {}
 
 
 def _odometry_wait(clock: str) -> dict:

@@ -34,6 +34,7 @@ _TYPES = {
     "bool": Parameter.Type.BOOL,
     "string": Parameter.Type.STRING,
     "string_array": Parameter.Type.STRING_ARRAY,
+    "double_array": Parameter.Type.DOUBLE_ARRAY,
 }
 
 

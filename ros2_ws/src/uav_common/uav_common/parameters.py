@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-TYPES = ("double", "integer", "bool", "string", "string_array")
+TYPES = ("double", "integer", "bool", "string", "string_array", "double_array")
 
 STANDARD_PARAMETERS = ("use_sim_time",)
 """Parameters every rclpy node declares itself."""
@@ -61,6 +61,8 @@ class Param:
             return f"{'a finite number' if self.type == 'double' else 'an integer'}"
         if self.type == "string_array":
             return "a list of strings"
+        if self.type == "double_array":
+            return "a list of finite numbers"
         return "a non-empty string" if self.nonempty else "a string"
 
     def check(self, value: Any) -> str | None:
@@ -68,6 +70,8 @@ class Param:
         if value is None:
             return None if self.default is None else f"{self.name} must be set ({self.allowed()})"
         t = type_of(value) if not (self.type == "double" and type_of(value) == "integer") else "double"
+        if self.type == "double_array" and t == "double_array" and not all(math.isfinite(v) for v in value):
+            return f"{self.name} = {list(value)!r}: expected {self.allowed()}"
         if t != self.type:
             return f"{self.name} = {value!r} is a {t}, expected {self.allowed()}"
         if self.type == "double" and not math.isfinite(value):
@@ -105,6 +109,8 @@ def type_of(value: Any) -> str:
         return "string"
     if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
         return "string_array"
+    if isinstance(value, (list, tuple)) and all(isinstance(v, float) for v in value):
+        return "double_array"
     return type(value).__name__
 
 
