@@ -17,32 +17,9 @@ import pytest
 
 from graph_helpers import ROOT
 from reliability_helpers import note
+from toy_envs import cue_train_args
 
-CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
-TRAIN = [
-    "--variant",
-    "gru",
-    "--env-id",
-    CUE,
-    "--num-envs",
-    "4",
-    "--rollout-steps",
-    "64",
-    "--seq-len",
-    "16",
-    "--minibatch-sequences",
-    "8",
-    "--eval-every",
-    "100000",
-    "--eval-episodes",
-    "2",
-    "--no-progress",
-    "--no-tensorboard",
-    "--seed",
-    "5",
-    "--workers",
-    "0",
-]
+TRAIN = [*cue_train_args(eval_every=100000, eval_episodes=2, seed=5), "--workers", "0"]
 ENV = dict(os.environ, DELTANAV_NO_SETUP="1", PYTHONUNBUFFERED="1")
 
 

@@ -53,3 +53,32 @@ class CueMemoryEnv(gym.Env):
 
 
 gym.register("ppo_gru_agent/CueMemory-v0", entry_point=CueMemoryEnv)
+CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
+"""The env id for ``gym.make`` and ``train --env-id`` (importing this module registers it)."""
+
+
+def cue_train_args(*, eval_every: int, eval_episodes: int, seed: int) -> list[str]:
+    """``train`` arguments of a smoke run on the cue env: a small GRU policy, 256 steps per update, no
+    progress bar or TensorBoard; the budget, workers and output folder are the caller's."""
+    return [
+        "--variant",
+        "gru",
+        "--env-id",
+        CUE,
+        "--num-envs",
+        "4",
+        "--rollout-steps",
+        "64",
+        "--seq-len",
+        "16",
+        "--minibatch-sequences",
+        "8",
+        "--eval-every",
+        str(eval_every),
+        "--eval-episodes",
+        str(eval_episodes),
+        "--no-progress",
+        "--no-tensorboard",
+        "--seed",
+        str(seed),
+    ]

@@ -11,22 +11,21 @@ from ppo_gru_agent.train import evaluate
 from ppo_gru_agent.vec_env import make_env
 
 CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
+CUE_PPO = dict(
+    rollout_steps=64,
+    seq_len=16,
+    minibatch_sequences=8,
+    reward_scale=1.0,
+    learning_rate=1e-3,
+    ent_coef=0.0,
+    anneal_lr=False,
+)
+"""The PPO settings of both tests: short sequences, the raw reward, a constant learning rate, no entropy bonus."""
 
 
 def test_gru_learns_to_remember_the_cue():
     # 4 query steps per episode: a memoryless policy cannot beat an expected return of 0, memory gives up to 4
-    cfg = PPOConfig(
-        total_steps=20_000,
-        num_envs=8,
-        num_workers=0,
-        rollout_steps=64,
-        seq_len=16,
-        minibatch_sequences=8,
-        reward_scale=1.0,
-        learning_rate=1e-3,
-        ent_coef=0.0,
-        anneal_lr=False,
-    )
+    cfg = PPOConfig(total_steps=20_000, num_envs=8, num_workers=0, **CUE_PPO)
     fns = [functools.partial(make_env, CUE, {}) for _ in range(cfg.num_envs)]
     ag = RecurrentPPO(cfg, ModelConfig(rnn_type="gru", mlp_hidden=(64, 64), rnn_hidden=32), fns, seed=1)
     try:
@@ -62,19 +61,7 @@ class ConstantGuide:
 
 def test_guide_pulls_the_actor_mean_and_decays_to_plain_ppo():
     cfg = PPOConfig(
-        total_steps=6_144,
-        num_envs=4,
-        num_workers=1,
-        rollout_steps=64,
-        seq_len=16,
-        minibatch_sequences=8,
-        reward_scale=1.0,
-        learning_rate=1e-3,
-        ent_coef=0.0,
-        anneal_lr=False,
-        guide="baseline",
-        guide_coef=5.0,
-        guide_steps=4_096,
+        total_steps=6_144, num_envs=4, num_workers=1, **CUE_PPO, guide="baseline", guide_coef=5.0, guide_steps=4_096
     )
     assert cfg.guide_coef_at(0) == 5.0 and cfg.guide_coef_at(2_048) == 2.5 and cfg.guide_coef_at(10_000) == 0.0
     fns = [functools.partial(make_env, CUE, {}) for _ in range(cfg.num_envs)]

@@ -6,30 +6,14 @@ import torch
 
 from ppo_gru_agent.checkpoint import LearnedPolicy, load_checkpoint
 from ppo_gru_agent.train import main as train_main
+from toy_envs import cue_train_args
 
-CUE = "toy_envs:ppo_gru_agent/CueMemory-v0"
-COMMON = [
-    "--variant",
-    "gru",
-    "--env-id",
-    CUE,
-    "--num-envs",
-    "4",
-    "--rollout-steps",
-    "64",
-    "--seq-len",
-    "16",
-    "--minibatch-sequences",
-    "8",
-    "--eval-every",
-    "512",
-    "--eval-episodes",
-    "3",
-    "--no-progress",
-    "--no-tensorboard",
-    "--seed",
-    "3",
-]
+COMMON = cue_train_args(eval_every=512, eval_episodes=3, seed=3)
+
+
+def train_in_process(out, total_steps: int, *extra: str) -> int:
+    """``train`` on the cue env with its envs in this process: the exit code."""
+    return train_main(COMMON + ["--total-steps", str(total_steps), "--workers", "0", "--out", str(out), *extra])
 
 
 def _steps(path):
@@ -86,29 +70,12 @@ def test_train_then_resume_continues_counters(tmp_path):
 
 def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
     src = tmp_path / "src"
-    assert train_main(COMMON + ["--total-steps", "512", "--workers", "0", "--out", str(src)]) == 0
+    assert train_in_process(src, 512) == 0
     src_tensors, _ = load_checkpoint(src / "last.safetensors")
 
     # learning rate 0: the new run's weights can only be the source's if they were loaded
     out = tmp_path / "ft"
-    assert (
-        train_main(
-            COMMON
-            + [
-                "--total-steps",
-                "256",
-                "--workers",
-                "0",
-                "--learning-rate",
-                "0",
-                "--out",
-                str(out),
-                "--init-from",
-                str(src / "last.safetensors"),
-            ]
-        )
-        == 0
-    )
+    assert train_in_process(out, 256, "--learning-rate", "0", "--init-from", str(src / "last.safetensors")) == 0
     tensors, meta = load_checkpoint(out / "last.safetensors")
     assert meta["steps"] == 256 and meta["num_updates"] == 1  # counters start from 0
     assert meta["init_from"]["path"] == str(src / "last.safetensors") and meta["init_from"]["steps"] == 512
@@ -117,44 +84,10 @@ def test_init_from_starts_a_new_run_from_a_checkpoints_weights(tmp_path):
 
     # a checkpoint of another model is refused with a message, not loaded halfway
     bad = tmp_path / "bad"
-    assert (
-        train_main(
-            COMMON
-            + [
-                "--total-steps",
-                "256",
-                "--workers",
-                "0",
-                "--out",
-                str(bad),
-                "--rnn-hidden",
-                "32",
-                "--init-from",
-                str(src / "last.safetensors"),
-            ]
-        )
-        == 2
-    )
+    assert train_in_process(bad, 256, "--rnn-hidden", "32", "--init-from", str(src / "last.safetensors")) == 2
     with pytest.raises(SystemExit) as refused:  # a missing file is a usage error of the command line
-        train_main(
-            COMMON
-            + [
-                "--total-steps",
-                "256",
-                "--workers",
-                "0",
-                "--out",
-                str(bad),
-                "--init-from",
-                str(tmp_path / "missing.safetensors"),
-            ]
-        )
+        train_in_process(bad, 256, "--init-from", str(tmp_path / "missing.safetensors"))
     assert refused.value.code == 2
     not_a_checkpoint = tmp_path / "notes.safetensors"
     not_a_checkpoint.write_text("not a checkpoint")
-    assert (
-        train_main(
-            COMMON + ["--total-steps", "256", "--workers", "0", "--out", str(bad), "--init-from", str(not_a_checkpoint)]
-        )
-        == 2
-    )
+    assert train_in_process(bad, 256, "--init-from", str(not_a_checkpoint)) == 2

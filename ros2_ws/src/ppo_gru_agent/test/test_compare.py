@@ -95,7 +95,7 @@ def _progress_steps(run_dir):
 @pytest.mark.slow
 def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "out"
-    args = [
+    no_figures = [
         "--sets",
         "gru",
         "--variant-seeds",
@@ -109,8 +109,8 @@ def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
         "train",
         "test",
         "report",
-        "figures",
     ]
+    args = [*no_figures, "figures"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "ppo_gru_agent.compare", *args],
         stdout=subprocess.PIPE,
@@ -173,26 +173,7 @@ def test_compare_killed_in_a_run_resumes_it_and_redoes_nothing(tmp_path):
     shutil.rmtree(runs)
     record = out / "runs" / "gru_s1" / "summary.json"
     before = [record.stat().st_mtime_ns, (out / "test" / "gru_s1.last.corridor.json").stat().st_mtime_ns]
-    assert (
-        compare_main(
-            [
-                "--sets",
-                "gru",
-                "--variant-seeds",
-                "2",
-                *TINY,
-                "--runs-dir",
-                str(runs),
-                "--out",
-                str(out),
-                "--stages",
-                "train",
-                "test",
-                "report",
-            ]
-        )
-        == 0
-    )
+    assert compare_main(no_figures) == 0
     assert not runs.exists() or not any(runs.iterdir())
     assert [record.stat().st_mtime_ns, (out / "test" / "gru_s1.last.corridor.json").stat().st_mtime_ns] == before
     assert json.loads((out / "summary.json").read_text())["sets"]["gru"]["seeds"] == [0, 1]
