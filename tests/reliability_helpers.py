@@ -1,11 +1,13 @@
 """Shared bits of the tests/test_reliability_*.py files: result notes for bench/reliability.md, UDP ports,
-the UDP sockets a process group has bound, probe QoS."""
+the UDP sockets a process group has bound, probe QoS, a supervised ``up fly`` and the nodes it started."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import socket
+import subprocess
 import time
 from pathlib import Path
 
@@ -30,6 +32,48 @@ def note(test: str, kind: str, what: str, count: int, outcome: str, ok: bool = T
     )
     with open(path, "a") as f:
         f.write(json.dumps(rec, default=str) + "\n")
+
+
+def start_up_fly(instance: int, logs: Path, console, *options: str) -> subprocess.Popen:
+    """``./deltanav up fly`` with the baseline policy (seed 7, layout 2) in a session of its own, its output to
+    the open file ``console``; ``options`` are further ``up`` options (``--restart on-failure``)."""
+    return subprocess.Popen(
+        [
+            str(ROOT / "deltanav"),
+            "up",
+            "fly",
+            "--policy",
+            "baseline",
+            "--seed",
+            "7",
+            "--layout",
+            "2",
+            "--instance",
+            str(instance),
+            *options,
+            "--log-dir",
+            str(logs),
+            "--quiet",
+        ],
+        stdout=console,
+        stderr=subprocess.STDOUT,
+        env=dict(os.environ, DELTANAV_NO_SETUP="1"),
+        start_new_session=True,
+    )
+
+
+def started_pids(console: str, label: str) -> list[int]:
+    """The pids ``up`` reports for the starts of node ``label``, first start first."""
+    return [int(p) for p in re.findall(rf"started {label} \(.*?\) pid (\d+)", console)]
+
+
+def alive(pid: int) -> bool:
+    """True for a live process (a zombie counts as dead)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
 
 
 def free_udp_ports(n: int) -> list[int]:

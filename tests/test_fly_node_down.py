@@ -5,30 +5,18 @@ COM_OF_LOSS_T plus one heartbeat period; ``up`` names the dead node and its exit
 import os
 import re
 import signal
-import subprocess
 import time
 
 import pytest
 
-from graph_helpers import ROOT, interrupt, spin_until
+from graph_helpers import interrupt, spin_until
+from reliability_helpers import alive, start_up_fly, started_pids
 
 pytestmark = pytest.mark.slow  # about 30 s
 
 INSTANCE = 28  # the sim binds 14608 and sends to 14568: clear of the other tests' instances
 HEARTBEAT_PERIOD = 1.0  # s: the sim's HEARTBEAT stream, which carries the mode to the bridge
 SLACK = 0.45  # s: a control period, the bridge's publish and DDS on a loaded 2-core machine
-
-
-def _pid(console: str, label: str) -> int:
-    return int(re.findall(rf"started {label} \(.*?\) pid (\d+)", console)[-1])
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
@@ -41,28 +29,7 @@ def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
     loss_timeout = Px4Params().COM_OF_LOSS_T
     console_path, logs = tmp_path / "up.console", tmp_path / "logs"
     console = open(console_path, "wb")
-    up = subprocess.Popen(
-        [
-            str(ROOT / "deltanav"),
-            "up",
-            "fly",
-            "--policy",
-            "baseline",
-            "--seed",
-            "7",
-            "--layout",
-            "2",
-            "--instance",
-            str(INSTANCE),
-            "--log-dir",
-            str(logs),
-            "--quiet",
-        ],
-        stdout=console,
-        stderr=subprocess.STDOUT,
-        env=dict(os.environ, DELTANAV_NO_SETUP="1"),
-        start_new_session=True,
-    )
+    up = start_up_fly(INSTANCE, logs, console)
     rclpy.init()
     node = Node("probe_node_down")
     states: list[tuple[float, State]] = []
@@ -82,7 +49,7 @@ def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
     try:
         assert spin_until(node, flying, 90), "never OFFBOARD+armed:\n" + text()[-3000:]
         spin_until(node, lambda: False, 1.0)
-        sim, bridge, policy = (_pid(text(), n) for n in ("sim", "bridge", "policy"))
+        sim, bridge, policy = (started_pids(text(), n)[-1] for n in ("sim", "bridge", "policy"))
         t_kill = time.monotonic()
         os.killpg(policy, signal.SIGKILL)
 
@@ -103,7 +70,7 @@ def test_policy_killed_under_plain_up_fly_meets_the_offboard_failsafe(tmp_path):
         # the autopilot and the bridge stay up, the bridge still hears the FCU, up keeps running and says why
         n = len(states)
         spin_until(node, lambda: False, 2.5)
-        assert _alive(sim) and _alive(bridge) and up.poll() is None, text()[-2000:]
+        assert alive(sim) and alive(bridge) and up.poll() is None, text()[-2000:]
         assert len(states) > n and states[-1][1].connected and states[-1][1].armed
         out = text()
         assert "node policy (ppo_gru_agent policy_node" in out and "killed by SIGKILL (exit code -9)" in out

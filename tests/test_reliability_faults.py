@@ -5,23 +5,17 @@ to ``connected: false``, the restarted bridge reports connected again and the fl
 
 import math
 import os
-import re
 import signal
-import subprocess
 import time
 
 import pytest
 
-from graph_helpers import ROOT, interrupt, spin_until
-from reliability_helpers import note
+from graph_helpers import interrupt, spin_until
+from reliability_helpers import note, start_up_fly, started_pids
 
 pytestmark = pytest.mark.slow  # about 70 s
 
 INSTANCE = 27  # the sim binds 14607 and sends to 14567: clear of the other tests' instances
-
-
-def _pids(console: str, label: str) -> list[int]:
-    return [int(p) for p in re.findall(rf"started {label} \(.*?\) pid (\d+)", console)]
 
 
 def test_kill_policy_and_bridge_in_flight(tmp_path):
@@ -35,30 +29,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
     console_path = tmp_path / "up.console"
     logs = tmp_path / "logs"
     console = open(console_path, "wb")
-    up = subprocess.Popen(
-        [
-            str(ROOT / "deltanav"),
-            "up",
-            "fly",
-            "--policy",
-            "baseline",
-            "--seed",
-            "7",
-            "--layout",
-            "2",
-            "--instance",
-            str(INSTANCE),
-            "--restart",
-            "on-failure",
-            "--log-dir",
-            str(logs),
-            "--quiet",
-        ],
-        stdout=console,
-        stderr=subprocess.STDOUT,
-        env=dict(os.environ, DELTANAV_NO_SETUP="1"),
-        start_new_session=True,
-    )
+    up = start_up_fly(INSTANCE, logs, console, "--restart", "on-failure")
     rclpy.init()
     node = Node("probe_faults")
     states: list[tuple[float, State]] = []
@@ -96,7 +67,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         assert v_before > 0.3, "not flying before the kill"
 
         # ---- kill -9 the policy node in flight
-        pid = _pids(text(), "policy")[-1]
+        pid = started_pids(text(), "policy")[-1]
         t_kill = time.monotonic()
         os.killpg(pid, signal.SIGKILL)
         v_kill = speed(odom[-1][1])  # on the policy's last setpoint, which the vehicle keeps tracking
@@ -135,7 +106,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         )
 
         # ---- the supervisor restarts it: OFFBOARD again, armed, and it flies on
-        assert spin_until(node, lambda: len(_pids(text(), "policy")) >= 2, 10), text()[-2000:]
+        assert spin_until(node, lambda: len(started_pids(text(), "policy")) >= 2, 10), text()[-2000:]
         t_restart = time.monotonic()
         assert spin_until(node, flying, 45), "the restarted policy did not get OFFBOARD back:\n" + policy_log()[-2000:]
         t_back = time.monotonic() - t_restart
@@ -151,7 +122,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         )
 
         # ---- kill -9 the bridge: the policy node's view goes to connected: false; a new bridge reconnects
-        pid = _pids(text(), "bridge")[-1]
+        pid = started_pids(text(), "bridge")[-1]
         n_log = len(policy_log())
         os.killpg(pid, signal.SIGKILL)
         t_kill = time.monotonic()
@@ -167,7 +138,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         assert spin_until(node, link_down, 10), policy_log()[-2000:]
         t_lost = time.monotonic() - t_kill
         timed_out = "FCU link considered lost" in policy_log()[n_log:]
-        assert spin_until(node, lambda: len(_pids(text(), "bridge")) >= 2, 15), text()[-2000:]
+        assert spin_until(node, lambda: len(started_pids(text(), "bridge")) >= 2, 15), text()[-2000:]
         assert spin_until(node, lambda: states[-1][1].connected and states[-1][0] > t_kill, 30), "bridge not back"
         if timed_out:
             assert spin_until(node, lambda: "mavros/state back" in policy_log()[n_log:], 10)

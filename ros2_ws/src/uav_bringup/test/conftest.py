@@ -19,8 +19,12 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1]
-if str(SRC) not in sys.path:  # the tests also run from a source tree that was never built
-    sys.path.insert(0, str(SRC))
+TESTS = Path(__file__).resolve().parents[4] / 'tests'  # the helpers shared with the cross-package tests
+for path in (SRC, TESTS):
+    if str(path) not in sys.path:  # the tests also run from a source tree that was never built
+        sys.path.insert(0, str(path))
+
+from reliability_helpers import alive  # noqa: E402
 
 STANDIN = r'''
 import json, os, signal, subprocess, sys, time
@@ -124,15 +128,6 @@ class StandIns:
 
     def all_pids(self) -> list[int]:
         return [p for d in self.infos() for p in (d['pid'], d['grandchild'])]
-
-
-def alive(pid: int) -> bool:
-    """True for a live process (a zombie counts as dead)."""
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def wait_dead(pids, timeout=3.0) -> list[int]:
