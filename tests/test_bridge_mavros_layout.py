@@ -1,0 +1,270 @@
+"""bridge_node as MAVROS 2 lays itself out, over real DDS and real MAVLink on loopback: plugin nodes under
+``<ns>/mavros`` with MAVROS's parameters and defaults, a MAVROS px4_config.yaml loaded with ``--params-file``, the
+setpoint topics on the wire (a pymavlink socket stands in for the FCU), and the plugin topics carrying the sim's
+values (sim_node on a PX4 SITL port pair of its own)."""
+
+import math
+import os
+import socket
+
+import pytest
+
+from graph_helpers import ROOT, Graph, spin_until
+from reliability_helpers import free_udp_ports
+
+pytestmark = pytest.mark.slow
+os.environ.setdefault("MAVLINK20", "1")
+
+PX4_CONFIG = ROOT / "ros2_ws" / "src" / "offboard_bridge" / "config" / "px4_config.yaml"
+INSTANCE = 6  # the sim binds 14586 and sends to 14546 (other graph tests use 1 to 4)
+NS = "/mavros_layout"
+
+
+class FcuStandIn:
+    """The FCU end of the link: heartbeats as PX4's, records every message the bridge sends."""
+
+    def __init__(self, port: int, bridge_port: int):
+        from pymavlink.dialects.v20 import common as mav
+
+        self.mav = mav
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.setblocking(False)
+        self.peer = ("127.0.0.1", bridge_port)
+        self.tx = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.rx = mav.MAVLink(None)
+        self.rx.robust_parsing = True
+        self.got = []
+
+    def send(self, msg) -> None:
+        self.sock.sendto(msg.pack(self.tx), self.peer)
+
+    def heartbeat(self) -> None:
+        mav = self.mav
+        self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 1, 0, 3, 3))
+
+    def pump(self) -> None:
+        while True:
+            try:
+                data, _ = self.sock.recvfrom(65535)
+            except BlockingIOError:
+                return
+            self.got += self.rx.parse_buffer(data) or []
+
+    def of_type(self, name: str) -> list:
+        return [m for m in self.got if m.get_type() == name]
+
+
+def _probe(name: str):
+    import rclpy
+    from rclpy.node import Node
+
+    rclpy.init()
+    return Node(name)
+
+
+def _close(node) -> None:
+    import rclpy
+
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _get_parameters(node, fq_node: str, names: list[str], timeout: float = 20.0) -> dict:
+    import rclpy
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    client = node.create_client(GetParameters, f"{fq_node}/get_parameters")
+    assert client.wait_for_service(timeout_sec=timeout), fq_node
+    future = client.call_async(GetParameters.Request(names=names))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    assert future.done(), fq_node
+    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+
+
+def _call(node, client, request, timeout: float = 30.0):
+    import rclpy
+
+    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    assert future.done(), client.srv_name
+    return future.result()
+
+
+def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
+    from geometry_msgs.msg import PoseStamped
+    from mavros_msgs.msg import AttitudeTarget, StatusText
+    from rclpy.qos import qos_profile_sensor_data
+
+    fcu_port, bridge_port = free_udp_ports(2)
+    fcu = FcuStandIn(fcu_port, bridge_port)
+    with Graph(tmp_path) as g:
+        g.start(
+            "bridge",
+            "offboard_bridge",
+            "bridge_node",
+            "--ros-args",
+            "-r",
+            f"__ns:={NS}",
+            "-r",
+            "__node:=bridge",
+            "-p",
+            f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}",
+            "--params-file",
+            str(PX4_CONFIG),
+        )
+        node = _probe("probe_layout")
+        try:
+            plugins = {"sys", "time", "cmd", "local_position", "imu", "setpoint_velocity", "setpoint_position"}
+            plugins |= {"setpoint_raw", "global_position", "home_position", "param"}
+
+            def present():
+                return {n for n, ns in node.get_node_names_and_namespaces() if ns == f"{NS}/mavros"}
+
+            assert spin_until(node, lambda: plugins <= present(), 30), (present(), g.log("bridge")[-2000:])
+            # MAVROS's defaults, on MAVROS's node names
+            got = _get_parameters(node, f"{NS}/mavros/setpoint_velocity", ["mav_frame"])
+            assert got == {"mav_frame": "LOCAL_NED"}
+            got = _get_parameters(node, f"{NS}/mavros/local_position", ["frame_id", "tf.send", "tf.child_frame_id"])
+            assert got == {"frame_id": "map", "tf.send": False, "tf.child_frame_id": "base_link"}
+            assert _get_parameters(node, f"{NS}/mavros/time", ["timesync_mode"]) == {"timesync_mode": "MAVLINK"}
+            assert _get_parameters(node, f"{NS}/mavros/sys", ["min_voltage"]) == {"min_voltage": [10.0]}
+            # px4_config.yaml's own values (MAVROS's code defaults differ: 0.0 and unset)
+            assert _get_parameters(node, f"{NS}/mavros/time", ["timesync_rate"]) == {"timesync_rate": 10.0}
+            assert _get_parameters(node, f"{NS}/mavros/setpoint_raw", ["thrust_scaling"]) == {"thrust_scaling": 1.0}
+
+            pos = node.create_publisher(PoseStamped, f"{NS}/mavros/setpoint_position/local", qos_profile_sensor_data)
+            att = node.create_publisher(AttitudeTarget, f"{NS}/mavros/setpoint_raw/attitude", qos_profile_sensor_data)
+            text = node.create_publisher(StatusText, f"{NS}/mavros/statustext/send", qos_profile_sensor_data)
+            yaw_enu = 0.3
+            p = PoseStamped()
+            p.pose.position.x, p.pose.position.y, p.pose.position.z = 2.0, -1.0, 1.5
+            p.pose.orientation.z, p.pose.orientation.w = math.sin(yaw_enu / 2), math.cos(yaw_enu / 2)
+            a = AttitudeTarget()
+            a.type_mask = AttitudeTarget.IGNORE_ROLL_RATE | AttitudeTarget.IGNORE_PITCH_RATE
+            a.orientation.w, a.body_rate.z, a.thrust = 1.0, 0.5, 0.6  # thrust goes only with thrust_scaling set
+
+            def exchange():
+                fcu.heartbeat()
+                pos.publish(p)
+                att.publish(a)
+                text.publish(StatusText(severity=6, text="hello FCU"))
+                fcu.pump()
+                return all(
+                    fcu.of_type(t) for t in ("SET_POSITION_TARGET_LOCAL_NED", "SET_ATTITUDE_TARGET", "STATUSTEXT")
+                )
+
+            assert spin_until(node, exchange, 20), ([m.get_type() for m in fcu.got][-20:], g.log("bridge")[-2000:])
+            sp = fcu.of_type("SET_POSITION_TARGET_LOCAL_NED")[-1]
+            assert sp.type_mask == 2552 and sp.coordinate_frame == 1  # position + yaw, MAV_FRAME_LOCAL_NED
+            assert (sp.x, sp.y, sp.z) == pytest.approx((-1.0, 2.0, -1.5))  # ENU -> NED
+            assert sp.yaw == pytest.approx(math.pi / 2 - yaw_enu, abs=1e-5)
+            at = fcu.of_type("SET_ATTITUDE_TARGET")[-1]
+            assert at.thrust == pytest.approx(0.6) and at.type_mask == 3
+            assert at.body_yaw_rate == pytest.approx(-0.5)  # FLU -> FRD
+            q_ned = list(at.q)  # level, facing east in ENU = facing east in NED: yaw +90 deg about down
+            assert abs(q_ned[0]) == pytest.approx(math.sqrt(0.5), abs=1e-5)
+            assert abs(q_ned[3]) == pytest.approx(math.sqrt(0.5), abs=1e-5)
+            st = fcu.of_type("STATUSTEXT")[-1]
+            assert st.severity == 6 and st.text.rstrip("\x00") == "hello FCU"
+        finally:
+            _close(node)
+            fcu.sock.close()
+
+
+def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_parameters(tmp_path):
+    from mavros_msgs.msg import HomePosition, State, StatusText
+    from mavros_msgs.srv import ParamPull, ParamSetV2, SetMode
+    from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+    from sensor_msgs.msg import BatteryState, NavSatFix
+    from std_msgs.msg import Float64
+    from uav_sim.mavlink_endpoint import PX4_SITL_HOME
+
+    latched = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    with Graph(tmp_path) as g:
+        g.start(
+            "sim",
+            "uav_sim",
+            "sim_node",
+            "--ros-args",
+            "-r",
+            f"__ns:={NS}",
+            "-p",
+            f"mavlink_instance:={INSTANCE}",
+            "-p",
+            "num_dynamic_obstacles:=0",
+            "-p",
+            "layout:=0",
+        )
+        g.start(
+            "bridge",
+            "offboard_bridge",
+            "bridge_node",
+            "--ros-args",
+            "-r",
+            f"__ns:={NS}",
+            "-p",
+            f"fcu_url:=udp://127.0.0.1:{14540 + INSTANCE}@127.0.0.1:{14580 + INSTANCE}",
+        )
+        node = _probe("probe_plugin_topics")
+        got: dict = {}
+
+        def keep(key):
+            return lambda m: got.setdefault(key, []).append(m)
+
+        node.create_subscription(State, f"{NS}/mavros/state", keep("state"), latched)
+        node.create_subscription(HomePosition, f"{NS}/mavros/home_position/home", keep("home"), latched)
+        node.create_subscription(Odometry, f"{NS}/sim/ground_truth/odom", keep("truth"), qos_profile_sensor_data)
+        for topic, msg_type in (
+            ("battery", BatteryState),
+            ("global_position/global", NavSatFix),
+            ("global_position/rel_alt", Float64),
+            ("global_position/compass_hdg", Float64),
+            ("statustext/recv", StatusText),
+        ):
+            node.create_subscription(msg_type, f"{NS}/mavros/{topic}", keep(topic), qos_profile_sensor_data)
+        try:
+            assert spin_until(node, lambda: any(s.connected for s in got.get("state", [])), 60), g.log("bridge")
+            wanted = ("home", "battery", "global_position/global", "global_position/rel_alt", "truth")
+            assert spin_until(node, lambda: all(got.get(k) for k in wanted), 30), (list(got), g.log("bridge")[-2000:])
+            home = got["home"][-1]
+            assert home.geo.latitude == pytest.approx(PX4_SITL_HOME[0], abs=1e-6)
+            assert home.geo.longitude == pytest.approx(PX4_SITL_HOME[1], abs=1e-6)
+            assert home.geo.altitude == pytest.approx(PX4_SITL_HOME[2], abs=0.01)
+            battery = got["battery"][-1]
+            assert battery.voltage == pytest.approx(4 * 4.05, abs=0.01)  # the sim's 4 cells at 4.05 V
+            assert battery.percentage == pytest.approx(1.0) and len(battery.cell_voltage) == 4
+            fix = got["global_position/global"][-1]
+            assert fix.header.frame_id == "base_link"  # global_position's child_frame_id, as MAVROS stamps it
+            assert fix.latitude == pytest.approx(PX4_SITL_HOME[0], abs=1e-4)
+            assert fix.longitude == pytest.approx(PX4_SITL_HOME[1], abs=1e-4)
+            truth = got["truth"][-1].pose.pose.position  # the sim's own pose (ENU, home frame)
+            assert got["global_position/rel_alt"][-1].data == pytest.approx(truth.z - home.position.z, abs=0.05)
+            assert home.position.z == pytest.approx(0.0, abs=0.05)
+
+            # the commander refuses OFFBOARD without a setpoint stream and says so in a STATUSTEXT
+            set_mode = node.create_client(SetMode, f"{NS}/mavros/set_mode")
+            assert _call(node, set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent
+            assert spin_until(node, lambda: got.get("statustext/recv"), 20), g.log("bridge")[-2000:]
+            said = got["statustext/recv"][-1]
+            assert "OFFBOARD" in said.text and said.severity == 2  # MAV_SEVERITY_CRITICAL
+
+            # param/pull fills the param node's ROS parameters with the FCU's; param/set changes one on the FCU
+            pull = node.create_client(ParamPull, f"{NS}/mavros/param/pull")
+            res = _call(node, pull, ParamPull.Request(force_pull=False), timeout=60)
+            assert res.success and res.param_received > 10, res
+            vmax = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
+            assert isinstance(vmax, float) and vmax > 0
+            set_param = node.create_client(ParamSetV2, f"{NS}/mavros/param/set")
+            req = ParamSetV2.Request(param_id="MPC_XY_VEL_MAX")
+            req.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=vmax - 0.5)
+            res = _call(node, set_param, req)
+            assert res.success and res.value.double_value == pytest.approx(vmax - 0.5), res
+            now = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
+            assert now == pytest.approx(vmax - 0.5)
+        finally:
+            _close(node)
