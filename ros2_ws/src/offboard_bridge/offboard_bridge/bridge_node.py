@@ -30,8 +30,8 @@ the setpoint path keeps a single-threaded executor)
   ``mavros/param/pull`` ParamPull, ``mavros/param/set`` ParamSetV2; after a pull the ``mavros/param`` node's ROS
   parameters mirror the FCU's (``ros2 param set`` on one sends PARAM_SET)
 
-Deviations from MAVROS, documented: header stamps are the receive time on this node's clock unless
-``time.timesync_mode`` is PASSTHROUGH (no TIMESYNC offset estimate: MAVLINK and ONBOARD stamp as NONE); no geoid
+Deviations from MAVROS, documented: header stamps are the receive time on this node's clock unless the ``time``
+node's ``timesync_mode`` is PASSTHROUGH (no TIMESYNC offset estimate: MAVLINK and ONBOARD stamp as NONE); no geoid
 model, so altitudes are the FCU's AMSL values; no ``/tf`` broadcast (``tf.send`` is declared, without effect: no
 tf2_msgs in this environment); setpoints with NaN/inf in a used field are dropped here with a throttled warning
 (MAVROS would forward them). Setpoints beyond PX4's limits are passed on as MAVROS does; the autopilot (PX4, or the
@@ -47,6 +47,7 @@ from __future__ import annotations
 import math
 import sys
 import threading
+import time
 from dataclasses import replace
 from functools import partial
 
@@ -567,7 +568,7 @@ class BridgeNode(Node):
         mav = self.link.mavlink
         self.link.send_message(
             mav.set_attitude_target_encode(
-                self.link._time_ms(),
+                int(time.monotonic() * 1000) & 0xFFFFFFFF,  # time_boot_ms of this end, as for the other setpoints
                 self.link.target_system_id,
                 self.link.target_component_id,
                 int(msg.type_mask) & 0xFF,
