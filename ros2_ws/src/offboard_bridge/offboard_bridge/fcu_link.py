@@ -19,12 +19,12 @@
   (setpoint_raw/local: ENU inputs even when the frame says LOCAL_NED; body frames FLU->FRD).
 * Telemetry out in ROS conventions: local position / velocity ENU, attitude ENU/FLU quaternion, body-FLU
   angular velocity, and :meth:`FcuLink.odometry` with the twist in base_link (body FLU) as MAVROS does.
-
-* MAVLink 2 signing (``signing_key_file``; MAVROS has none, PX4 has it): everything sent is signed with the key,
-  and everything heard is checked (:class:`uav_common.mavlink_signing.MavlinkSigner`). Nothing is accepted unsigned,
-  the FCU's HEARTBEAT included, since it is the vehicle's state here; unsigned, wrongly signed and replayed messages
-  are dropped, counted in :attr:`FcuLink.stats` (``signing_unsigned``, ``signing_bad_signature``,
-  ``signing_replayed``) and logged at most every 5 s.
+* MAVLink 2 signing (``signing_key_file``, bridge_node's ``fcu_signing_key_file``; MAVROS has none, PX4 has it):
+  everything sent is signed with the key, and everything heard is checked
+  (:class:`uav_common.mavlink_signing.MavlinkSigner`). Nothing is accepted unsigned, the FCU's HEARTBEAT included,
+  since it is the vehicle's state here; unsigned, wrongly signed and replayed messages are dropped, counted in
+  :attr:`FcuLink.stats` (``signing_unsigned``, ``signing_bad_signature``, ``signing_replayed``) and logged at most
+  every 5 s.
 
 A background thread (:meth:`start`) reads the link and sends MAVROS-like heartbeats (1 Hz, type
 ONBOARD_CONTROLLER). Callbacks run on that thread. Without :meth:`start`, call :meth:`poll` yourself.
@@ -308,7 +308,9 @@ class FcuLink:
         self.command_ack_timeout = float(command_ack_timeout)
         self._logger = logger or _log
         self.signing = (
-            MavlinkSigner(signing_key_file, name="signing_key_file", logger=self._logger) if signing_key_file else None
+            MavlinkSigner(signing_key_file, name="fcu_signing_key_file", logger=self._logger)
+            if signing_key_file
+            else None
         )
         self._transport = _UdpTransport(self.url) if self.url.scheme.startswith("udp") else _MavutilTransport(self.url)
         self._tx = mavlink2.MAVLink(_Writer(self), srcSystem=self.system_id, srcComponent=self.component_id)

@@ -24,6 +24,13 @@ Bad input never raises: a datagram with a bad CRC / bad framing, a message for a
 messages, setpoints in unsupported frames and floods (more than ``max_datagrams_per_poll`` datagrams in one
 poll) are dropped and counted in :attr:`MavlinkEndpoint.stats`, with a rate-limited log line.
 
+MAVLink 2 signing (``signing=``, a :class:`~uav_common.mavlink_signing.MavlinkSigner` that both links of a vehicle
+share, as PX4's links share one key): while a key is active everything sent is signed, and a message that is
+unsigned (HEARTBEAT and RADIO_STATUS excepted, as in PX4), wrongly signed or replayed is dropped before it is
+handled, counted (``signing_unsigned``, ``signing_bad_signature``, ``signing_replayed``) and logged at most every 5 s;
+only a signed message makes its sender a partner. SETUP_SIGNING installs, changes or clears the key by the
+signer's rules (docs/design.md section 10).
+
 Frames: the vehicle state and the commander are ENU / FLU; MAVLink is NED / FRD. The few conversions needed
 are inlined here (``offboard_bridge.frames`` has the full, tested set) so this package does not depend on
 the bridge.
@@ -42,6 +49,7 @@ from collections import deque
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
+from uav_common.mavlink_signing import MavlinkSigner
 
 from .px4_commander import (
     FORCE_ARM_DISARM_MAGIC,
@@ -98,6 +106,10 @@ GCS_RATES_HZ = {
 
 LINKS = {"offboard": (PX4_OFFBOARD_LOCAL_PORT, DEFAULT_RATES_HZ), "gcs": (PX4_GCS_LOCAL_PORT, GCS_RATES_HZ)}
 """Link kind -> (base of the local port, default stream rates)."""
+
+SIGNING_LINK_IDS = {"gcs": 0, "offboard": 1}
+"""Link kind -> the link id in its signatures: PX4 numbers its links in start order, and px4-rc.mavlink starts the
+ground-station link first."""
 
 _EARTH_RADIUS = 6378137.0
 _FLIGHT_SW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # reported as PX4 v1.14.0 (official)
@@ -209,6 +221,7 @@ class MavlinkEndpoint:
     :param instance: PX4 SITL instance number; picks the default port pair.
     :param link: ``"offboard"`` or ``"gcs"`` (see the module docstring): the default ports and rates.
     :param local_port / remote_port: override the ports (0 as local_port = any free port).
+    :param signing: MAVLink 2 signing state (shared by the vehicle's links); None: no signing.
     """
 
     def __init__(
@@ -230,6 +243,7 @@ class MavlinkEndpoint:
         max_peers: int = 8,
         peer_timeout: float = 10.0,
         logger: logging.Logger | None = None,
+        signing: MavlinkSigner | None = None,
     ):
         if link not in LINKS:
             raise ValueError(f"link must be one of {', '.join(LINKS)}, not {link!r}")
@@ -268,6 +282,9 @@ class MavlinkEndpoint:
         self._tx = mavlink2.MAVLink(_PeerWriter(self), srcSystem=self.system_id, srcComponent=self.component_id)
         self._rx = mavlink2.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
         self._rx.robust_parsing = True
+        self.signing = signing
+        if signing is not None:  # the receive side keeps no key: signing.check verifies each frame
+            signing.attach(self._tx, SIGNING_LINK_IDS[link])
 
         rates = dict(link_rates if rates is None else rates)
         self._default_rates = dict(link_rates)
@@ -296,6 +313,10 @@ class MavlinkEndpoint:
             "sent": 0,
             "send_errors": 0,
             "gcs_heartbeats": 0,
+            "signing_unsigned": 0,
+            "signing_bad_signature": 0,
+            "signing_replayed": 0,
+            "setup_signing": 0,
         }
         self._stream_senders = {
             "HEARTBEAT": self._send_heartbeat,
@@ -423,8 +444,15 @@ class MavlinkEndpoint:
             if msg.get_srcSystem() == self.system_id and msg.get_srcComponent() == self.component_id:
                 self.stats["ignored"] += 1  # our own echo
                 continue
+            signing = self.signing is not None and self.signing.active
+            if signing:
+                refused = self.signing.check(msg.get_msgbuf(), f"{addr[0]}:{addr[1]}")
+                if refused:
+                    self.stats["signing_" + refused] += 1
+                    continue
             good += 1
-            self._learn_peer(addr, now)
+            if not signing or msg.get_header().incompat_flags & mavlink2.MAVLINK_IFLAG_SIGNED:
+                self._learn_peer(addr, now)
             self.stats["messages"] += 1
             try:
                 self._dispatch(msg, mtype, now)
@@ -507,11 +535,28 @@ class MavlinkEndpoint:
         ):
             if self._for_us(msg):
                 self._handle_mission(msg, mtype)
+        elif mtype == "SETUP_SIGNING":
+            if self._for_us(msg):
+                self._handle_setup_signing(msg)
         elif mtype.startswith("UNKNOWN"):
             self.stats["unknown"] += 1
             self._rlog(logging.DEBUG, "unknown", "unknown MAVLink message %s ignored", mtype)
         else:
             self.stats["ignored"] += 1
+
+    def _handle_setup_signing(self, msg) -> None:
+        """SETUP_SIGNING (no answer exists in MAVLink): the signer decides (docs/design.md section 10)."""
+        self.stats["setup_signing"] += 1
+        if self.signing is None:
+            self._rlog(logging.WARNING, "setup_signing", "SETUP_SIGNING ignored: this link has no signing key file")
+            return
+        done, what = self.signing.setup_signing(
+            bytes(msg.secret_key), int(msg.initial_timestamp), armed=self.commander.armed
+        )
+        if done:
+            self._logger.warning("%s (from sys %d comp %d)", what, msg.get_srcSystem(), msg.get_srcComponent())
+        else:
+            self._rlog(logging.WARNING, "setup_signing", "%s (from sys %d)", what, msg.get_srcSystem())
 
     # ------------------------------------------------------------------ commands
 

@@ -92,6 +92,12 @@ SIM_NODE = (
     Param("mavlink_gcs_remote_host", "127.0.0.1", "address the ground-station link streams to", nonempty=True),
     Param("mavlink_gcs_remote_port", 0, "UDP port the ground-station link streams to; 0: 14550", min=0, max=65535),
     Param("stats_file", "", "write latency and MAVLink statistics as JSON here at exit; '': none"),
+    Param(
+        "mavlink_signing_key_file",
+        "",
+        "MAVLink 2 signing key (32 bytes or 64 hex digits, mode 0600) of both links; a file not there yet: "
+        "unsigned until a SETUP_SIGNING installs one (written there); '': no signing",
+    ),
 )
 
 NODES = {"sim_node": SIM_NODE}

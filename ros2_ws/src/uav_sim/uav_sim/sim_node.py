@@ -98,6 +98,7 @@ class SimNode(Node):
             gcs_local_port=v["mavlink_gcs_local_port"] or None,
             gcs_remote_host=v["mavlink_gcs_remote_host"],
             gcs_remote_port=v["mavlink_gcs_remote_port"] or None,
+            mavlink_signing_key_file=v["mavlink_signing_key_file"],
         )
         with config_check(self):
             cfg.validate()
@@ -148,10 +149,16 @@ class SimNode(Node):
             # cost the sim a tenth of a core, which the rest of the graph then waited for on 2 cores
             self.create_timer(0.01, self.realtime_poll, clock=rclpy.clock.Clock())
         gcs = self.runner.gcs
+        signing = self.runner.signing
         self.get_logger().info(
             f"sim_node: {world} ({self.clock_mode}), MAVLink on udp {self.runner.endpoint.local_address} "
             f"-> {self.runner.endpoint.remote_address}, ground station "
             + (f"{gcs.local_address} -> {gcs.remote_address}" if gcs else "off")
+            + (
+                ""
+                if signing is None
+                else f", signing {'on' if signing.active else 'off until a SETUP_SIGNING'} (key {signing.key_file})"
+            )
         )
 
     def _apply_parameters(self, changes: dict) -> None:
@@ -344,6 +351,7 @@ class SimNode(Node):
             "latency_ms_p99": float(np.percentile(lat, 99)) if len(lat) else None,
             "commander": dict(self.runner.commander.counters),
             "mavlink": dict(self.runner.endpoint.stats),
+            "signing": dict(self.runner.signing.counters) if self.runner.signing is not None else None,
         }
         tmp = self.stats_file + ".tmp"
         with open(tmp, "w") as f:

@@ -1,7 +1,8 @@
 """The simulator as PX4 SITL runs it: world + vehicle + commander + MAVLink links, one tick per scan.
 
 The links are PX4 SITL's: the offboard-API link (``endpoint``: 14580+i <-> 14540+i, for MAVROS / the bridge /
-MAVSDK) and, unless turned off, the ground-station link (``gcs``: 18570+i -> 14550, for QGroundControl).
+MAVSDK) and, unless turned off, the ground-station link (``gcs``: 18570+i -> 14550, for QGroundControl). With a
+signing key file both links sign and check with one key, as PX4's do (``signing``, docs/design.md section 10).
 
 Plain Python, no rclpy: ``sim_node`` is a thin shell that publishes what :meth:`SimRunner.tick` returns.
 The gymnasium env drives the same Simulator, commander and reward in-process (:mod:`uav_sim.vehicle`);
@@ -14,6 +15,7 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+from uav_common.mavlink_signing import PX4_UNSIGNED_ALLOWED, MavlinkSigner, check_key_file
 
 from .mavlink_endpoint import (
     DEFAULT_RATES_HZ,
@@ -68,6 +70,8 @@ class RunnerConfig:
     gcs_remote_host: str = "127.0.0.1"
     gcs_remote_port: int | None = None
     """None: 14550 (every instance streams there, as PX4 SITL's do)."""
+    mavlink_signing_key_file: str = ""
+    """MAVLink 2 signing key (32 bytes, mode 0600); absent: none yet, a SETUP_SIGNING installs one; "": no signing."""
     keep_flying_between_episodes: bool = True
     """On a new episode the vehicle is moved to the new start (like a Gazebo world reset) while the autopilot keeps
     its arming state and mode, so an OFFBOARD client flies on; otherwise the commander reboots too."""
@@ -92,6 +96,8 @@ class RunnerConfig:
         offboard_port = self.mavlink_local_port or PX4_OFFBOARD_LOCAL_PORT + self.mavlink_instance
         if self.gcs_link and self.gcs_port() == offboard_port:
             raise ValueError(f"gcs_local_port {self.gcs_port()} is the offboard link's local port")
+        if self.mavlink_signing_key_file:
+            check_key_file(self.mavlink_signing_key_file, "mavlink_signing_key_file", may_be_absent=True)
 
     def gcs_port(self) -> int:
         """The ground-station link's local port."""
@@ -104,6 +110,15 @@ class SimRunner:
         self.cfg = cfg
         self.sim = Simulator(cfg.sim)
         self.commander = Px4Commander(cfg.px4, initial_mode=NavMode.POSCTL, logger=logger)
+        self.signing: MavlinkSigner | None = None
+        if cfg.mavlink_signing_key_file:
+            self.signing = MavlinkSigner(
+                cfg.mavlink_signing_key_file,
+                name="mavlink_signing_key_file",
+                provisionable=True,
+                unsigned_allowed=PX4_UNSIGNED_ALLOWED,
+                logger=logger,
+            )
         try:
             self.endpoint = MavlinkEndpoint(
                 self.commander,
@@ -113,6 +128,7 @@ class SimRunner:
                 remote_port=cfg.mavlink_remote_port,
                 logger=logger,
                 rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP),
+                signing=self.signing,
             )
         except OSError as e:
             self.sim.close()
@@ -130,6 +146,7 @@ class SimRunner:
                     remote_host=cfg.gcs_remote_host,
                     remote_port=cfg.gcs_remote_port or PX4_GCS_REMOTE_PORT,
                     logger=logger,
+                    signing=self.signing,
                 )
             except OSError as e:
                 self.endpoint.close()
