@@ -31,6 +31,10 @@ class Graph:
         self.procs[name] = p
         return p
 
+    def start_sim(self, *ros_args: str) -> subprocess.Popen:
+        """The sim node (uav_sim sim_node) as ``sim``, with these ``--ros-args``."""
+        return self.start("sim", "uav_sim", "sim_node", "--ros-args", *ros_args)
+
     def kill(self, name: str, sig=signal.SIGKILL) -> None:
         p = self.procs[name]
         os.killpg(p.pid, sig)
@@ -81,6 +85,11 @@ def spin_until(node, predicate, timeout: float) -> bool:
         if predicate():
             return True
     return False
+
+
+def ros_params(**values) -> list[str]:
+    """``-p NAME:=VALUE`` node arguments, one pair per keyword, in order."""
+    return [arg for name, value in values.items() for arg in ("-p", f"{name}:={value}")]
 
 
 def mavlink_args(instance: int) -> tuple[list[str], list[str]]:

@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, mavlink_args, spin_until
+from graph_helpers import Graph, mavlink_args, ros_params, spin_until
 
 pytestmark = pytest.mark.slow
 
@@ -113,21 +113,7 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
     with Graph(tmp_path) as g:
         # the sim waits up to 5 s for each answer, as the train profile's does: on a loaded CI machine one answer
         # once took longer than the 0.5 s default, and the sim then stepped on with the last setpoint
-        g.start(
-            "sim",
-            "uav_sim",
-            "sim_node",
-            "--ros-args",
-            "-p",
-            "clock_mode:=lockstep",
-            "-p",
-            f"seed:={seed}",
-            "-p",
-            "max_episodes:=1",
-            "-p",
-            "lockstep_timeout:=5.0",
-            *sim_port,
-        )
+        g.start_sim(*ros_params(clock_mode="lockstep", seed=seed, max_episodes=1, lockstep_timeout=5.0), *sim_port)
         g.start(
             "bridge",
             "offboard_bridge",

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, spin_until
+from graph_helpers import Graph, ros_params, spin_until
 
 pytestmark = pytest.mark.slow
 
@@ -29,20 +29,7 @@ def test_pymavlink_flies_the_sim_node_offboard_and_it_fails_safe(tmp_path):
     from pymavlink import mavutil
 
     with Graph(tmp_path) as g:
-        g.start(
-            "sim",
-            "uav_sim",
-            "sim_node",
-            "--ros-args",
-            "-p",
-            f"mavlink_instance:={INSTANCE}",
-            "-p",
-            "num_dynamic_obstacles:=0",
-            "-p",
-            "layout:=0",
-            "-p",
-            "seed:=3",
-        )
+        g.start_sim(*ros_params(mavlink_instance=INSTANCE, num_dynamic_obstacles=0, layout=0, seed=3))
         m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{14540 + INSTANCE}", source_system=255, source_component=190)
         hb = m.wait_heartbeat(timeout=30)
         assert hb is not None, g.log("sim")
@@ -117,7 +104,7 @@ def test_reliable_subscriber_on_the_scan_topic_is_warned_about(tmp_path):
     from sensor_msgs.msg import LaserScan
 
     with Graph(tmp_path) as g:
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", f"mavlink_instance:={INSTANCE + 1}")
+        g.start_sim(*ros_params(mavlink_instance=INSTANCE + 1))
         rclpy.init()
         node = Node("wrong_qos")
         got = []

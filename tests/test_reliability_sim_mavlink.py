@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, spin_until
+from graph_helpers import Graph, ros_params, spin_until
 from reliability_helpers import free_udp_ports, group_pids, note, udp_binds
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -33,21 +33,14 @@ def test_sim_endpoint_bad_mavlink_flood_limits_and_loopback(tmp_path):
     local, remote = free_udp_ports(2)
     stats_path = tmp_path / "sim_stats.json"
     with Graph(tmp_path) as g:
-        proc = g.start(
-            "sim",
-            "uav_sim",
-            "sim_node",
-            "--ros-args",
-            "-p",
-            f"mavlink_local_port:={local}",
-            "-p",
-            f"mavlink_remote_port:={remote}",
-            "-p",
-            "num_dynamic_obstacles:=0",
-            "-p",
-            "layout:=0",
-            "-p",
-            f"stats_file:={stats_path}",
+        proc = g.start_sim(
+            *ros_params(
+                mavlink_local_port=local,
+                mavlink_remote_port=remote,
+                num_dynamic_obstacles=0,
+                layout=0,
+                stats_file=stats_path,
+            )
         )
         m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{remote}", source_system=255, source_component=190)
         assert m.wait_heartbeat(timeout=40) is not None, g.log("sim")
