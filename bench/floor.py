@@ -164,17 +164,15 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
         def on_cmd(self, msg):
             self.sock.sendto(self.setpoint, ("127.0.0.1", port + 1))
 
-    class Delta:
-        def __init__(self):
-            self.n = node("delta")
-            self.pub = self.n.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
-            self.scans, self.odoms = {}, set()
-            self.n.create_subscription(LaserScan, "scan", self.on_scan, sensor_in)
-            self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
-            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
+    class WaitsForOdometry:
+        """Holds each input message until the odometry of its stamp has come, then handles the pair, oldest first
+        (as the real delta and policy nodes wait for the pose of a scan's instant)."""
 
-        def on_scan(self, msg):
-            self.scans[stamp_key(msg.header.stamp)] = msg
+        def __init__(self):
+            self.pending, self.odoms = {}, set()
+
+        def on_input(self, msg):
+            self.pending[stamp_key(msg.header.stamp)] = msg
             self.flush()
 
         def on_odom(self, msg):
@@ -182,17 +180,30 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.flush()
 
         def flush(self):
-            for key in sorted(k for k in self.scans if k in self.odoms):
-                scan = self.scans.pop(key)
+            for key in sorted(k for k in self.pending if k in self.odoms):
+                msg = self.pending.pop(key)
                 self.odoms.discard(key)
-                out = ScanDelta()
-                out.header = scan.header
-                out.ranges = scan.ranges
-                out.delta = scan.ranges
-                self.pub.publish(out)
+                self.handle(key, msg)
 
-    class Policy:
+    class Delta(WaitsForOdometry):
         def __init__(self):
+            super().__init__()
+            self.n = node("delta")
+            self.pub = self.n.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
+            self.n.create_subscription(LaserScan, "scan", self.on_input, sensor_in)
+            self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
+            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
+
+        def handle(self, key, scan):
+            out = ScanDelta()
+            out.header = scan.header
+            out.ranges = scan.ranges
+            out.delta = scan.ranges
+            self.pub.publish(out)
+
+    class Policy(WaitsForOdometry):
+        def __init__(self):
+            super().__init__()
             self.n = node("policy", extra_remaps=[("agent/policy", "/agent/policy")])
             self.cmd = self.n.create_publisher(
                 TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data
@@ -205,31 +216,19 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.n.create_subscription(PoseStamped, "sim/goal", lambda m: None, latched)
             self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
             self.n.create_subscription(PolicyWeights, "agent/policy", lambda m: None, latched)
-            self.n.create_subscription(ScanDelta, "scan_delta", self.on_delta, sensor_in)
-            self.deltas, self.odoms = {}, set()
+            self.n.create_subscription(ScanDelta, "scan_delta", self.on_input, sensor_in)
             self.obs = array.array("f", [0.5] * obs_dim)
             self.action = array.array("f", [0.1] * 4)
 
-        def on_delta(self, msg):
-            self.deltas[stamp_key(msg.header.stamp)] = msg
-            self.flush()
-
-        def on_odom(self, msg):
-            self.odoms.add(stamp_key(msg.header.stamp))
-            self.flush()
-
-        def flush(self):
-            for key in sorted(k for k in self.deltas if k in self.odoms):
-                d = self.deltas.pop(key)
-                self.odoms.discard(key)
-                cmd = TwistStamped()
-                cmd.header.stamp = d.header.stamp
-                self.cmd.publish(cmd)
-                rec = AgentStep()
-                rec.header.stamp = d.header.stamp
-                rec.step = round(key / 50_000_000)
-                rec.observation, rec.action = self.obs, self.action
-                self.step.publish(rec)
+        def handle(self, key, delta):
+            cmd = TwistStamped()
+            cmd.header.stamp = delta.header.stamp
+            self.cmd.publish(cmd)
+            rec = AgentStep()
+            rec.header.stamp = delta.header.stamp
+            rec.step = round(key / 50_000_000)
+            rec.observation, rec.action = self.obs, self.action
+            self.step.publish(rec)
 
     class Trainer:
         def __init__(self):

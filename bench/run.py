@@ -26,6 +26,10 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))  # the graph and process helpers the end-to-end tests use
+
+from reliability_helpers import group_stats  # noqa: E402
+
 RESULTS = HERE / "results.json"
 BENCHMARKS: dict[str, callable] = {}
 
@@ -458,17 +462,8 @@ if __name__ == "__main__":
 
 def _group_cpu_seconds(pgid: int) -> float:
     """utime + stime of every process in a process group, from /proc (no psutil needed)."""
-    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
-    for pid in os.listdir("/proc"):
-        if not pid.isdigit():
-            continue
-        try:
-            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid:  # field 5 of stat: pgrp
-            total += (int(fields[11]) + int(fields[12])) / tick
-    return total
+    tick = os.sysconf("SC_CLK_TCK")
+    return sum((int(fields[11]) + int(fields[12])) / tick for fields in group_stats(pgid).values())
 
 
 @benchmark("graph")
@@ -478,8 +473,7 @@ def bench_graph(quick: bool) -> dict:
     import signal
     import tempfile
 
-    sys.path.insert(0, str(HERE.parent / "tests"))
-    from graph_helpers import Graph, mavlink_args
+    from graph_helpers import Graph, mavlink_args, ros_params
 
     policy = "gru_delta"
     try:
@@ -502,17 +496,7 @@ def bench_graph(quick: bool) -> dict:
             ("policy", "ppo_gru_agent", "policy_node", ["--ros-args", "-p", f"policy:={policy}"]),
         ]
         with Graph(tmp) as g:
-            g.start(
-                "sim",
-                "uav_sim",
-                "sim_node",
-                "--ros-args",
-                "-p",
-                f"stats_file:={stats_file}",
-                "-p",
-                "seed:=11",
-                *sim_port,
-            )
+            g.start_sim(*ros_params(stats_file=stats_file, seed=11), *sim_port)
             if compose:  # the three in one process, as `up fly --compose` runs them
                 g.start(
                     "vehicle",

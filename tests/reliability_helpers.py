@@ -88,9 +88,10 @@ def free_udp_ports(n: int) -> list[int]:
     return ports
 
 
-def group_pids(pgid: int) -> list[int]:
-    """Processes of a process group (./deltanav run starts the node in its own session)."""
-    out = []
+def group_stats(pgid: int) -> dict[int, list[str]]:
+    """pid -> the /proc/<pid>/stat fields after the command name (state, ppid, pgrp, ...) of every process in a
+    process group."""
+    out = {}
     for d in os.listdir("/proc"):
         if not d.isdigit():
             continue
@@ -99,8 +100,13 @@ def group_pids(pgid: int) -> list[int]:
         except OSError:
             continue
         if int(fields[2]) == pgid:
-            out.append(int(d))
+            out[int(d)] = fields
     return out
+
+
+def group_pids(pgid: int) -> list[int]:
+    """Processes of a process group (./deltanav run starts the node in its own session)."""
+    return list(group_stats(pgid))
 
 
 def udp_binds(pids: list[int]) -> list[tuple[str, int]]:
