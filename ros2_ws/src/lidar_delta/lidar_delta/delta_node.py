@@ -19,16 +19,12 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from rclpy.qos import QoSProfile
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
 from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
 from .parameters import DELTA_NODE
 from .registration import ScanGeometry, warm_up
 from .stream import DeltaStream
-
-
-def stamp_seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class DeltaNode(Node):

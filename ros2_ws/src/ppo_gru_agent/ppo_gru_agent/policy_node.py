@@ -39,17 +39,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
 from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy
 from .evaluate import load_policy
 from .onboard import ObservationAssembler, OffboardHandshake, StampedHistory, StampGate, VehicleOdometry, Watchdog
 from .parameters import POLICY_NODE
-
-
-def stamp_seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class PolicyNode(Node):

@@ -128,6 +128,11 @@ def guard_parameters(node: Node, params: Iterable[Param], apply: Callable[[dict[
     node.add_on_set_parameters_callback(on_set)
 
 
+def stamp_seconds(stamp) -> float:
+    """A ``builtin_interfaces/Time`` as seconds (the key the nodes match scans, odometry and steps by)."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def wanted(publisher) -> bool:
     """Someone subscribes to ``publisher`` (DDS has matched a reader): only then is its message worth building, since
     one nobody reads still costs its construction and serialisation. A subscriber not matched yet misses it, as it
