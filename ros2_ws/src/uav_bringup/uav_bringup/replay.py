@@ -219,6 +219,10 @@ def open_bag(path: str) -> bag_io.BagReader:
 def build_parser() -> argparse.ArgumentParser:
     ap = ArgumentParser(prog='replay', description='Play a rosbag2 bag back onto ROS 2 topics.')
     ap.add_argument('bag', help='bag directory (metadata.yaml + storage files)')
+
+    def add_seconds(flag: str, default: float, help: str) -> None:
+        ap.add_argument(flag, type=float_range(0.0), default=default, metavar='SEC', help=help)
+
     ap.add_argument(
         '-r',
         '--rate',
@@ -227,9 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
         help='playback speed factor (2.0: twice as fast)',
     )
     ap.add_argument('-l', '--loop', action='store_true', help='play the bag again and again')
-    ap.add_argument(
-        '--start-offset', type=float_range(0.0), default=0.0, metavar='SEC', help='skip the first SEC of the bag'
-    )
+    add_seconds('--start-offset', 0.0, 'skip the first SEC of the bag')
     ap.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
     ap.add_argument('--remap', '-m', nargs='+', default=[], metavar='FROM:=TO', help='publish FROM on TO')
     ap.add_argument(
@@ -241,20 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='HZ',
         help='publish the bag time on /clock (default 40 Hz)',
     )
-    ap.add_argument(
-        '--delay',
-        type=float_range(0.0),
-        default=0.5,
-        metavar='SEC',
-        help='wait after creating the publishers (discovery) before playing',
-    )
-    ap.add_argument(
-        '--wait-for-subscribers',
-        type=float_range(0.0),
-        default=0.0,
-        metavar='SEC',
-        help='wait up to SEC until every topic has a subscriber',
-    )
+    add_seconds('--delay', 0.5, 'wait after creating the publishers (discovery) before playing')
+    add_seconds('--wait-for-subscribers', 0.0, 'wait up to SEC until every topic has a subscriber')
     ap.add_argument('--node-name', default='deltanav_replay', type=nonempty)
     return ap
 
