@@ -292,11 +292,15 @@ def test_type_mask_semantics_position_and_mixed():
 
 
 def test_empty_and_force_setpoints_rejected():
+    """As PX4's mavlink_receiver: nothing in use is invalid; the force bit is refused with an acceleration only."""
     c = Px4Commander()
     assert not c.submit_setpoint(Setpoint.from_type_mask(0xFFF & ~512, position=[0, 0, 0]), 0.0)
-    assert not c.submit_setpoint(Setpoint.from_type_mask(512 | 0b111, velocity=[0, 0, 0]), 0.0)
+    force_accel = Setpoint.from_type_mask(512 | 0b111, velocity=[0, 0, 0], acceleration=[0, 0, 1])
+    assert not c.submit_setpoint(force_accel, 0.0)
     assert c.counters["setpoints_rejected_empty"] == 1
     assert c.counters["setpoints_rejected_unsupported"] == 1
+    force_velocity = Setpoint.from_type_mask(512 | 0b111000111, velocity=[0, 0, 0], acceleration=[0, 0, 1])
+    assert c.submit_setpoint(force_velocity, 0.0)
 
 
 def test_clock_jump_back_keeps_ages():

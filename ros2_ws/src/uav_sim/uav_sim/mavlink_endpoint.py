@@ -58,6 +58,8 @@ from .px4_commander import (
     MAV_RESULT_DENIED,
     MAV_RESULT_FAILED,
     MAV_RESULT_UNSUPPORTED,
+    MAV_RESULT_TEMPORARILY_REJECTED,
+    AttitudeSetpoint,
     NavMode,
     Px4Commander,
     RateLimitedLog,
@@ -514,6 +516,9 @@ class MavlinkEndpoint:
         elif mtype == "SET_POSITION_TARGET_LOCAL_NED":
             if self._for_us(msg):
                 self._handle_position_target(msg, now)
+        elif mtype == "SET_ATTITUDE_TARGET":
+            if self._for_us(msg):
+                self._handle_attitude_target(msg, now)
         elif mtype == "TIMESYNC":
             if msg.tc1 == 0:
                 self._tx.timesync_send(int(round(max(0.0, now - self._t0) * 1e9)), msg.ts1)
@@ -592,6 +597,8 @@ class MavlinkEndpoint:
             result = c.handle_takeoff(now, z)
         elif cmd == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             result = c.handle_set_mode(NavMode.AUTO_RTL, now)
+        elif cmd == mavlink2.MAV_CMD_DO_REPOSITION:
+            result = self._handle_reposition(msg, mtype, p, now)
         elif cmd == mavlink2.MAV_CMD_REQUEST_MESSAGE:
             name = self._msg_name(_int(p[0], -1))
             if name in self._stream_senders:
@@ -642,6 +649,7 @@ class MavlinkEndpoint:
         self.stats["setpoints"] += 1
         self.setpoint_arrivals.append(self._rx_wall)
         frame = int(msg.coordinate_frame)
+        type_mask = int(msg.type_mask)
         st = self._state
         pos_ned = np.array([msg.x, msg.y, msg.z], dtype=float)
         vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=float)
@@ -661,12 +669,14 @@ class MavlinkEndpoint:
             acc_ned = rot @ acc_ned
             if frame == _MAV_FRAME_BODY_OFFSET_NED:
                 pos_ned = cur_ned + rot @ pos_ned
+            else:  # PX4 flies no position in a body frame
+                type_mask |= 0b111
         else:
             self.stats["setpoints_bad_frame"] += 1
             self._rlog(logging.WARNING, "sp_frame", "SET_POSITION_TARGET_LOCAL_NED in frame %d not supported", frame)
             return
         sp = Setpoint.from_type_mask(
-            int(msg.type_mask),
+            type_mask,
             position=_ned(pos_ned),
             velocity=_ned(vel_ned),
             acceleration=_ned(acc_ned),
@@ -674,6 +684,64 @@ class MavlinkEndpoint:
             yaw_rate=-float(msg.yaw_rate),
         )
         self.commander.submit_setpoint(sp, now)
+
+    def _handle_attitude_target(self, msg, now: float) -> None:
+        """SET_ATTITUDE_TARGET (NED / FRD) -> an :class:`AttitudeSetpoint` (ENU / FLU). Type mask bits as PX4 reads
+        them: 1, 2, 4 ignore the body roll, pitch, yaw rate; 32 takes the thrust from ``thrust_body``; 64 ignores
+        the thrust; 128 ignores the attitude."""
+        self.stats["setpoints"] += 1
+        self.setpoint_arrivals.append(self._rx_wall)
+        tm = int(msg.type_mask)
+        roll = pitch = yaw = None
+        if not tm & 128:
+            w, x, y, z = (float(v) for v in msg.q)
+            n = math.sqrt(w * w + x * x + y * y + z * z)
+            if n > 1e-6 and math.isfinite(n):
+                w, x, y, z = w / n, x / n, y / n, z / n
+                roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+                pitch = -math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))  # FRD -> FLU
+                yaw = _yaw_swap(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+            else:  # no rotation: refused by the commander as non-finite
+                roll = pitch = yaw = math.nan
+        if tm & 32:
+            thrust = -float(msg.thrust_body[2])
+        else:
+            thrust = None if tm & 64 else float(msg.thrust)
+        sp = AttitudeSetpoint(
+            roll=roll,
+            pitch=pitch,
+            yaw=yaw,
+            roll_rate=None if tm & 1 else float(msg.body_roll_rate),
+            pitch_rate=None if tm & 2 else -float(msg.body_pitch_rate),
+            yaw_rate=None if tm & 4 else -float(msg.body_yaw_rate),
+            thrust=thrust,
+        )
+        self.commander.submit_setpoint(sp, now)
+
+    def _handle_reposition(self, msg, mtype: str, p: list, now: float) -> int:
+        """MAV_CMD_DO_REPOSITION: latitude, longitude (COMMAND_INT: degrees * 1e7; unset: NaN, INT32_MAX), altitude
+        (AMSL; relative to home in a relative-altitude frame of COMMAND_INT), yaw (param4, NED rad; NaN: kept)."""
+        lat, lon, alt = (float(v) for v in p[4:7])
+        if mtype == "COMMAND_INT":
+            lat, lon = (math.nan if int(v) == 0x7FFFFFFF else v * 1e-7 for v in (lat, lon))
+            relative = int(msg.frame) in (
+                mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            )
+        else:
+            relative = False
+        home = self.commander.home
+        if home is None:
+            return MAV_RESULT_TEMPORARILY_REJECTED
+        lat0, lon0, alt0 = self.home_lla
+        target: list[float | None] = [None, None, None]
+        if math.isfinite(lat) and math.isfinite(lon):
+            target[0] = float(home[0]) + math.radians(lon - lon0) * _EARTH_RADIUS * math.cos(math.radians(lat0))
+            target[1] = float(home[1]) + math.radians(lat - lat0) * _EARTH_RADIUS
+        if math.isfinite(alt):
+            target[2] = float(home[2]) + (alt if relative else alt - alt0)
+        yaw = float(p[3])
+        return self.commander.handle_reposition(now, tuple(target), _yaw_swap(yaw) if math.isfinite(yaw) else None)
 
     # ------------------------------------------------------------------ parameters
 

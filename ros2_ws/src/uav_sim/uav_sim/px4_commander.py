@@ -21,13 +21,26 @@ air at once, so arming on the stand counts as a take-off and COM_DISARM_PRFLT do
 that height the vehicle is landed, goes in-air once it climbs past it, and is declared landed again after
 ``LANDED_DWELL`` s low and slow (then COM_DISARM_LAND applies).
 
+With the simulator's ground start (``SimConfig.ground_start``) the vehicle starts on the ground instead, so the
+flight is PX4 SITL's: arming leaves it landed (COM_DISARM_PRFLT applies), AUTO.TAKEOFF climbs to
+MIS_TAKEOFF_ALT above home and switches to AUTO.LOITER, AUTO.LAND (and RTL's last leg) descends at
+MPC_LAND_SPEED until the ground stops it, the landing is detected and COM_DISARM_LAND disarms.
+
 Virtual RC
 ----------
 There is no RC. The manual modes (MANUAL, STABILIZED, ALTCTL, POSCTL) behave as with **centred sticks**
 and a present, healthy RC, so they can be selected and armed in, as in SITL with a joystick:
 POSCTL brakes and holds the position, ALTCTL holds the altitude with zero horizontal velocity, MANUAL and
-STABILIZED command zero velocity (we have no attitude/thrust interface). Real PX4 without any manual
-control would fall further back (towards Hold/Land); that chain is not emulated.
+STABILIZED command zero velocity (centred sticks ask for no tilt). Real PX4 without any manual control would
+fall further back (towards Hold/Land); that chain is not emulated.
+
+Offboard setpoints
+------------------
+:class:`Setpoint` (SET_POSITION_TARGET_LOCAL_NED, by its type mask) flies position, velocity or both (position
+with the velocity as feed-forward, per axis), an absolute yaw or a yaw rate, and an acceleration where it is the
+whole setpoint. :class:`AttitudeSetpoint` (SET_ATTITUDE_TARGET) flies an attitude with thrust, or body rates:
+the vehicle is velocity-controlled, so both become an acceleration demand (tilt -> horizontal acceleration,
+thrust -> vertical), flown as the velocity ``v + a * ACCEL_LEAD``.
 
 Sources for the defaults: PX4-Autopilot ``commander_params.c``, ``mc_pos_control`` params,
 ``mode_requirements.cpp`` (which modes prevent arming), ``failsafe.cpp`` (COM_OBL_RC_ACT mapping; the
@@ -293,6 +306,9 @@ class Px4Params:
     LANDED_HEIGHT: float = 0.3  # m above ground_z under which the vehicle can be landed (deltanav)
     LANDED_DWELL: float = 0.5  # s low and slow before "landed" (deltanav)
     HOLD_BRAKE_SPEED: float = 0.2  # m/s: POSCTL/LOITER lock the position once slower than this (deltanav)
+    MPC_THR_HOVER: float = 0.5  # hover thrust (0..1): SET_ATTITUDE_TARGET's thrust at which the height holds
+    MPC_TILTMAX_AIR: float = 45.0  # deg, tilt limit of offboard attitude and body-rate setpoints
+    ACCEL_LEAD: float = 0.4  # s: an acceleration demand a flies as velocity setpoint v + a * this (deltanav)
 
     @classmethod
     def names(cls) -> list[str]:
@@ -309,6 +325,7 @@ DELTANAV_PARAM_IDS = {
     "LANDED_HEIGHT": "DN_LANDED_HGT",
     "LANDED_DWELL": "DN_LANDED_DWELL",
     "HOLD_BRAKE_SPEED": "DN_HOLD_BRAKE_V",
+    "ACCEL_LEAD": "DN_ACC_LEAD",
 }
 """Px4Params fields PX4 has no parameter for -> their MAVLink param_id (at most 16 characters, no PX4 prefix)."""
 
@@ -323,8 +340,11 @@ class Setpoint:
     ``position`` / ``velocity`` / ``acceleration`` are (3,) arrays or None; the ``*_axes`` masks say which
     components are used (a None field uses no axis). ``yaw`` (absolute, ENU rad) and ``yaw_rate`` (ENU rad/s)
     are None when ignored. Body-frame MAVLink setpoints are rotated to the world frame by the endpoint
-    before they get here. Acceleration is accepted for completeness but not flown (PX4's acceleration
-    setpoints are not emulated); a setpoint that uses only acceleration is rejected as unsupported.
+    before they get here. As in PX4, each of position, velocity and acceleration is in use when any of its axes
+    is; a setpoint that uses none of them is rejected ("empty"), and one that uses acceleration with the force
+    bit is rejected as unsupported. The vehicle is velocity-controlled, so acceleration is flown only where it
+    is the whole setpoint (as the velocity demand ``v + a * ACCEL_LEAD``); beside a position or a velocity it
+    is PX4's feed-forward, and the emulation drops it.
     """
 
     position: np.ndarray | None = None
@@ -389,10 +409,61 @@ class Setpoint:
             or (self.yaw_rate is not None and not math.isfinite(self.yaw_rate))
         ):
             return "nan"
-        if self.force:
+        if self.force and self.uses_acceleration:
             return "unsupported"
-        if not self.uses_position and not self.uses_velocity:
-            return "unsupported" if self.acceleration is not None else "empty"
+        if not self.uses_position and not self.uses_velocity and not self.uses_acceleration:
+            return "empty"
+        return None
+
+    @property
+    def uses_acceleration(self) -> bool:
+        return self.acceleration is not None
+
+
+@dataclass
+class AttitudeSetpoint:
+    """An offboard attitude or body-rate setpoint (SET_ATTITUDE_TARGET), body FLU / ENU world, radians.
+
+    PX4 flies the attitude when it is given and the body rates otherwise (roll and pitch rate both needed). The
+    emulated vehicle is velocity-controlled, so the commander turns either into an acceleration demand, flown
+    like an acceleration setpoint (:class:`Setpoint`):
+
+    * tilt -> horizontal acceleration ``g tan(pitch)`` forward and ``-g tan(roll)`` to the left (the inverse of
+      what the flight controller tilts for an acceleration), on the vehicle's current heading;
+    * thrust -> vertical acceleration ``g (thrust / MPC_THR_HOVER - 1)``; thrust None is zero thrust, as in PX4
+      when the throttle is ignored;
+    * yaw: the attitude's yaw is the yaw target; in body-rate mode the yaw rate is flown, and roll and pitch
+      rates turn the tilt held since the rates started (from the attitude then).
+
+    Tilt is limited to MPC_TILTMAX_AIR.
+    """
+
+    roll: float | None = None
+    pitch: float | None = None
+    yaw: float | None = None
+    """Attitude (None when ignored: then the body rates count)."""
+    roll_rate: float | None = None
+    pitch_rate: float | None = None
+    yaw_rate: float | None = None
+    """Body rates, rad/s (None when ignored)."""
+    thrust: float | None = None
+    """Collective thrust 0..1 (clipped); None: ignored."""
+
+    @property
+    def uses_attitude(self) -> bool:
+        return self.roll is not None and self.pitch is not None and self.yaw is not None
+
+    @property
+    def uses_rates(self) -> bool:
+        return not self.uses_attitude and self.roll_rate is not None and self.pitch_rate is not None
+
+    def problem(self) -> str | None:
+        """Why this setpoint cannot be flown (None if it can)."""
+        values = (self.roll, self.pitch, self.yaw, self.roll_rate, self.pitch_rate, self.yaw_rate, self.thrust)
+        if any(v is not None and not math.isfinite(v) for v in values):
+            return "nan"
+        if not self.uses_attitude and not self.uses_rates:
+            return "empty"
         return None
 
 
@@ -422,6 +493,10 @@ class RateLimitedLog:
 
 
 # ------------------------------------------------------------------ the commander
+
+
+STANDARD_GRAVITY = 9.80665
+"""m/s^2: what a tilted hover thrust turns into horizontal acceleration."""
 
 
 def _wrap_pi(a: float) -> float:
@@ -496,6 +571,9 @@ class Px4Commander:
         self._target_z: float | None = None
         self._rtl_phase = "climb"
         self._takeoff_alt: float | None = None
+        self._reposition: tuple[tuple[float | None, float | None, float | None], float | None] | None = None
+        self._rate_tilt: tuple[float, float, float] | None = None
+        """Body-rate setpoints: the (roll, pitch) they have turned the tilt to, and when."""
         self._state: VehicleState | None = None
         if not self._home_fixed:
             self.home = None
@@ -618,11 +696,27 @@ class Px4Commander:
             self._target_z = None
         return res
 
+    def handle_reposition(
+        self, now: float, position: tuple[float | None, float | None, float | None], yaw: float | None = None
+    ) -> int:
+        """MAV_CMD_DO_REPOSITION (what MAVSDK's goto_location sends): AUTO.LOITER, flying to ``position`` (ENU;
+        a None component keeps the vehicle's own) and turning to ``yaw`` (None: the heading kept). As PX4's
+        navigator, only for a vehicle armed and in the air."""
+        self._clock(now)
+        if not self.armed or self.landed:
+            self._say(MAV_SEVERITY_CRITICAL, "Reposition denied: not in the air")
+            return MAV_RESULT_TEMPORARILY_REJECTED
+        res = self.handle_set_mode(NavMode.AUTO_LOITER, now)
+        if res == MAV_RESULT_ACCEPTED:
+            self._enter_mode(NavMode.AUTO_LOITER)  # a new entry even when already loitering
+            self._reposition = (tuple(position), yaw)
+        return res
+
     def handle_land(self, now: float) -> int:
         """MAV_CMD_NAV_LAND: switch to AUTO.LAND."""
         return self.handle_set_mode(NavMode.AUTO_LAND, now)
 
-    def submit_setpoint(self, sp: Setpoint, now: float) -> bool:
+    def submit_setpoint(self, sp: "Setpoint | AttitudeSetpoint", now: float) -> bool:
         """An offboard setpoint arrives (ENU). NaN / unsupported ones are dropped, counted and logged and do
         not refresh the offboard signal. Velocities are clipped to the PX4 limits. Returns True if kept."""
         self._clock(now)
@@ -632,6 +726,13 @@ class Px4Commander:
             self._rlog(logging.WARNING, "sp_" + problem, "offboard setpoint rejected (%s)", problem)
             return False
         self.counters["setpoints"] += 1
+        if isinstance(sp, AttitudeSetpoint):
+            if not sp.uses_rates:
+                self._rate_tilt = None
+            self.last_setpoint = sp
+            self.last_setpoint_time = now
+            return True
+        self._rate_tilt = None
         was_clipped = False
         if sp.velocity is not None:
             v = tuple(x if used else 0.0 for x, used in zip(sp.velocity.tolist(), sp.velocity_axes))
@@ -791,6 +892,13 @@ class Px4Commander:
         self._braking = self.mode in (NavMode.POSCTL, NavMode.AUTO_LOITER)
         self._target_z = None
         self._rtl_phase = "climb"
+        if self._reposition is not None and self.mode == NavMode.AUTO_LOITER:
+            target, yaw = self._reposition
+            self._hold_pos = np.array([h if t is None else float(t) for t, h in zip(target, self._hold_pos)])
+            if yaw is not None:
+                self._hold_yaw = float(yaw)
+            self._braking = False
+        self._reposition = None
 
     def _clip_velocity(self, v: np.ndarray) -> np.ndarray:
         return np.array(self._clip_velocity_xyz(*(float(x) for x in v)))
@@ -828,7 +936,7 @@ class Px4Commander:
         vel = np.asarray(state.velocity, dtype=float)
         mode = self.mode
         if mode == NavMode.OFFBOARD:
-            return self._offboard_output(state)
+            return self._offboard_output(now, state)
         if mode in (NavMode.POSCTL, NavMode.AUTO_LOITER):
             if self._braking:
                 if float(np.linalg.norm(vel)) < p.HOLD_BRAKE_SPEED:
@@ -892,9 +1000,13 @@ class Px4Commander:
                 return FlightSetpoint(velocity=v, position=None, yaw=self._hold_yaw, armed=True)
         return self._land_output(pos, home)
 
-    def _offboard_output(self, state: VehicleState) -> FlightSetpoint:
+    def _offboard_output(self, now: float, state: VehicleState) -> FlightSetpoint:
         p = self.params
         sp = self.last_setpoint
+        if isinstance(sp, AttitudeSetpoint):
+            return self._attitude_output(now, sp, state)
+        if sp.position is None and sp.velocity is None:
+            return self._acceleration_output(sp.acceleration.tolist(), sp.yaw, sp.yaw_rate, state)
         pos = np.asarray(state.position, dtype=float)
         yaw = sp.yaw if sp.yaw is not None else None
         yaw_rate = 0.0 if sp.yaw_rate is None or yaw is not None else float(sp.yaw_rate)
@@ -917,11 +1029,41 @@ class Px4Commander:
             velocity=np.array(self._clip_velocity_xyz(*v)), position=None, yaw=yaw, yaw_rate=yaw_rate, armed=True
         )
 
+    def _acceleration_output(self, accel, yaw: float | None, yaw_rate: float | None, state: VehicleState):
+        """An acceleration demand (ENU) flown by the velocity controller: the velocity ``v + a * ACCEL_LEAD``."""
+        lead = self.params.ACCEL_LEAD
+        v = np.asarray(state.velocity, dtype=float).tolist()
+        want = self._clip_velocity_xyz(*(vi + ai * lead for vi, ai in zip(v, accel)))
+        rate = 0.0 if yaw is not None or yaw_rate is None else float(yaw_rate)
+        return FlightSetpoint(velocity=np.array(want), position=None, yaw=yaw, yaw_rate=rate, armed=True)
+
+    def _attitude_output(self, now: float, sp: AttitudeSetpoint, state: VehicleState) -> FlightSetpoint:
+        """An attitude or body-rate setpoint as an acceleration demand (see :class:`AttitudeSetpoint`)."""
+        p = self.params
+        if sp.uses_attitude:
+            roll, pitch, yaw, yaw_rate = sp.roll, sp.pitch, sp.yaw, None
+        else:
+            roll, pitch, since = self._rate_tilt or (float(state.roll), float(state.pitch), now)
+            dt = max(0.0, now - since)
+            roll, pitch = roll + sp.roll_rate * dt, pitch + sp.pitch_rate * dt
+            yaw, yaw_rate = None, sp.yaw_rate
+        limit = math.radians(p.MPC_TILTMAX_AIR)
+        roll, pitch = min(max(roll, -limit), limit), min(max(pitch, -limit), limit)
+        if not sp.uses_attitude:
+            self._rate_tilt = (roll, pitch, now)
+        g = STANDARD_GRAVITY
+        forward, left = g * math.tan(pitch), -g * math.tan(roll)
+        c, s = math.cos(state.yaw), math.sin(state.yaw)
+        thrust = 0.0 if sp.thrust is None else min(max(sp.thrust, 0.0), 1.0)
+        up = g * (thrust / max(p.MPC_THR_HOVER, 1e-3) - 1.0)
+        return self._acceleration_output((c * forward - s * left, s * forward + c * left, up), yaw, yaw_rate, state)
+
 
 __all__ = [
     "Px4Params",
     "Px4Commander",
     "Setpoint",
+    "AttitudeSetpoint",
     "NavMode",
     "Px4MainMode",
     "Px4AutoSubMode",
