@@ -6,7 +6,8 @@ and, where given, the value (``shows``). An accepted value: the process starts (
 while, or it finishes with exit code 0); a node is then stopped with SIGTERM and must exit 0.
 
 ``{tmp}`` in an argument is a fresh folder of the test, ``{port}`` and ``{port2}`` free UDP ports, ``{text}`` a
-file that is not a checkpoint, ``{bag}`` a rosbag2 bag of ten LaserScan messages written for the case. ``core`` cases run in every ``./deltanav test``; the others are marked slow.
+file that is not a checkpoint, ``{bag}`` a rosbag2 bag of ten LaserScan messages written for the case, ``{key}`` a
+MAVLink signing key file (mode 0600), ``{key_0644}`` one that others may read and ``{key_short}`` one of 16 bytes. ``core`` cases run in every ``./deltanav test``; the others are marked slow.
 
 Regenerate the docs section with ``python tests/bad_input_table.py --write-docs``.
 """
@@ -92,7 +93,26 @@ CASES: list[Case] = [
     bad("sim_node", *p("frame_id:=''"), names="frame_id", kind="empty"),
     bad("sim_node", *p("mavlink_local_port:=70000"), names="mavlink_local_port", shows="70000", kind="out of range"),
     bad("sim_node", *p("stats_file:=/proc/version/stats.json"), names="stats_file", kind="folder is a file"),
+    bad(
+        "sim_node",
+        *p("mavlink_signing_key_file:={key_0644}"),
+        names="mavlink_signing_key_file",
+        shows="0644",
+        kind="key file open to others",
+        core=True,
+    ),
+    bad("sim_node", *p("mavlink_signing_key_file:={key_short}"), names="mavlink_signing_key_file", kind="not a key"),
+    bad(
+        "sim_node",
+        *p("mavlink_signing_key_file:=/proc/version/uav.key"),
+        names="mavlink_signing_key_file",
+        kind="folder is a file",
+    ),
+    bad("sim_node", *p("ground_start:=maybe"), names="ground_start", shows="maybe", kind="wrong type"),
     good("sim_node", *SIM_PORTS, core=True, ready=r"sim_node: corridor"),
+    good("sim_node", *SIM_PORTS, *p("mavlink_signing_key_file:={key}")[1:], ready=r"signing on"),
+    good("sim_node", *SIM_PORTS, *p("mavlink_signing_key_file:={tmp}/new.key")[1:], ready=r"off until a SETUP_SIGNING"),
+    good("sim_node", *SIM_PORTS, *p("ground_start:=true")[1:], ready=r"sim_node: corridor"),
     bad("delta_node", *p("max_wait:=-5.0"), names="max_wait", shows="-5.0", kind="out of range", core=True),
     bad("delta_node", *p("num_beams:=0"), names="num_beams", shows="0", kind="out of range"),
     bad("delta_node", *p("range_max:=.inf"), names="range_max", shows="inf", kind="not finite"),
@@ -106,7 +126,16 @@ CASES: list[Case] = [
     bad("bridge_node", *p("min_voltage:=[.nan]"), names="min_voltage", shows="nan", kind="NaN"),
     bad("bridge_node", *p("frame_id:=''"), names="frame_id", kind="empty"),
     bad("bridge_node", *p("conn_timeout:=-1.0"), names="conn_timeout", shows="-1.0", kind="out of range"),
+    bad(
+        "bridge_node",
+        *p("fcu_signing_key_file:={key_0644}"),
+        names="fcu_signing_key_file",
+        shows="0644",
+        kind="key file open to others",
+    ),
+    bad("bridge_node", *p("fcu_signing_key_file:={tmp}/none.key"), names="fcu_signing_key_file", kind="no file"),
     good("bridge_node", *BRIDGE_URL, core=True, ready=r"MAVROS emulation"),
+    good("bridge_node", *BRIDGE_URL, *p("fcu_signing_key_file:={key}")[1:], ready=r"MAVLink signing on"),
     bad(
         "policy_node",
         *p("policy:=/nonexistent.safetensors"),

@@ -91,6 +91,12 @@ SIM_NODE = (
     ),
     Param("mavlink_gcs_remote_host", "127.0.0.1", "address the ground-station link streams to", nonempty=True),
     Param("mavlink_gcs_remote_port", 0, "UDP port the ground-station link streams to; 0: 14550", min=0, max=65535),
+    Param(
+        "ground_start",
+        False,
+        "start landed on the ground under the start point and fly as PX4 SITL's vehicle (arm, take-off to "
+        "MIS_TAKEOFF_ALT, land, disarm); false: at flight altitude, on the stand, as in training",
+    ),
     Param("stats_file", "", "write latency and MAVLink statistics as JSON here at exit; '': none"),
     Param(
         "mavlink_signing_key_file",

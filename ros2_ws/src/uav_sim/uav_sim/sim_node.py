@@ -86,6 +86,7 @@ class SimNode(Node):
                 ),
                 lidar=LidarConfig(noise_std=DEFAULT_NOISE.get(world, 0.01) if noise is None else noise),
                 caster=v["caster"],
+                ground_start=v["ground_start"],
             ),
             px4=Px4Params(),
             seed=v["seed"],

@@ -8,6 +8,7 @@ It knows nothing of rewards, observations or ROS.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -31,6 +32,8 @@ FREE_FLIGHT_CLEARANCE = 0.1
 """m of gap beyond the collision radius that a free-flight step keeps from every shape: five times Bullet's
 contact-breaking threshold (0.02 m), so no contact point can exist in such a step. Trajectories do not depend on
 it (bench/trajectory_hash.py); a smaller margin sends fewer steps through pybullet (docs/performance.md)."""
+GROUND_Z = 0.0
+"""m: the ground under a ground start; the vehicle's reference point rests there when landed."""
 
 
 @dataclass
@@ -57,6 +60,11 @@ class SimConfig:
     x += v h, bit for bit (tested), so the trajectory is the same; pybullet still resolves every step that comes
     near a contact (tested: the same contacts and collisions, positions within 1e-9 m). False: every sub-step
     through pybullet (the reference)."""
+    ground_start: bool = False
+    """False (training, the default): the vehicle starts at flight altitude, "on a stand", and the controller
+    keeps it in the vehicle's altitude band. True: it starts landed on the ground (z = GROUND_Z) under the start
+    point, flies as PX4 SITL's vehicle takes off and lands (no altitude band), and the ground stops every descent
+    at GROUND_Z."""
 
     def validate(self) -> None:
         self.world.validate()
@@ -85,9 +93,13 @@ class Simulator:
         self.cfg = cfg or SimConfig()
         self.cfg.validate()
         self.client = p.connect(p.DIRECT)
-        self.controller = VelocityController(self.cfg.vehicle)
+        vehicle = self.cfg.vehicle
+        if self.cfg.ground_start:  # take-off, landing and RTL climbs leave the training's altitude band
+            vehicle = dataclasses.replace(vehicle, altitude_min=-math.inf, altitude_max=math.inf)
+        self.controller = VelocityController(vehicle)
         self.analytic = AnalyticLidar(self.cfg.lidar)
         self.spec: WorldSpec | None = None
+        self.start: tuple[float, float, float] | None = None
         self.state = VehicleState()
         self.substeps = max(1, int(round(self.cfg.physics_hz / self.cfg.control_hz)))
         self.dt = 1.0 / self.cfg.control_hz
@@ -115,6 +127,9 @@ class Simulator:
     def reset(self, rng: np.random.Generator) -> WorldSpec:
         """Draw a new world from ``rng`` and place the vehicle at the start, level and still."""
         self.spec = generate_world(self.cfg.world, rng)
+        sx, sy, _ = self.spec.start
+        self.start = (sx, sy, GROUND_Z) if self.cfg.ground_start else self.spec.start
+        """Where the vehicle starts: the world's start, or the ground under it (ground_start)."""
         c = self.client
         self._worlds += 1
         if self._static_bodies is None or self._worlds % FRESH_SIMULATION_EVERY == 0:
@@ -130,7 +145,7 @@ class Simulator:
         self.pybullet_lidar = PybulletLidar(self.cfg.lidar, c, exclude_body=self.vehicle_id)
         self.controller.reset()
         self.state = VehicleState(
-            position=np.array(self.spec.start, dtype=np.float64), velocity=np.zeros(3), yaw=0.0, time=0.0
+            position=np.array(self.start, dtype=np.float64), velocity=np.zeros(3), yaw=0.0, time=0.0
         )
         self.collisions = 0
         self.path_length = 0.0
@@ -164,7 +179,7 @@ class Simulator:
                 kept.setdefault(shape, []).append(self._add_body(shape))
         self.mover_ids = [self._add_body(m.shape_at(0.0)) for m in self.spec.movers]
         col = p.createCollisionShape(p.GEOM_SPHERE, radius=self.cfg.vehicle.collision_radius, physicsClientId=c)
-        self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.spec.start, physicsClientId=c)
+        self.vehicle_id = p.createMultiBody(self.cfg.vehicle.mass, col, -1, self.start, physicsClientId=c)
         self._episode_bodies = self.mover_ids + [self.vehicle_id]
         p.changeDynamics(
             self.vehicle_id,
@@ -210,6 +225,9 @@ class Simulator:
         else:
             pos, vel, yaw = self._pybullet_flight(setpoint, t_next)
             in_contact = len(p.getContactPoints(bodyA=self.vehicle_id, physicsClientId=self.client)) > 0
+        if self.cfg.ground_start and pos[2] < GROUND_Z:  # touch-down: the ground takes the descent
+            pos[2], vel[2] = GROUND_Z, max(0.0, float(vel[2]))
+            self._bodies_synced = False
         onset = in_contact and self._steps_since_contact >= self.cfg.collision_release_steps
         self._steps_since_contact = 0 if in_contact else self._steps_since_contact + 1
         self.collisions += int(onset)
