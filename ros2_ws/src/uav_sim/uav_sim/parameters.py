@@ -75,6 +75,14 @@ SIM_NODE = (
         min=0,
         max=MAX_MAVLINK_INSTANCE,
     ),
+    Param(
+        "mavlink_system_id",
+        1,
+        "the autopilot's MAVLink system id (PX4's MAV_SYS_ID) on both links; 0: 1 + mavlink_instance, as PX4 SITL "
+        "started with -i mavlink_instance",
+        min=0,
+        max=255,
+    ),
     Param("mavlink_bind_host", "127.0.0.1", "address the MAVLink endpoint binds", nonempty=True),
     Param(
         "mavlink_gcs",

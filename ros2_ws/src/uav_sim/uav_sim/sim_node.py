@@ -92,6 +92,7 @@ class SimNode(Node):
             seed=v["seed"],
             max_episode_steps=v["max_episode_steps"],
             mavlink_instance=v["mavlink_instance"],
+            mavlink_system_id=v["mavlink_system_id"],
             mavlink_bind_host=v["mavlink_bind_host"],
             mavlink_local_port=v["mavlink_local_port"] or None,
             mavlink_remote_port=v["mavlink_remote_port"] or None,

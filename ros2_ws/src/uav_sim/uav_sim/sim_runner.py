@@ -60,6 +60,9 @@ class RunnerConfig:
     seed: int = 0
     max_episode_steps: int = 600
     mavlink_instance: int = 0
+    mavlink_system_id: int = 1
+    """The autopilot's MAVLink system id (PX4's MAV_SYS_ID) on both links; 0: 1 + mavlink_instance, the id PX4 SITL
+    started with ``-i mavlink_instance`` takes (its clients then target that id, the bridge with target_system_id)."""
     mavlink_bind_host: str = "127.0.0.1"
     mavlink_local_port: int | None = None
     mavlink_remote_port: int | None = None
@@ -85,6 +88,10 @@ class RunnerConfig:
             raise ValueError(f"max_episode_steps must be a positive integer, got {self.max_episode_steps!r}")
         if not (isinstance(self.mavlink_instance, int) and self.mavlink_instance >= 0):
             raise ValueError(f"mavlink_instance must be an integer >= 0, got {self.mavlink_instance!r}")
+        if not (isinstance(self.mavlink_system_id, int) and 0 <= self.mavlink_system_id <= 255):
+            raise ValueError(f"mavlink_system_id must be an integer in 0..255, got {self.mavlink_system_id!r}")
+        if self.system_id() > 255:
+            raise ValueError(f"mavlink_system_id 0 takes 1 + mavlink_instance = {self.system_id()}, more than 255")
         for name in ("mavlink_local_port", "mavlink_remote_port", "gcs_local_port", "gcs_remote_port"):
             port = getattr(self, name)
             if port is not None and not (isinstance(port, int) and 0 < port <= 65535):
@@ -98,6 +105,10 @@ class RunnerConfig:
             raise ValueError(f"gcs_local_port {self.gcs_port()} is the offboard link's local port")
         if self.mavlink_signing_key_file:
             check_key_file(self.mavlink_signing_key_file, "mavlink_signing_key_file", may_be_absent=True)
+
+    def system_id(self) -> int:
+        """The MAVLink system id both links use."""
+        return self.mavlink_system_id or 1 + self.mavlink_instance
 
     def gcs_port(self) -> int:
         """The ground-station link's local port."""
@@ -123,6 +134,7 @@ class SimRunner:
             self.endpoint = MavlinkEndpoint(
                 self.commander,
                 instance=cfg.mavlink_instance,
+                system_id=cfg.system_id(),
                 bind_host=cfg.mavlink_bind_host,
                 local_port=cfg.mavlink_local_port,
                 remote_port=cfg.mavlink_remote_port,
@@ -140,6 +152,7 @@ class SimRunner:
                 self.gcs = MavlinkEndpoint(
                     self.commander,
                     instance=cfg.mavlink_instance,
+                    system_id=cfg.system_id(),
                     link="gcs",
                     bind_host=cfg.mavlink_bind_host,
                     local_port=cfg.gcs_port(),
