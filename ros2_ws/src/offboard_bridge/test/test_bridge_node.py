@@ -116,6 +116,7 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
     finally:
         stop.set()
         ex.shutdown()
+        th.join(timeout=5.0)  # the spin thread is out of the executor before its nodes go
         bridge.destroy_node()
         client.destroy_node()
         rclpy.try_shutdown(context=ctx)
