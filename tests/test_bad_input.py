@@ -48,10 +48,23 @@ def write_scan_bag(path: Path, n: int = 10) -> Path:
     return path
 
 
+def write_key_files(tmp: Path) -> None:
+    """The MAVLink signing key files of ``{key}``, ``{key_0644}`` and ``{key_short}``."""
+    for name, size, mode in (("uav.key", 32, 0o600), ("open.key", 32, 0o644), ("short.key", 16, 0o600)):
+        path = tmp / name
+        path.write_bytes(os.urandom(size))
+        path.chmod(mode)
+
+
 def command(case: Case, tmp: Path) -> list[str]:
     if any("{bag}" in a for a in case.args):
         write_scan_bag(tmp / "scans")
+    if any("{key" in a for a in case.args):
+        write_key_files(tmp)
     subst = {
+        "{key_0644}": str(tmp / "open.key"),
+        "{key_short}": str(tmp / "short.key"),
+        "{key}": str(tmp / "uav.key"),
         "{bag}": str(tmp / "scans"),
         "{tmp}": str(tmp),
         "{text}": str(ROOT / "README.md"),

@@ -37,7 +37,8 @@ tf2_msgs in this environment); setpoints with NaN/inf in a used field are droppe
 (MAVROS would forward them). Setpoints beyond PX4's limits are passed on as MAVROS does; the autopilot (PX4, or the
 sim's commander) clips them to MPC_XY_VEL_MAX / MPC_Z_VEL_MAX_* / MC_YAWRATE_MAX. ``imu/data`` has no linear
 acceleration (covariance[0] = -1) until the FCU streams HIGHRES_IMU or SCALED_IMU. The default ``fcu_url`` binds
-loopback only. On shutdown (SIGINT / SIGTERM) a last ``mavros/state`` with ``connected: false`` goes out; after a
+loopback only. ``fcu_signing_key_file`` (MAVROS has no signing) signs the FCU link with MAVLink 2 signing and drops
+whatever the FCU sends unsigned, wrongly signed or replayed (docs/design.md section 10). On shutdown (SIGINT / SIGTERM) a last ``mavros/state`` with ``connected: false`` goes out; after a
 SIGKILL nothing can, so clients should treat a silent ``mavros/state`` (MAVROS publishes on every FCU heartbeat) as
 a lost link, as policy_node does.
 """
@@ -74,6 +75,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import BatteryState, Imu, NavSatFix
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
+from uav_common.mavlink_signing import check_key_file
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
 
 from . import frames, telemetry
@@ -176,6 +178,8 @@ class BridgeNode(Node):
             self.cfg[name] = declare_parameters(node, params)
         self.dropped_setpoints = 0
         with config_check(self):
+            if v["fcu_signing_key_file"]:  # checked apart, so that its error does not read as fcu_url's
+                check_key_file(v["fcu_signing_key_file"], "fcu_signing_key_file", may_be_absent=False)
             try:
                 parse_fcu_url(fcu_url)
                 self.link = FcuLink(
@@ -188,6 +192,7 @@ class BridgeNode(Node):
                     heartbeat_rate=self.cfg["sys"]["heartbeat_rate"],
                     command_ack_timeout=self.cfg["cmd"]["command_ack_timeout"],
                     logger=_RosLogAdapter(self.get_logger()),
+                    signing_key_file=v["fcu_signing_key_file"],
                 )
             except (ValueError, OSError) as e:
                 reason = getattr(e, "strerror", None) or str(e)
@@ -254,7 +259,10 @@ class BridgeNode(Node):
         self.link.on_message.append(self.on_fcu_message)
         self.publish_state(self.link.state)  # latched "not connected" until the first heartbeat
         self.link.start()
-        self.get_logger().info(f"MAVROS emulation: fcu_url {fcu_url}, target {tgt_sys}.{tgt_comp}")
+        self.get_logger().info(
+            f"MAVROS emulation: fcu_url {fcu_url}, target {tgt_sys}.{tgt_comp}"
+            + (f", MAVLink signing on (key {v['fcu_signing_key_file']})" if self.link.signing else "")
+        )
 
     def _plugin_node(self, name: str, kwargs: dict) -> Node:
         ns = plugin_namespace(self.get_namespace())

@@ -38,6 +38,12 @@ MAVROS_NODE = (
     Param("component_id", 191, "this end's MAVLink component id (MAV_COMP_ID_ONBOARD_COMPUTER)", min=1, max=255),
     Param("target_system_id", 1, "the autopilot's system id", min=0, max=255),
     Param("target_component_id", 1, "the autopilot's component id", min=0, max=255),
+    Param(
+        "fcu_signing_key_file",
+        "",
+        "MAVLink 2 signing key (32 bytes or 64 hex digits, mode 0600) of the FCU link; everything sent is "
+        "signed, nothing unsigned is accepted (not in MAVROS; docs/design.md section 10); '': no signing",
+    ),
     Param("base_link_frame_id", "base_link", "accepted for MAVROS compatibility (frames: the plugins' frame_id)"),
     Param("odom_frame_id", "odom", "accepted for MAVROS compatibility"),
     Param("map_frame_id", "map", "accepted for MAVROS compatibility"),
