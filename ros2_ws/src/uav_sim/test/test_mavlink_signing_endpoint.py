@@ -282,3 +282,58 @@ def test_a_key_file_open_to_others_is_refused(tmp_path):
     path = write_key(tmp_path / "uav.key", mode=0o644)
     with pytest.raises(ValueError, match=r"mavlink_signing_key_file .*mode 0644"):
         MavlinkSigner(path, name="mavlink_signing_key_file", provisionable=True)
+
+
+def test_both_links_of_the_sim_sign_with_one_key_and_share_the_replay_check(tmp_path):
+    """SimRunner as sim_node builds it: the offboard link (link id 1) and the ground-station link (link id 0) sign
+    with the key, and a frame accepted on one link is a replay on the other."""
+    from uav_sim.sim_runner import RunnerConfig, SimRunner
+
+    with pytest.raises(ValueError, match="mavlink_signing_key_file .*mode 0644"):
+        RunnerConfig(mavlink_signing_key_file=write_key(tmp_path / "open.key", mode=0o644)).validate()
+    offboard_remote, gcs_remote = free_udp_port(), free_udp_port()
+    cfg = RunnerConfig(
+        mavlink_local_port=free_udp_port(),
+        mavlink_remote_port=offboard_remote,
+        gcs_local_port=free_udp_port(),
+        gcs_remote_port=gcs_remote,
+        mavlink_signing_key_file=write_key(tmp_path / "uav.key"),
+    )
+    runner = SimRunner(cfg)
+    listeners = []
+    for port in (offboard_remote, gcs_remote):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", port))
+        s.setblocking(False)
+        listeners.append(s)
+    (tmp_path / "peer").mkdir()
+    peer = MavlinkSigner(write_key(tmp_path / "peer" / "uav.key"))  # the other end, same key
+    try:
+        link_ids = [set(), set()]
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end and not all(link_ids):
+            runner.poll_mavlink()
+            runner.time += 0.05
+            for ids, s in zip(link_ids, listeners):
+                try:
+                    while True:
+                        frame = s.recv(65535)
+                        assert peer.check(frame) is None, "signed with the key, timestamps rising"
+                        ids.add(frame[-13])
+                except BlockingIOError:
+                    pass
+            time.sleep(0.01)
+        assert link_ids == [{1}, {0}]
+        frame = arm_frame(encoder(KEY))
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.sendto(frame, ("127.0.0.1", cfg.mavlink_local_port))
+            s.sendto(frame, ("127.0.0.1", cfg.gcs_local_port))
+            time.sleep(0.2)
+        runner.poll_mavlink()
+        assert runner.commander.armed  # the first copy
+        assert runner.endpoint.stats["signing_replayed"] + runner.gcs.stats["signing_replayed"] == 1
+        assert runner.signing.counters["replayed"] == 1
+    finally:
+        for s in listeners:
+            s.close()
+        runner.close()
