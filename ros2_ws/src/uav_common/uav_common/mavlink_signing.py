@@ -211,7 +211,6 @@ class MavlinkSigner:
         self._timestamp_path = timestamp_file(key_file)
         self._bound = read_timestamp_bound(self._timestamp_path, f"{name} {key_file!r}")
         self._next = max(self._bound, timestamp_from_unix(clock()))
-        """The lowest timestamp this end may send next (also what new incoming streams are measured against)."""
         self._streams: dict[tuple[int, int, int], int] = {}
         self._last_log: dict[str, float] = {}
         self.counters: dict[str, int] = {reason: 0 for reason in REFUSALS}
@@ -233,6 +232,7 @@ class MavlinkSigner:
 
     @property
     def next_timestamp(self) -> int:
+        """The lowest timestamp this end sends next; new incoming streams are measured against it."""
         return self._next
 
     # ------------------------------------------------------------------ outgoing
