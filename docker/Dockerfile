@@ -15,6 +15,7 @@ FROM ros:jazzy-ros-base
 # 1: install the distribution's mavros_msgs (ros-jazzy-mavros-msgs, the real MAVROS interfaces, with the
 #    geographic_msgs they use) and skip our wire-compatible copies of both;
 # 0: build our ros2_ws/src/mavros_msgs and geographic_msgs instead (no extra apt package).
+# ros-base has the real tf2_msgs, so our wire-compatible copy of it is never built here.
 ARG REAL_MAVROS_MSGS=1
 # torch: the version of tools/requirements.txt. The default index's Linux x86_64 torch wheel is the CUDA
 # build (it runs on CPU too, but is some GB larger); pass PyTorch's CPU-only wheel index as TORCH_INDEX_URL
@@ -53,8 +54,8 @@ COPY ros2_ws/src ros2_ws/src
 COPY docker/entrypoint.sh /opt/deltanav/entrypoint.sh
 RUN source /opt/ros/jazzy/setup.bash \
  && cd ros2_ws \
- && skip=() \
- && if [ "$REAL_MAVROS_MSGS" = 1 ]; then skip=(--packages-skip mavros_msgs geographic_msgs); fi \
+ && skip=(--packages-skip tf2_msgs) \
+ && if [ "$REAL_MAVROS_MSGS" = 1 ]; then skip=(--packages-skip tf2_msgs mavros_msgs geographic_msgs); fi \
  && colcon build "${skip[@]}" --cmake-args -DBUILD_TESTING=OFF \
  && rm -rf build log \
  && chmod +x /opt/deltanav/entrypoint.sh

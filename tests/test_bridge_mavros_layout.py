@@ -179,12 +179,18 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
     from mavros_msgs.srv import ParamPull, ParamSetV2, SetMode
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
     from sensor_msgs.msg import BatteryState, NavSatFix
     from std_msgs.msg import Float64
     from uav_sim.mavlink_endpoint import PX4_SITL_HOME
 
+    from tf2_msgs.msg import TFMessage
+
     latched = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    tf_on = tmp_path / "tf_on.yaml"  # a MAVROS-style parameter file of its own: local_position broadcasts /tf
+    tf_on.write_text("/**/local_position:\n  ros__parameters:\n    tf.send: true\n")
     with Graph(tmp_path) as g:
         g.start(
             "sim",
@@ -209,6 +215,8 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             f"__ns:={NS}",
             "-p",
             f"fcu_url:=udp://127.0.0.1:{14540 + INSTANCE}@127.0.0.1:{14580 + INSTANCE}",
+            "--params-file",
+            str(tf_on),
         )
         node = _probe("probe_plugin_topics")
         got: dict = {}
@@ -219,6 +227,7 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
         node.create_subscription(State, f"{NS}/mavros/state", keep("state"), latched)
         node.create_subscription(HomePosition, f"{NS}/mavros/home_position/home", keep("home"), latched)
         node.create_subscription(Odometry, f"{NS}/sim/ground_truth/odom", keep("truth"), qos_profile_sensor_data)
+        node.create_subscription(TFMessage, "/tf", keep("tf"), QoSProfile(depth=100))
         for topic, msg_type in (
             ("battery", BatteryState),
             ("global_position/global", NavSatFix),
@@ -229,7 +238,7 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             node.create_subscription(msg_type, f"{NS}/mavros/{topic}", keep(topic), qos_profile_sensor_data)
         try:
             assert spin_until(node, lambda: any(s.connected for s in got.get("state", [])), 60), g.log("bridge")
-            wanted = ("home", "battery", "global_position/global", "global_position/rel_alt", "truth")
+            wanted = ("home", "battery", "global_position/global", "global_position/rel_alt", "truth", "tf")
             assert spin_until(node, lambda: all(got.get(k) for k in wanted), 30), (list(got), g.log("bridge")[-2000:])
             home = got["home"][-1]
             assert home.geo.latitude == pytest.approx(PX4_SITL_HOME[0], abs=1e-6)
@@ -245,6 +254,10 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             truth = got["truth"][-1].pose.pose.position  # the sim's own pose (ENU, home frame)
             assert got["global_position/rel_alt"][-1].data == pytest.approx(truth.z - home.position.z, abs=0.05)
             assert home.position.z == pytest.approx(0.0, abs=0.05)
+            tf = got["tf"][-1].transforms[0]  # map -> base_link, the local position
+            assert (tf.header.frame_id, tf.child_frame_id) == ("map", "base_link")
+            assert tf.transform.translation.x == pytest.approx(truth.x, abs=0.05)
+            assert tf.transform.translation.z == pytest.approx(truth.z, abs=0.05)
 
             # the commander refuses OFFBOARD without a setpoint stream and says so in a STATUSTEXT
             set_mode = node.create_client(SetMode, f"{NS}/mavros/set_mode")
@@ -266,5 +279,16 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             assert res.success and res.value.double_value == pytest.approx(vmax - 0.5), res
             now = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
             assert now == pytest.approx(vmax - 0.5)
+            # a ROS parameter set on the param node goes to the FCU: a forced pull reads it back from there
+            ros_set = node.create_client(SetParameters, f"{NS}/mavros/param/set_parameters")
+            res = _call(
+                node,
+                ros_set,
+                SetParameters.Request(parameters=[Parameter("MPC_XY_VEL_MAX", value=3.0).to_parameter_msg()]),
+            )
+            assert res.results[0].successful, res
+            assert _call(node, pull, ParamPull.Request(force_pull=True), timeout=60).success
+            now = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
+            assert now == pytest.approx(3.0)
         finally:
             _close(node)

@@ -32,8 +32,8 @@ the setpoint path keeps a single-threaded executor)
 
 Deviations from MAVROS, documented: header stamps are the receive time on this node's clock unless the ``time``
 node's ``timesync_mode`` is PASSTHROUGH (no TIMESYNC offset estimate: MAVLINK and ONBOARD stamp as NONE); no geoid
-model, so altitudes are the FCU's AMSL values; no ``/tf`` broadcast (``tf.send`` is declared, without effect: no
-tf2_msgs in this environment); setpoints with NaN/inf in a used field are dropped here with a throttled warning
+model, so altitudes are the FCU's AMSL values; ``/tf`` (with ``tf.send`` on) carries only the plugins' own
+transforms, built while someone subscribes; setpoints with NaN/inf in a used field are dropped here with a throttled warning
 (MAVROS would forward them). Setpoints beyond PX4's limits are passed on as MAVROS does; the autopilot (PX4, or the
 sim's commander) clips them to MPC_XY_VEL_MAX / MPC_Z_VEL_MAX_* / MC_YAWRATE_MAX. ``imu/data`` has no linear
 acceleration (covariance[0] = -1) until the FCU streams HIGHRES_IMU or SCALED_IMU. The default ``fcu_url`` binds
@@ -52,7 +52,7 @@ import time
 from dataclasses import replace
 from functools import partial
 
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped, Twist, TwistStamped
 from mavros_msgs.msg import AttitudeTarget, ExtendedState, HomePosition, PositionTarget, State, StatusText
 from mavros_msgs.srv import (
     CommandBool,
@@ -105,6 +105,8 @@ _STATUSTEXT_LEVELS = ("error",) * 4 + ("warning",) + ("info",) * 2 + ("debug",)
 """MAV_SEVERITY (0 EMERGENCY .. 7 DEBUG) -> the ROS log level MAVROS logs an FCU's STATUSTEXT at."""
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+"""tf2's broadcaster QoS (``/tf``)."""
 
 
 class _RosLogAdapter:
@@ -207,6 +209,7 @@ class BridgeNode(Node):
         self._battery_status_seen = False
         self._highres_imu_seen = False
         self._linear_acceleration = None
+        self.pub_tf = None  # created once a plugin's tf.send is on
 
         sensor = qos_profile_sensor_data
         pub = self.create_publisher
@@ -355,6 +358,25 @@ class BridgeNode(Node):
             _xyz(vb.twist.linear, v_body)
             _xyz(vb.twist.angular, w_body)
             self.pub_vel_body.publish(vb)
+        self._broadcast_tf("local_position", pose.header.stamp, lp.position, q)
+
+    def _broadcast_tf(self, plugin: str, stamp, position, orientation) -> None:
+        """The plugin's tf.frame_id -> tf.child_frame_id transform on ``/tf`` while its ``tf.send`` is on."""
+        c = self.cfg[plugin]
+        if not c["tf.send"]:
+            return
+        if self.pub_tf is None:
+            from tf2_msgs.msg import TFMessage  # only a node that broadcasts needs it
+
+            self._tf_message = TFMessage
+            self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
+        if not wanted(self.pub_tf):
+            return
+        t = TransformStamped()
+        t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, c["tf.frame_id"], c["tf.child_frame_id"]
+        _xyz(t.transform.translation, position)
+        _quat(t.transform.rotation, orientation)
+        self.pub_tf.publish(self._tf_message(transforms=[t]))
 
     def publish_imu(self, att) -> None:
         if not wanted(self.pub_imu):
@@ -389,23 +411,25 @@ class BridgeNode(Node):
         self.pub_home.publish(m)
 
     def _on_global_position(self, msg) -> None:
-        pubs = (self.pub_gp_fix, self.pub_gp_local, self.pub_gp_rel_alt, self.pub_gp_hdg)
-        if not any(wanted(p) for p in pubs):
-            return
         g = self.cfg["global_position"]
+        pubs = (self.pub_gp_fix, self.pub_gp_local, self.pub_gp_rel_alt, self.pub_gp_hdg)
+        if not g["tf.send"] and not any(wanted(p) for p in pubs):
+            return
         gp = telemetry.global_position(msg)
         fix = self._header(NavSatFix(), g["child_frame_id"], gp.time_boot_ms / 1e3)
         fix.latitude, fix.longitude, fix.altitude = gp.latitude, gp.longitude, gp.altitude
         fix.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
         if wanted(self.pub_gp_fix):
             self.pub_gp_fix.publish(fix)
+        local = self.map_origin.local(gp, g["use_relative_alt"])
+        att = self.link.attitude
+        orientation = att.orientation if att is not None else [1.0, 0.0, 0.0, 0.0]
         if wanted(self.pub_gp_local):
             odom = Odometry()
             odom.header.stamp, odom.header.frame_id = fix.header.stamp, g["frame_id"]
             odom.child_frame_id = g["child_frame_id"]
-            _xyz(odom.pose.pose.position, self.map_origin.local(gp, g["use_relative_alt"]))
-            att = self.link.attitude
-            _quat(odom.pose.pose.orientation, att.orientation if att is not None else [1.0, 0.0, 0.0, 0.0])
+            _xyz(odom.pose.pose.position, local)
+            _quat(odom.pose.pose.orientation, orientation)
             for i in (21, 28, 35):
                 odom.pose.covariance[i] = float(g["rot_covariance"])
             _xyz(odom.twist.twist.linear, gp.velocity)
@@ -415,6 +439,7 @@ class BridgeNode(Node):
             self.pub_gp_rel_alt.publish(Float64(data=gp.relative_alt))
         if wanted(self.pub_gp_hdg):
             self.pub_gp_hdg.publish(Float64(data=gp.compass_hdg))
+        self._broadcast_tf("global_position", fix.header.stamp, local, orientation)
 
     def _publish_battery(self, b: telemetry.Battery) -> None:
         m = self._header(BatteryState(), "")
