@@ -1,3 +1,5 @@
+from types import SimpleNamespace
+
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
@@ -21,6 +23,17 @@ def test_terms_and_total():
     assert abs(t["progress"] - 5.0) < 1e-12
     assert abs(t["smoothness"] + 1.0 / 5) < 1e-12  # one velocity change of 1 m/s, K = 5
     assert abs(r - sum(t.values())) < 1e-12
+
+
+def test_of_step_scores_the_state_and_outcome_as_the_keyword_call():
+    state = SimpleNamespace(velocity=np.array([1.0, 0.5, 0.0]), roll=0.1, pitch=-0.2)
+    outcome = SimpleNamespace(distance_to_goal=9.5, collision_onset=True, goal_reached=False)
+    by_step, by_keywords = RewardFunction(), RewardFunction()
+    for rf in (by_step, by_keywords):
+        rf.reset(np.zeros(3), 10.0)
+    assert by_step.of_step(state, outcome) == by_keywords(
+        velocity=state.velocity, roll=0.1, pitch=-0.2, distance_to_goal=9.5, collision_onset=True, goal_reached=False
+    )
 
 
 @settings(max_examples=60, deadline=None)

@@ -161,15 +161,7 @@ class UavNavEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         velocity, yaw_rate = action_to_velocity_command(action, self.sim.state.yaw, self.action_layout, self.limits)
         outcome = self.vehicle.step_velocity(velocity, yaw_rate)
-        st = self.sim.state
-        reward, terms = self.reward_fn(
-            velocity=st.velocity,
-            roll=st.roll,
-            pitch=st.pitch,
-            distance_to_goal=outcome.distance_to_goal,
-            collision_onset=outcome.collision_onset,
-            goal_reached=outcome.goal_reached,
-        )
+        reward, terms = self.reward_fn.of_step(self.sim.state, outcome)
         self._steps += 1
         self._lifetime_steps += 1
         terminated = bool(outcome.goal_reached)

@@ -74,3 +74,15 @@ class RewardFunction:
         }
         self._last_distance = distance_to_goal
         return float(sum(terms.values())), terms
+
+    def of_step(self, state, outcome) -> tuple[float, dict[str, float]]:
+        """The reward of a simulator step from the vehicle state after it (``velocity``, ``roll``, ``pitch``) and
+        the step's :class:`~uav_sim.simulator.StepOutcome`: what the env and ``sim_node`` both score."""
+        return self(
+            velocity=state.velocity,
+            roll=state.roll,
+            pitch=state.pitch,
+            distance_to_goal=outcome.distance_to_goal,
+            collision_onset=outcome.collision_onset,
+            goal_reached=outcome.goal_reached,
+        )

@@ -214,15 +214,7 @@ class SimRunner:
             return None
         outcome = self.sim.step(setpoint)
         self.step_in_episode += 1
-        st = self.sim.state
-        reward, terms = self.reward_fn(
-            velocity=st.velocity,
-            roll=st.roll,
-            pitch=st.pitch,
-            distance_to_goal=outcome.distance_to_goal,
-            collision_onset=outcome.collision_onset,
-            goal_reached=outcome.goal_reached,
-        )
+        reward, terms = self.reward_fn.of_step(self.sim.state, outcome)
         terminated = bool(outcome.goal_reached)
         truncated = bool(not terminated and self.step_in_episode >= self.cfg.max_episode_steps)
         ranges = self.sim.scan(self.noise_rng)
