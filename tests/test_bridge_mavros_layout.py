@@ -175,7 +175,8 @@ def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
 
 
 def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_parameters(tmp_path):
-    from mavros_msgs.msg import HomePosition, State, StatusText
+    from geometry_msgs.msg import TwistStamped
+    from mavros_msgs.msg import HomePosition, PositionTarget, State, StatusText
     from mavros_msgs.srv import ParamPull, ParamSetV2, SetMode
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -234,17 +235,23 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             ("global_position/rel_alt", Float64),
             ("global_position/compass_hdg", Float64),
             ("statustext/recv", StatusText),
+            ("setpoint_raw/target_local", PositionTarget),
         ):
             node.create_subscription(msg_type, f"{NS}/mavros/{topic}", keep(topic), qos_profile_sensor_data)
         try:
             assert spin_until(node, lambda: any(s.connected for s in got.get("state", [])), 60), g.log("bridge")
             wanted = ("home", "battery", "global_position/global", "global_position/rel_alt", "truth", "tf")
-            assert spin_until(node, lambda: all(got.get(k) for k in wanted), 30), (list(got), g.log("bridge")[-2000:])
+
+            def arrived():  # and a BATTERY_STATUS (0.5 Hz), which replaces SYS_STATUS's battery (no cells)
+                return all(got.get(k) for k in wanted) and any(b.cell_voltage for b in got["battery"])
+
+            assert spin_until(node, arrived, 30), (list(got), g.log("bridge")[-2000:])
             home = got["home"][-1]
             assert home.geo.latitude == pytest.approx(PX4_SITL_HOME[0], abs=1e-6)
             assert home.geo.longitude == pytest.approx(PX4_SITL_HOME[1], abs=1e-6)
             assert home.geo.altitude == pytest.approx(PX4_SITL_HOME[2], abs=0.01)
-            battery = got["battery"][-1]
+            battery = [b for b in got["battery"] if b.cell_voltage][-1]
+            assert got["battery"][0].voltage == pytest.approx(4 * 4.05, abs=0.01)  # SYS_STATUS's, until then
             assert battery.voltage == pytest.approx(4 * 4.05, abs=0.01)  # the sim's 4 cells at 4.05 V
             assert battery.percentage == pytest.approx(1.0) and len(battery.cell_voltage) == 4
             fix = got["global_position/global"][-1]
@@ -265,6 +272,22 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             assert spin_until(node, lambda: got.get("statustext/recv"), 20), g.log("bridge")[-2000:]
             said = got["statustext/recv"][-1]
             assert "OFFBOARD" in said.text and said.severity == 2  # MAV_SEVERITY_CRITICAL
+
+            # the setpoint the FCU holds comes back on setpoint_raw/target_local (POSITION_TARGET_LOCAL_NED), in ENU
+            cmd_vel = node.create_publisher(
+                TwistStamped, f"{NS}/mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data
+            )
+            twist = TwistStamped()
+            twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z = 1.0, 0.5, 0.2
+
+            def target_echoed():
+                cmd_vel.publish(twist)
+                return got.get("setpoint_raw/target_local")
+
+            assert spin_until(node, target_echoed, 20), g.log("bridge")[-2000:]
+            target = got["setpoint_raw/target_local"][-1]
+            assert target.type_mask == 1479 and target.coordinate_frame == 1  # velocity + yaw rate, LOCAL_NED
+            assert (target.velocity.x, target.velocity.y, target.velocity.z) == pytest.approx((1.0, 0.5, 0.2))
 
             # param/pull fills the param node's ROS parameters with the FCU's; param/set changes one on the FCU
             pull = node.create_client(ParamPull, f"{NS}/mavros/param/pull")

@@ -90,6 +90,7 @@ DEFAULT_RATES_HZ = {
     "EXTENDED_SYS_STATE": 5.0,
     "HOME_POSITION": 0.5,
     "BATTERY_STATUS": 0.5,
+    "POSITION_TARGET_LOCAL_NED": 10.0,
 }
 """Telemetry rates (Hz) close to PX4's onboard-mode link; change with SET_MESSAGE_INTERVAL or ``rates=``."""
 
@@ -103,6 +104,7 @@ GCS_RATES_HZ = {
     "EXTENDED_SYS_STATE": 1.0,
     "HOME_POSITION": 0.5,
     "BATTERY_STATUS": 0.5,
+    "POSITION_TARGET_LOCAL_NED": 1.5,
 }
 """PX4's normal-mode rates (its ground-station link) for the messages the sim produces."""
 
@@ -331,6 +333,7 @@ class MavlinkEndpoint:
             "HOME_POSITION": self._send_home_position,
             "AUTOPILOT_VERSION": self._send_autopilot_version,
             "BATTERY_STATUS": self._send_battery_status,
+            "POSITION_TARGET_LOCAL_NED": self._send_position_target,
         }
         self._logger.info(
             "MAVLink %s link (sys %d) on udp %s:%d -> %s",
@@ -965,6 +968,33 @@ class MavlinkEndpoint:
             -1,
             _BATTERY_REMAINING,
             charge_state=mavlink2.MAV_BATTERY_CHARGE_STATE_OK,
+        )
+
+    def _send_position_target(self) -> None:
+        """The offboard position/velocity setpoint the commander holds, in NED as PX4 reports its local setpoint
+        (an unused field NaN and flagged in the type mask). Nothing before the first one, or while the last one is
+        an attitude setpoint."""
+        sp = self.commander.last_setpoint
+        if not isinstance(sp, Setpoint):
+            return
+        mask, fields = 0, []
+        for bit, vec, axes in ((1, sp.position, sp.position_axes), (8, sp.velocity, sp.velocity_axes)):
+            if vec is None:
+                mask |= 7 * bit
+                fields += [math.nan] * 3
+            else:  # the axes as Setpoint.from_type_mask read them from the mask
+                mask |= sum(bit << i for i, used in enumerate(axes) if not used)
+                fields += _ned(vec).tolist()
+        if sp.acceleration is None:
+            mask |= 7 << 6
+            fields += [math.nan] * 3
+        else:
+            fields += _ned(sp.acceleration).tolist()
+        yaw = _yaw_swap(float(sp.yaw)) if sp.yaw is not None else math.nan
+        yaw_rate = -float(sp.yaw_rate) if sp.yaw_rate is not None else math.nan
+        mask |= (1024 if sp.yaw is None else 0) | (2048 if sp.yaw_rate is None else 0)
+        self._tx.position_target_local_ned_send(
+            self._time_boot_ms(), _MAV_FRAME_LOCAL_NED, mask, *fields, yaw, yaw_rate
         )
 
     def _send_extended_sys_state(self) -> None:
