@@ -10,6 +10,7 @@ import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
+from pymavlink.quaternion import QuaternionBase  # noqa: E402
 
 from kinematic_sitl import KinematicSitl, free_udp_port, wait_for  # noqa: E402
 from uav_sim.px4_commander import (  # noqa: E402
@@ -103,15 +104,8 @@ def test_attitude_setpoint_problems():
 
 
 def quaternion_ned(roll, pitch, yaw):
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
+    """[w, x, y, z] of the FRD -> NED rotation of these Euler angles, from pymavlink (apart from the endpoint's)."""
+    return [float(v) for v in QuaternionBase([roll, pitch, yaw]).q]
 
 
 @pytest.fixture
