@@ -35,6 +35,10 @@ class Graph:
         """The sim node (uav_sim sim_node) as ``sim``, with these ``--ros-args``."""
         return self.start("sim", "uav_sim", "sim_node", "--ros-args", *ros_args)
 
+    def start_bridge(self, *ros_args: str) -> subprocess.Popen:
+        """The MAVROS emulation (offboard_bridge bridge_node) as ``bridge``, with these ``--ros-args``."""
+        return self.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *ros_args)
+
     def kill(self, name: str, sig=signal.SIGKILL) -> None:
         p = self.procs[name]
         os.killpg(p.pid, sig)

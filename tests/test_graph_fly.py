@@ -25,8 +25,8 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
 
     sim_port, bridge_port = mavlink_args(1)
     with Graph(tmp_path) as g:
-        g.start("sim", "uav_sim", "sim_node", "--ros-args", "-p", "seed:=7", "-p", "layout:=2", *sim_port)
-        g.start("bridge", "offboard_bridge", "bridge_node", "--ros-args", *bridge_port)
+        g.start_sim(*ros_params(seed=7, layout=2), *sim_port)
+        g.start_bridge(*bridge_port)
         g.start("delta", "lidar_delta", "delta_node")
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", "policy:=baseline")
         rclpy.init()
@@ -114,16 +114,7 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
         # the sim waits up to 5 s for each answer, as the train profile's does: on a loaded CI machine one answer
         # once took longer than the 0.5 s default, and the sim then stepped on with the last setpoint
         g.start_sim(*ros_params(clock_mode="lockstep", seed=seed, max_episodes=1, lockstep_timeout=5.0), *sim_port)
-        g.start(
-            "bridge",
-            "offboard_bridge",
-            "bridge_node",
-            "--ros-args",
-            *sim_time,
-            "-p",
-            "timesync_mode:=PASSTHROUGH",
-            *bridge_port,
-        )
+        g.start_bridge(*sim_time, "-p", "timesync_mode:=PASSTHROUGH", *bridge_port)
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time, *wait)
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, *wait, "-p", f"policy:={policy}")
         rclpy.init()

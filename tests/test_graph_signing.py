@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, spin_until
+from graph_helpers import Graph, ros_params, spin_until
 from reliability_helpers import free_udp_ports
 
 pytestmark = pytest.mark.slow
@@ -45,32 +45,20 @@ def test_the_bridge_flies_the_sim_through_the_signed_link(tmp_path):
         g.start_sim(
             "-r",
             f"__ns:={NS}",
-            "-p",
-            f"mavlink_local_port:={sim_port}",
-            "-p",
-            f"mavlink_remote_port:={bridge_port}",
-            "-p",
-            "mavlink_gcs:=false",
-            "-p",
-            "num_dynamic_obstacles:=0",
-            "-p",
-            "layout:=0",
-            "-p",
-            f"mavlink_signing_key_file:={sim_key}",
-            "-p",
-            f"stats_file:={stats}",
+            *ros_params(
+                mavlink_local_port=sim_port,
+                mavlink_remote_port=bridge_port,
+                mavlink_gcs="false",
+                num_dynamic_obstacles=0,
+                layout=0,
+                mavlink_signing_key_file=sim_key,
+                stats_file=stats,
+            ),
         )
-        g.start(
-            "bridge",
-            "offboard_bridge",
-            "bridge_node",
-            "--ros-args",
+        g.start_bridge(
             "-r",
             f"__ns:={NS}",
-            "-p",
-            f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{sim_port}",
-            "-p",
-            f"fcu_signing_key_file:={bridge_key}",
+            *ros_params(fcu_url=f"udp://127.0.0.1:{bridge_port}@127.0.0.1:{sim_port}", fcu_signing_key_file=bridge_key),
         )
         rclpy.init()
         node = Node("probe_signed_link")

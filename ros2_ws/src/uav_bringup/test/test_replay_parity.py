@@ -27,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[3]
 DELTANAV = str(ROOT / 'deltanav')
 sys.path.insert(0, str(ROOT / 'tests'))
-from graph_helpers import Graph, interrupt, spin_until  # noqa: E402
+from graph_helpers import Graph, interrupt, ros_params, spin_until  # noqa: E402
 
 RECORDED = [
     '/scan',
@@ -140,28 +140,8 @@ def flight(tmp_path_factory):
     with Graph(d / 'logs') as g:
         rec = g.start('record', 'uav_bringup', 'record', *RECORDED, '-o', str(bag), '--progress-interval', '0')
         sim_port, bridge_port = free_udp_ports()
-        g.start(
-            'sim',
-            'uav_sim',
-            'sim_node',
-            '--ros-args',
-            '-p',
-            'seed:=7',
-            '-p',
-            'layout:=2',
-            '-p',
-            f'mavlink_local_port:={sim_port}',
-            '-p',
-            f'mavlink_remote_port:={bridge_port}',
-        )
-        g.start(
-            'bridge',
-            'offboard_bridge',
-            'bridge_node',
-            '--ros-args',
-            '-p',
-            f'fcu_url:=udp://:{bridge_port}@127.0.0.1:{sim_port}',
-        )
+        g.start_sim(*ros_params(seed=7, layout=2, mavlink_local_port=sim_port, mavlink_remote_port=bridge_port))
+        g.start_bridge('-p', f'fcu_url:=udp://:{bridge_port}@127.0.0.1:{sim_port}')
         g.start('delta', 'lidar_delta', 'delta_node', '--ros-args', *WAIT)
         g.start('policy', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', 'policy:=baseline', *WAIT)
         g.start(
