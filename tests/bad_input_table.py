@@ -79,6 +79,14 @@ def p(*assignments):
     return tuple(out)
 
 
+def key_open_to_others(exe, parameter, core=False):
+    """A signing key file that others may read (``{key_0644}``) given as ``parameter``: refused, as MAVLink's
+    signing keys must be owner-only."""
+    return bad(
+        exe, *p(f"{parameter}:={{key_0644}}"), names=parameter, shows="0644", kind="key file open to others", core=core
+    )
+
+
 SIM_PORTS = p("mavlink_local_port:={port}", "mavlink_remote_port:={port2}")
 BRIDGE_URL = p("fcu_url:=udp://127.0.0.1:{port}@127.0.0.1:{port2}")
 
@@ -93,14 +101,7 @@ CASES: list[Case] = [
     bad("sim_node", *p("frame_id:=''"), names="frame_id", kind="empty"),
     bad("sim_node", *p("mavlink_local_port:=70000"), names="mavlink_local_port", shows="70000", kind="out of range"),
     bad("sim_node", *p("stats_file:=/proc/version/stats.json"), names="stats_file", kind="folder is a file"),
-    bad(
-        "sim_node",
-        *p("mavlink_signing_key_file:={key_0644}"),
-        names="mavlink_signing_key_file",
-        shows="0644",
-        kind="key file open to others",
-        core=True,
-    ),
+    key_open_to_others("sim_node", "mavlink_signing_key_file", core=True),
     bad("sim_node", *p("mavlink_signing_key_file:={key_short}"), names="mavlink_signing_key_file", kind="not a key"),
     bad(
         "sim_node",
@@ -127,13 +128,7 @@ CASES: list[Case] = [
     bad("bridge_node", *p("min_voltage:=[.nan]"), names="min_voltage", shows="nan", kind="NaN"),
     bad("bridge_node", *p("frame_id:=''"), names="frame_id", kind="empty"),
     bad("bridge_node", *p("conn_timeout:=-1.0"), names="conn_timeout", shows="-1.0", kind="out of range"),
-    bad(
-        "bridge_node",
-        *p("fcu_signing_key_file:={key_0644}"),
-        names="fcu_signing_key_file",
-        shows="0644",
-        kind="key file open to others",
-    ),
+    key_open_to_others("bridge_node", "fcu_signing_key_file"),
     bad("bridge_node", *p("fcu_signing_key_file:={tmp}/none.key"), names="fcu_signing_key_file", kind="no file"),
     good("bridge_node", *BRIDGE_URL, core=True, ready=r"MAVROS emulation"),
     good("bridge_node", *BRIDGE_URL, *p("fcu_signing_key_file:={key}")[1:], ready=r"MAVLink signing on"),
