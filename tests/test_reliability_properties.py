@@ -69,11 +69,11 @@ def test_odometry_parsing_rejects_or_gives_finite_values(vals):
         q = vals[4:8]
         assert not all(math.isfinite(v) for v in vals[1:]) or abs(math.sqrt(sum(x * x for x in q)) - 1.0) > 0.1
         return
-    assert all(math.isfinite(v) for v in (od.roll, od.pitch, od.yaw)) and np.all(np.isfinite(od.velocity_world))
+    assert all(math.isfinite(v) for v in (od.roll, od.pitch, od.yaw)) and np.all(np.isfinite(od.velocity))
     assert abs(od.yaw) <= math.pi + 1e-9 and abs(od.pitch) <= math.pi / 2 + 1e-9
     # the body -> world rotation keeps the speed
     assert math.isclose(
-        np.linalg.norm(od.velocity_world), math.sqrt(sum(v * v for v in vals[8:])), rel_tol=1e-6, abs_tol=1e-6
+        np.linalg.norm(od.velocity), math.sqrt(sum(v * v for v in vals[8:])), rel_tol=1e-6, abs_tol=1e-6
     )
 
 

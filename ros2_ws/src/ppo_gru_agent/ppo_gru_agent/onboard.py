@@ -73,7 +73,8 @@ class VehicleOdometry:
     roll: float
     pitch: float
     yaw: float
-    velocity_world: np.ndarray
+    velocity: np.ndarray
+    """In the world frame (MAVROS gives the twist in base_link)."""
 
     @classmethod
     def from_odometry_fields(cls, stamp, px, py, pz, qx, qy, qz, qw, vx, vy, vz) -> "VehicleOdometry | None":
@@ -114,11 +115,7 @@ class ObservationAssembler:
             lidar_clipped=clip_ranges(r, self.range_max),
             delta=delta,
             range_max=self.range_max,
-            velocity_world=odom.velocity_world,
-            roll=odom.roll,
-            pitch=odom.pitch,
-            yaw=odom.yaw,
-            position=odom.position,
+            vehicle=odom,
             goal=goal,
             goal_scale=self.goal_scale,
             limits=self.limits,

@@ -74,26 +74,23 @@ def build_observation(
     lidar_clipped: np.ndarray,
     delta: np.ndarray | None,
     range_max: float,
-    velocity_world: np.ndarray,
-    roll: float,
-    pitch: float,
-    yaw: float,
-    position: np.ndarray,
+    vehicle,
     goal: np.ndarray,
     goal_scale: tuple[float, float, float],
     limits: ActionLimits = ActionLimits(),
 ) -> np.ndarray:
+    """``vehicle``: its ``position``, ``velocity`` (both in the world frame), ``roll``, ``pitch`` and ``yaw``, as a
+    :class:`~uav_sim.setpoints.VehicleState` or the policy node's odometry hold them."""
     lidar = np.asarray(lidar_clipped, dtype=np.float64).reshape(-1)
     delta = _NO_DELTA if delta is None else np.asarray(delta, dtype=np.float64).reshape(-1)
-    vectors = [np.asarray(v, dtype=np.float64) for v in (velocity_world, position, goal, goal_scale)]
+    vectors = [np.asarray(v, dtype=np.float64) for v in (vehicle.velocity, vehicle.position, goal, goal_scale)]
     if any(v.shape != (3,) for v in vectors):  # the kernel has no bounds checks
         raise ValueError(
             f"velocity, position, goal and goal_scale must have 3 values each, got shapes {[v.shape for v in vectors]}"
         )
+    roll, pitch, yaw = float(vehicle.roll), float(vehicle.pitch), float(vehicle.yaw)
     out = np.empty(lidar.shape[0] + delta.shape[0] + 9, np.float32)
-    _fill_observation(
-        lidar, delta, float(range_max), *vectors, float(roll), float(pitch), float(yaw), float(limits.max_speed_xy), out
-    )
+    _fill_observation(lidar, delta, float(range_max), *vectors, roll, pitch, yaw, float(limits.max_speed_xy), out)
     return out
 
 
