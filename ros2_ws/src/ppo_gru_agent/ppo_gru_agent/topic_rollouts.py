@@ -40,6 +40,9 @@ start; a tail shorter than ``seq_len`` is not trained on (less than ``seq_len`` 
 from __future__ import annotations
 
 import collections
+import dataclasses
+import functools
+import typing
 from dataclasses import dataclass
 from typing import Optional
 
@@ -76,6 +79,21 @@ class EventMsg:
     collisions: int = 0
     distance_to_goal: float = float("nan")
     reward_smoothness: float = 0.0
+
+
+_DECODERS = {int: int, float: float, bool: bool, np.ndarray: lambda values: np.asarray(values, np.float32)}
+"""How a message field becomes the annotated type of its decoded field (sequences: float32 arrays)."""
+
+
+@functools.cache
+def _field_decoders(cls) -> tuple:
+    hints = typing.get_type_hints(cls)
+    return tuple((f.name, _DECODERS[hints[f.name]]) for f in dataclasses.fields(cls))
+
+
+def decode_message(cls, message):
+    """``cls`` (:class:`StepMsg` or :class:`EventMsg`) from the ROS message of the same field names."""
+    return cls(**{name: decode(getattr(message, name)) for name, decode in _field_decoders(cls)})
 
 
 @dataclass

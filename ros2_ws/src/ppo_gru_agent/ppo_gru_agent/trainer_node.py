@@ -24,7 +24,6 @@ import re
 import sys
 import time
 
-import numpy as np
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -34,7 +33,7 @@ from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
 from .checkpoint import CheckpointError
 from .parameters import TRAINER_NODE, TRAINER_SKIP
 from .ppo_config import PPOConfig
-from .topic_rollouts import EventMsg, StepMsg
+from .topic_rollouts import EventMsg, StepMsg, decode_message
 from .topic_trainer import TopicTrainer, progress_line
 
 NAMESPACE = re.compile(r"^(/?[A-Za-z][A-Za-z0-9_]*)*/?$")
@@ -97,34 +96,10 @@ class TrainerNode(Node):
         )
 
     def on_step(self, ns: str, m: AgentStep) -> None:
-        self.trainer.builder.add_step(
-            ns,
-            StepMsg(
-                int(m.step),
-                int(m.policy_version),
-                np.asarray(m.observation, np.float32),
-                np.asarray(m.action, np.float32),
-                float(m.log_prob),
-                float(m.value),
-                bool(m.active),
-            ),
-        )
+        self.trainer.builder.add_step(ns, decode_message(StepMsg, m))
 
     def on_event(self, ns: str, m: EpisodeEvent) -> None:
-        self.trainer.builder.add_event(
-            ns,
-            EventMsg(
-                int(m.step),
-                int(m.episode),
-                float(m.reward),
-                bool(m.terminated),
-                bool(m.truncated),
-                bool(m.goal_reached),
-                int(m.collisions),
-                float(m.distance_to_goal),
-                float(m.reward_smoothness),
-            ),
-        )
+        self.trainer.builder.add_event(ns, decode_message(EventMsg, m))
 
     def publish_weights(self) -> None:
         version, data, meta = self.trainer.weights()

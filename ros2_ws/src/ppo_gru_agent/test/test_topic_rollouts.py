@@ -7,7 +7,7 @@ from ppo_gru_agent.checkpoint import LearnedPolicy
 from ppo_gru_agent.model import ModelConfig, RecurrentActorCritic
 from ppo_gru_agent.normalizer import RunningNormalizer
 from ppo_gru_agent.ppo import PPOConfig, RecurrentPPO
-from ppo_gru_agent.topic_rollouts import EventMsg, StepMsg, TopicRolloutBuilder
+from ppo_gru_agent.topic_rollouts import EventMsg, StepMsg, TopicRolloutBuilder, decode_message
 
 OBS, ACT = 6, 2
 
@@ -134,3 +134,18 @@ def test_sample_is_unclipped_and_step_is_unchanged():
     with torch.no_grad():
         pass
     assert len(p.step(np.zeros(OBS, np.float32))) == 3
+
+
+def test_decode_message_takes_each_field_of_the_ros_message_as_its_annotated_type():
+    from uav_interfaces.msg import AgentStep, EpisodeEvent
+
+    step = AgentStep(step=12, policy_version=3, observation=[0.5, -1.0], action=[0.25], log_prob=-1.5, value=2.0)
+    step.active = True
+    got = decode_message(StepMsg, step)
+    assert (got.step, got.policy_version, got.log_prob, got.value, got.active) == (12, 3, -1.5, 2.0, True)
+    assert got.observation.dtype == np.float32 and got.observation.tolist() == [0.5, -1.0]
+    assert got.action.dtype == np.float32 and got.action.tolist() == [0.25]
+    event = EpisodeEvent(step=13, episode=2, reward=1.5, truncated=True, collisions=4, distance_to_goal=7.5)
+    event.reward_smoothness = -0.25
+    assert decode_message(EventMsg, event) == EventMsg(13, 2, 1.5, False, True, False, 4, 7.5, -0.25)
+    assert type(decode_message(EventMsg, event).collisions) is int
