@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -78,6 +79,21 @@ def interrupt(proc: subprocess.Popen, timeout: float = 30.0) -> None:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(5)
+
+
+@contextlib.contextmanager
+def probe_node(name: str):
+    """rclpy started and a node of this name for a test's own subscriptions and calls; both gone on exit."""
+    import rclpy
+    from rclpy.node import Node
+
+    rclpy.init()
+    node = Node(name)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
 
 
 def spin_until(node, predicate, timeout: float) -> bool:

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, ros_params, spin_until
+from graph_helpers import Graph, probe_node, ros_params, spin_until
 
 pytestmark = pytest.mark.slow
 
@@ -98,23 +98,15 @@ def test_pymavlink_flies_the_sim_node_offboard_and_it_fails_safe(tmp_path):
 
 
 def test_reliable_subscriber_on_the_scan_topic_is_warned_about(tmp_path):
-    import rclpy
-    from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import LaserScan
 
-    with Graph(tmp_path) as g:
+    with Graph(tmp_path) as g, probe_node("wrong_qos") as node:
         g.start_sim(*ros_params(mavlink_instance=INSTANCE + 1))
-        rclpy.init()
-        node = Node("wrong_qos")
         got = []
         node.create_subscription(
             LaserScan, "scan", got.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         )
-        try:
-            assert spin_until(node, lambda: "QoS" in g.log("sim"), 30), g.log("sim")
-            assert not got  # the classic silent failure: nothing arrives
-            assert "BEST_EFFORT" in g.log("sim")
-        finally:
-            node.destroy_node()
-            rclpy.shutdown()
+        assert spin_until(node, lambda: "QoS" in g.log("sim"), 30), g.log("sim")
+        assert not got  # the classic silent failure: nothing arrives
+        assert "BEST_EFFORT" in g.log("sim")

@@ -27,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[3]
 DELTANAV = str(ROOT / 'deltanav')
 sys.path.insert(0, str(ROOT / 'tests'))
-from graph_helpers import Graph, interrupt, ros_params, spin_until  # noqa: E402
+from graph_helpers import Graph, interrupt, probe_node, ros_params, spin_until  # noqa: E402
 
 RECORDED = [
     '/scan',
@@ -129,9 +129,7 @@ LEARNED_REMAPS = [
 @pytest.fixture(scope='module')
 def flight(tmp_path_factory):
     """Record a short flight of the real graph. Returns (bag, checkpoint, logs dir)."""
-    import rclpy
     from mavros_msgs.msg import State
-    from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile
 
     d = tmp_path_factory.mktemp('flight')
@@ -147,19 +145,14 @@ def flight(tmp_path_factory):
         g.start(
             'learned', 'ppo_gru_agent', 'policy_node', '--ros-args', '-p', f'policy:={ckpt}', *WAIT, *LEARNED_REMAPS
         )
-        rclpy.init()
-        node = Node('parity_probe')
-        states = []
-        node.create_subscription(
-            State, 'mavros/state', states.append, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        )
-        try:
+        with probe_node('parity_probe') as node:
+            states = []
+            node.create_subscription(
+                State, 'mavros/state', states.append, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            )
             ok = spin_until(node, lambda: states and states[-1].mode == 'OFFBOARD' and states[-1].armed, 90)
             assert ok, 'no OFFBOARD+armed:\n' + g.log('policy')[-2000:] + g.log('bridge')[-2000:]
             spin_until(node, lambda: False, FLY_S)
-        finally:
-            node.destroy_node()
-            rclpy.shutdown()
         interrupt(rec, 15.0)  # close the bag before the graph goes
         assert rec.returncode == 0, g.log('record')[-2000:]
     return bag, ckpt, d / 'logs'
@@ -193,9 +186,7 @@ def match(recorded: list, replayed: dict) -> tuple[list, list]:
 def replayed(flight, request):
     """Replay the flight's inputs into a fresh delta node and fresh policy nodes; collect their outputs.
     At the recorded pace and three times faster: the outputs must depend on the stamped inputs only."""
-    import rclpy
     from geometry_msgs.msg import TwistStamped
-    from rclpy.node import Node
     from uav_interfaces.msg import ScanDelta
 
     bag, ckpt, logs = flight
@@ -230,24 +221,22 @@ def replayed(flight, request):
             '-r',
             'scan_delta:=/rec/scan_delta',
         )
-        rclpy.init()
-        node = Node('parity_probe')
-        probe = Probe(
-            node,
-            {
-                'scan_delta': (ScanDelta, 'scan_delta'),
-                'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel'),
-                'learned': (TwistStamped, 'learned/cmd_vel'),
-            },
-        )
-        from uav_interfaces.msg import AgentStep
-
-        for key, topic in (('learned_step', 'learned/step'), ('step', 'agent/step')):
-            probe.got[key] = {}
-            node.create_subscription(
-                AgentStep, topic, lambda m, k=key: probe.got[k].setdefault(stamp_ns(m.header.stamp), m), 1000
+        with probe_node('parity_probe') as node:
+            probe = Probe(
+                node,
+                {
+                    'scan_delta': (ScanDelta, 'scan_delta'),
+                    'cmd_vel': (TwistStamped, 'mavros/setpoint_velocity/cmd_vel'),
+                    'learned': (TwistStamped, 'learned/cmd_vel'),
+                },
             )
-        try:
+            from uav_interfaces.msg import AgentStep
+
+            for key, topic in (('learned_step', 'learned/step'), ('step', 'agent/step')):
+                probe.got[key] = {}
+                node.create_subscription(
+                    AgentStep, topic, lambda m, k=key: probe.got[k].setdefault(stamp_ns(m.header.stamp), m), 1000
+                )
             spin_until(node, lambda: False, 2.0)
             rp = g.start(
                 'replay',
@@ -268,9 +257,6 @@ def replayed(flight, request):
             spin_until(node, lambda: rp.poll() is not None, 120)
             assert rp.returncode == 0, g.log('replay')[-3000:]
             spin_until(node, lambda: False, 1.0)
-        finally:
-            node.destroy_node()
-            rclpy.shutdown()
     import json
 
     (logs / 'replayed_steps.json').write_text(
