@@ -274,7 +274,10 @@ class BridgeNode(Node):
             namespace=ns,
             context=self.context,
             cli_args=["--ros-args", "-r", f"__ns:={ns}", "-r", f"__node:={name}"] + list(kwargs.get("cli_args") or []),
-            parameter_overrides=list(kwargs.get("parameter_overrides") or []),
+            # the system clock: a plugin node stamps nothing, and with use_sim_time each of them would take every
+            # /clock message (every lockstep step) on the services' executor
+            parameter_overrides=list(kwargs.get("parameter_overrides") or [])
+            + [Parameter("use_sim_time", value=False)],
             use_global_arguments=kwargs.get("use_global_arguments", True),
         )
 
