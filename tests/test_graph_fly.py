@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, mavlink_args, ros_params, spin_until
+from graph_helpers import Graph, mavlink_args, probe_node, ros_params, spin_until
 
 pytestmark = pytest.mark.slow
 
@@ -16,9 +16,7 @@ SHIPPED_POLICY_SEED = (
 
 
 def test_fly_graph_offboard_handshake_and_progress(tmp_path):
-    import rclpy
     from mavros_msgs.msg import State
-    from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
     from sensor_msgs.msg import LaserScan
     from uav_interfaces.msg import AgentStep, EpisodeEvent, ScanDelta
@@ -29,22 +27,22 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
         g.start_bridge(*bridge_port)
         g.start("delta", "lidar_delta", "delta_node")
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", "-p", "policy:=baseline")
-        rclpy.init()
-        node = Node("probe")
-        seen = {"scan": [], "delta": [], "events": [], "steps": [], "state": []}
-        node.create_subscription(
-            LaserScan, "scan", lambda m: seen["scan"].append(time.monotonic()), qos_profile_sensor_data
-        )
-        node.create_subscription(ScanDelta, "scan_delta", lambda m: seen["delta"].append(m), qos_profile_sensor_data)
-        node.create_subscription(EpisodeEvent, "sim/episode", lambda m: seen["events"].append(m), 100)
-        node.create_subscription(AgentStep, "agent/step", lambda m: seen["steps"].append(m), 100)
-        node.create_subscription(
-            State,
-            "mavros/state",
-            lambda m: seen["state"].append(m),
-            QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL),
-        )
-        try:
+        with probe_node("probe") as node:
+            seen = {"scan": [], "delta": [], "events": [], "steps": [], "state": []}
+            node.create_subscription(
+                LaserScan, "scan", lambda m: seen["scan"].append(time.monotonic()), qos_profile_sensor_data
+            )
+            node.create_subscription(
+                ScanDelta, "scan_delta", lambda m: seen["delta"].append(m), qos_profile_sensor_data
+            )
+            node.create_subscription(EpisodeEvent, "sim/episode", lambda m: seen["events"].append(m), 100)
+            node.create_subscription(AgentStep, "agent/step", lambda m: seen["steps"].append(m), 100)
+            node.create_subscription(
+                State,
+                "mavros/state",
+                lambda m: seen["state"].append(m),
+                QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+            )
             ok = spin_until(
                 node, lambda: seen["state"] and seen["state"][-1].mode == "OFFBOARD" and seen["state"][-1].armed, 60
             )
@@ -74,9 +72,6 @@ def test_fly_graph_offboard_handshake_and_progress(tmp_path):
                 "/agent/step": "uav_interfaces/msg/AgentStep",
             }.items():
                 assert typ in topics.get(name, []), f"{name}: {topics.get(name)}"
-        finally:
-            node.destroy_node()
-            rclpy.shutdown()
 
 
 def shipped(name: str) -> bool:
@@ -103,8 +98,6 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
     """Lockstep: every node on /clock; the sim advances only when the policy has answered the current step."""
     if policy != "baseline" and not shipped(policy):
         pytest.skip(f"no shipped {policy} checkpoint")
-    import rclpy
-    from rclpy.node import Node
     from uav_interfaces.msg import AgentStep, EpisodeEvent
 
     sim_time = ["-p", "use_sim_time:=true"]
@@ -117,12 +110,10 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
         g.start_bridge(*sim_time, "-p", "timesync_mode:=PASSTHROUGH", *bridge_port)
         g.start("delta", "lidar_delta", "delta_node", "--ros-args", *sim_time, *wait)
         g.start("policy", "ppo_gru_agent", "policy_node", "--ros-args", *sim_time, *wait, "-p", f"policy:={policy}")
-        rclpy.init()
-        node = Node("probe")
-        events, steps = [], []
-        node.create_subscription(EpisodeEvent, "sim/episode", events.append, 1000)
-        node.create_subscription(AgentStep, "agent/step", steps.append, 1000)
-        try:
+        with probe_node("probe") as node:
+            events, steps = [], []
+            node.create_subscription(EpisodeEvent, "sim/episode", events.append, 1000)
+            node.create_subscription(AgentStep, "agent/step", steps.append, 1000)
             done = spin_until(node, lambda: events and (events[-1].terminated or events[-1].truncated), 150)
             assert done, "episode did not end:\n" + g.log("sim")[-3000:] + g.log("policy")[-2000:]
             last = events[-1]
@@ -146,6 +137,3 @@ def test_lockstep_graph_reaches_the_goal_with_every_step_answered(tmp_path, poli
                 if "lockstep: no answer to step" in ln and int(ln.split("no answer to step")[1].split()[0]) >= flown[0]
             ]
             assert not missed, "\n".join(missed[:5])
-        finally:
-            node.destroy_node()
-            rclpy.shutdown()
