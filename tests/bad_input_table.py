@@ -5,7 +5,7 @@ A refused value: exit code 2, no traceback, and a line of output that names the 
 and, where given, the value (``shows``). An accepted value: the process starts (it is still running after a
 while, or it finishes with exit code 0); a node is then stopped with SIGTERM and must exit 0.
 
-``{tmp}`` in an argument is a fresh folder of the test, ``{port}`` and ``{port2}`` free UDP ports, ``{text}`` a
+``{tmp}`` in an argument is a fresh folder of the test, ``{port}``, ``{port2}`` and ``{port3}`` free UDP ports, ``{text}`` a
 file that is not a checkpoint, ``{bag}`` a rosbag2 bag of ten LaserScan messages written for the case, ``{key}`` a
 MAVLink signing key file (mode 0600), ``{key_0644}`` one that others may read and ``{key_short}`` one of 16 bytes. ``core`` cases run in every ``./deltanav test``; the others are marked slow.
 
@@ -87,7 +87,8 @@ def key_open_to_others(exe, parameter, core=False):
     )
 
 
-SIM_PORTS = p("mavlink_local_port:={port}", "mavlink_remote_port:={port2}")
+SIM_PORTS = p("mavlink_local_port:={port}", "mavlink_remote_port:={port2}", "mavlink_gcs_local_port:={port3}")
+"""Free ports for both links: sims started side by side would all bind the ground-station default 18570."""
 BRIDGE_URL = p("fcu_url:=udp://127.0.0.1:{port}@127.0.0.1:{port2}")
 
 CASES: list[Case] = [

@@ -70,6 +70,7 @@ def command(case: Case, tmp: Path) -> list[str]:
         "{text}": str(ROOT / "README.md"),
         "{port}": str(free_udp_port()),
         "{port2}": str(free_udp_port()),
+        "{port3}": str(free_udp_port()),
     }
     args = []
     for a in case.args:
