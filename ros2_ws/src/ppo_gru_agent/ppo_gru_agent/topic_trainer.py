@@ -89,7 +89,7 @@ class TopicTrainer:
         mcfg = ModelConfig(obs_dim=observation_dim(variant), action_dim=4, rnn_type=rnn_type)
         self.agent = RecurrentPPO(self.cfg, mcfg, None, seed=self.seed)
         self.wall_before, self.t_start = 0.0, time.time()
-        self.session_steps = 0
+        self.steps_since_start = 0
         if meta is not None:
             model, norm = build_model(tensors, meta, str(self.last_path))
             if model.cfg != self.agent.model_cfg:
@@ -187,7 +187,7 @@ class TopicTrainer:
         a = self.agent
         a.obs_norm.update(batch["raw_obs"])  # next version's normaliser (this batch was normalised by its own)
         a.global_step += batch["num_steps"]
-        self.session_steps += batch["num_steps"]
+        self.steps_since_start += batch["num_steps"]
         a.episodes_done += len(eps)
         a.recent.extend(eps)
         t_upd = time.time()
@@ -200,7 +200,7 @@ class TopicTrainer:
             "update": a.num_updates,
             "steps": a.global_step,
             "time_s": round(self.wall_before + time.time() - self.t_start, 2),
-            "sps": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
+            "sps": round(self.steps_since_start / max(time.time() - self.t_start, 1e-9), 1),
             **{k: ep[k] for k in EPISODE_FIELDS},
             **{k: upd[k] for k in UPDATE_FIELDS},
             "rollout_time_s": round(t_upd - t0, 3),
@@ -269,7 +269,7 @@ class TopicTrainer:
             "updates": self.agent.num_updates,
             "policy_version": self.version,
             "training_time_min": round((self.wall_before + time.time() - self.t_start) / 60, 3),
-            "mean_sps_this_session": round(self.session_steps / max(time.time() - self.t_start, 1e-9), 1),
+            "mean_sps_since_start": round(self.steps_since_start / max(time.time() - self.t_start, 1e-9), 1),
             "counters": dict(self.builder.counters),
             "misaligned": self.builder.misaligned,
             "namespaces": self.lanes,
