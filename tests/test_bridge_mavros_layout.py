@@ -183,7 +183,7 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-    from sensor_msgs.msg import BatteryState, NavSatFix
+    from sensor_msgs.msg import BatteryState, Imu, NavSatFix
     from std_msgs.msg import Float64
     from uav_sim.mavlink_endpoint import PX4_SITL_HOME
 
@@ -236,11 +236,20 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             ("global_position/compass_hdg", Float64),
             ("statustext/recv", StatusText),
             ("setpoint_raw/target_local", PositionTarget),
+            ("imu/data_raw", Imu),
         ):
             node.create_subscription(msg_type, f"{NS}/mavros/{topic}", keep(topic), qos_profile_sensor_data)
         try:
             assert spin_until(node, lambda: any(s.connected for s in got.get("state", [])), 60), g.log("bridge")
-            wanted = ("home", "battery", "global_position/global", "global_position/rel_alt", "truth", "tf")
+            wanted = (
+                "home",
+                "battery",
+                "global_position/global",
+                "global_position/rel_alt",
+                "truth",
+                "tf",
+                "imu/data_raw",
+            )
 
             def arrived():  # and a BATTERY_STATUS (0.5 Hz), which replaces SYS_STATUS's battery (no cells)
                 return all(got.get(k) for k in wanted) and any(b.cell_voltage for b in got["battery"])
@@ -261,6 +270,9 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             truth = got["truth"][-1].pose.pose.position  # the sim's own pose (ENU, home frame)
             assert got["global_position/rel_alt"][-1].data == pytest.approx(truth.z - home.position.z, abs=0.05)
             assert home.position.z == pytest.approx(0.0, abs=0.05)
+            imu = got["imu/data_raw"][-1]  # HIGHRES_IMU of the vehicle still on its stand, in FLU as MAVROS turns it
+            assert imu.linear_acceleration.z == pytest.approx(9.80665, abs=0.01), imu
+            assert abs(imu.linear_acceleration.x) < 0.01 and abs(imu.angular_velocity.z) < 1e-3, imu
             tf = got["tf"][-1].transforms[0]  # map -> base_link, the local position
             assert (tf.header.frame_id, tf.child_frame_id) == ("map", "base_link")
             assert tf.transform.translation.x == pytest.approx(truth.x, abs=0.05)

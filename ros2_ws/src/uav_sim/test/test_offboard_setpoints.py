@@ -160,3 +160,26 @@ def test_offboard_attitude_flight_accelerates_where_the_vehicle_tilts(link):
     st = sitl.snapshot()
     assert st.position[1] - y0 > 0.1 and st.velocity[1] > 0.3  # north is ENU +y
     assert abs(st.velocity[2]) < 0.05  # hover thrust: the height holds
+
+
+def test_attitude_target_echoes_the_attitude_setpoint_and_highres_imu_the_specific_force(link):
+    sitl, m = link
+    q = quaternion_ned(math.radians(5.0), math.radians(-10.0), math.radians(30.0))
+    m.mav.set_attitude_target_send(0, 1, 1, 0b111, q, 0.0, 0.0, 0.0, 0.62)
+    deadline = time.monotonic() + 5.0
+    echo = None
+    while time.monotonic() < deadline and echo is None:
+        msg = m.recv_match(type="ATTITUDE_TARGET", blocking=True, timeout=1.0)
+        if msg is not None and msg.thrust > 0.0:
+            echo = msg
+    assert echo is not None, "no ATTITUDE_TARGET after a SET_ATTITUDE_TARGET"
+    assert echo.type_mask == 0b111 and echo.thrust == pytest.approx(0.62)
+    sign = 1.0 if echo.q[0] * q[0] >= 0 else -1.0  # q and -q are the same rotation
+    assert [sign * v for v in echo.q] == pytest.approx(q, abs=1e-5)
+
+    imu = m.recv_match(type="HIGHRES_IMU", blocking=True, timeout=3.0)
+    assert imu is not None, "no HIGHRES_IMU on the offboard link"
+    assert imu.fields_updated & 0x3F == 0x3F
+    # disarmed, level and still on the stand: the accelerometer reads gravity's reaction only, up in FRD is -z
+    assert (imu.xacc, imu.yacc, imu.zacc) == pytest.approx((0.0, 0.0, -9.80665), abs=1e-3)
+    assert (imu.xgyro, imu.ygyro, imu.zgyro) == pytest.approx((0.0, 0.0, 0.0), abs=1e-6)

@@ -51,6 +51,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 from uav_common.mavlink_signing import MavlinkSigner
 
+from .flight_controller import GRAVITY
 from .px4_commander import (
     FORCE_ARM_DISARM_MAGIC,
     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
@@ -91,6 +92,8 @@ DEFAULT_RATES_HZ = {
     "HOME_POSITION": 0.5,
     "BATTERY_STATUS": 0.5,
     "POSITION_TARGET_LOCAL_NED": 10.0,
+    "ATTITUDE_TARGET": 10.0,
+    "HIGHRES_IMU": 50.0,
 }
 """Telemetry rates (Hz) close to PX4's onboard-mode link; change with SET_MESSAGE_INTERVAL or ``rates=``."""
 
@@ -105,6 +108,7 @@ GCS_RATES_HZ = {
     "HOME_POSITION": 0.5,
     "BATTERY_STATUS": 0.5,
     "POSITION_TARGET_LOCAL_NED": 1.5,
+    "ATTITUDE_TARGET": 2.0,
 }
 """PX4's normal-mode rates (its ground-station link) for the messages the sim produces."""
 
@@ -135,6 +139,8 @@ _SENSORS = (
 _BATTERY_CELLS = 4
 _BATTERY_CELL_MV = 4050
 _BATTERY_REMAINING = 100  # %: the sim's battery never drains
+_HIGHRES_IMU_FIELDS = 0x3F | 0x800
+"""HIGHRES_IMU fields_updated: the accelerometer and gyro axes (bits 0-5) and the pressure altitude (bit 11)."""
 
 _CAPABILITIES = (
     mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
@@ -299,6 +305,9 @@ class MavlinkEndpoint:
         self._t0: float | None = None
         self._now = 0.0
         self._state: VehicleState | None = None
+        self._previous_velocity: tuple[float, np.ndarray] | None = None  # (sim time, ENU velocity)
+        self._acceleration = np.zeros(3)
+        """ENU world acceleration, from the velocity change between the last two simulator states."""
         self.gcs_heartbeats: dict[tuple[int, int], float] = {}
         self._statustext_seen = commander.statustext_count  # texts said before this link existed are not sent
         self.stats: dict[str, int] = {
@@ -334,6 +343,8 @@ class MavlinkEndpoint:
             "AUTOPILOT_VERSION": self._send_autopilot_version,
             "BATTERY_STATUS": self._send_battery_status,
             "POSITION_TARGET_LOCAL_NED": self._send_position_target,
+            "ATTITUDE_TARGET": self._send_attitude_target,
+            "HIGHRES_IMU": self._send_highres_imu,
         }
         self._logger.info(
             "MAVLink %s link (sys %d) on udp %s:%d -> %s",
@@ -351,6 +362,7 @@ class MavlinkEndpoint:
             self._t0 = now
         self._now = now
         self._state = vehicle_state
+        self._track_acceleration(vehicle_state)
         handled = self._receive(now)
         self._expire_peers(now)
         self._send_statustext()
@@ -995,6 +1007,79 @@ class MavlinkEndpoint:
         mask |= (1024 if sp.yaw is None else 0) | (2048 if sp.yaw_rate is None else 0)
         self._tx.position_target_local_ned_send(
             self._time_boot_ms(), _MAV_FRAME_LOCAL_NED, mask, *fields, yaw, yaw_rate
+        )
+
+    def _send_attitude_target(self) -> None:
+        """The offboard attitude or body-rate setpoint the commander holds (NED / FRD, type mask bits as
+        SET_ATTITUDE_TARGET's). Nothing while the last setpoint is a position/velocity one: the emulated
+        vehicle has no attitude controller whose setpoint could be reported then."""
+        sp = self.commander.last_setpoint
+        if not isinstance(sp, AttitudeSetpoint):
+            return
+        mask = 0
+        if sp.roll is None or sp.pitch is None or sp.yaw is None:
+            mask |= 128
+            q = [1.0, 0.0, 0.0, 0.0]
+        else:
+            q = _quat_ned_frd(float(sp.roll), -float(sp.pitch), _yaw_swap(float(sp.yaw)))
+        rates = []
+        for bit, rate, sign in ((1, sp.roll_rate, 1.0), (2, sp.pitch_rate, -1.0), (4, sp.yaw_rate, -1.0)):
+            if rate is None:
+                mask |= bit
+                rates.append(0.0)
+            else:
+                rates.append(sign * float(rate))
+        thrust = 0.0 if sp.thrust is None else float(sp.thrust)
+        self._tx.attitude_target_send(self._time_boot_ms(), mask, q, *rates, thrust)
+
+    def _track_acceleration(self, st: VehicleState) -> None:
+        t = float(st.time)
+        if self._previous_velocity is not None:
+            t_prev, v_prev = self._previous_velocity
+            if t == t_prev:
+                return
+            if t > t_prev:
+                self._acceleration = (np.asarray(st.velocity, dtype=float) - v_prev) / (t - t_prev)
+            else:  # a reset or a clock jumped back: no difference across it
+                self._acceleration = np.zeros(3)
+        self._previous_velocity = (t, np.array(st.velocity, dtype=float))
+
+    def _send_highres_imu(self) -> None:
+        """What an IMU at the vehicle's centre measures, in body FRD: the specific force (acceleration minus
+        gravity, so -9.81 m/s^2 on z while hovering level) and the body rates; the barometric altitude is the
+        height above home. Magnetometer, pressures and temperature are not simulated (their bits are unset)."""
+        st = self._state
+        f_enu = self._acceleration + np.array([0.0, 0.0, GRAVITY])
+        cr, sr = math.cos(float(st.roll)), math.sin(float(st.roll))
+        cp, sp = math.cos(float(st.pitch)), math.sin(float(st.pitch))
+        cy, sy = math.cos(float(st.yaw)), math.sin(float(st.yaw))
+        # world ENU -> body FLU: the transpose of R = Rz(yaw) Ry(pitch) Rx(roll)
+        r = np.array(
+            [
+                [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                [-sp, cp * sr, cp * cr],
+            ]
+        )
+        f_flu = r.T @ f_enu
+        _, _, _, p, q, rr = self._att()
+        home_z = float(self.commander.home[2]) if self.commander.home is not None else 0.0
+        self._tx.highres_imu_send(
+            self._time_since_boot(1e6),
+            float(f_flu[0]),
+            -float(f_flu[1]),
+            -float(f_flu[2]),
+            p,
+            q,
+            rr,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            float(st.position[2]) - home_z,
+            0.0,
+            _HIGHRES_IMU_FIELDS,
         )
 
     def _send_extended_sys_state(self) -> None:
