@@ -107,6 +107,17 @@ def spin_until(node, predicate, timeout: float) -> bool:
     return False
 
 
+def call_service(node, client, request, timeout: float = 30.0):
+    """The response of one service call from a probe node, waiting for the service first; fails on a timeout."""
+    import rclpy
+
+    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    assert future.done(), client.srv_name
+    return future.result()
+
+
 def ros_params(**values) -> list[str]:
     """``-p NAME:=VALUE`` node arguments, one pair per keyword, in order."""
     return [arg for name, value in values.items() for arg in ("-p", f"{name}:={value}")]

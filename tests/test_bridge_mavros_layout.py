@@ -9,7 +9,7 @@ import socket
 
 import pytest
 
-from graph_helpers import ROOT, Graph, spin_until
+from graph_helpers import ROOT, Graph, call_service, spin_until
 from reliability_helpers import free_udp_ports
 
 pytestmark = pytest.mark.slow
@@ -81,16 +81,6 @@ def _get_parameters(node, fq_node: str, names: list[str], timeout: float = 20.0)
     rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
     assert future.done(), fq_node
     return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
-
-
-def _call(node, client, request, timeout: float = 30.0):
-    import rclpy
-
-    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    assert future.done(), client.srv_name
-    return future.result()
 
 
 def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
@@ -280,7 +270,7 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
 
             # the commander refuses OFFBOARD without a setpoint stream and says so in a STATUSTEXT
             set_mode = node.create_client(SetMode, f"{NS}/mavros/set_mode")
-            assert _call(node, set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent
+            assert call_service(node, set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent
             assert spin_until(node, lambda: got.get("statustext/recv"), 20), g.log("bridge")[-2000:]
             said = got["statustext/recv"][-1]
             assert "OFFBOARD" in said.text and said.severity == 2  # MAV_SEVERITY_CRITICAL
@@ -303,26 +293,26 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
 
             # param/pull fills the param node's ROS parameters with the FCU's; param/set changes one on the FCU
             pull = node.create_client(ParamPull, f"{NS}/mavros/param/pull")
-            res = _call(node, pull, ParamPull.Request(force_pull=False), timeout=60)
+            res = call_service(node, pull, ParamPull.Request(force_pull=False), timeout=60)
             assert res.success and res.param_received > 10, res
             vmax = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
             assert isinstance(vmax, float) and vmax > 0
             set_param = node.create_client(ParamSetV2, f"{NS}/mavros/param/set")
             req = ParamSetV2.Request(param_id="MPC_XY_VEL_MAX")
             req.value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=vmax - 0.5)
-            res = _call(node, set_param, req)
+            res = call_service(node, set_param, req)
             assert res.success and res.value.double_value == pytest.approx(vmax - 0.5), res
             now = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
             assert now == pytest.approx(vmax - 0.5)
             # a ROS parameter set on the param node goes to the FCU: a forced pull reads it back from there
             ros_set = node.create_client(SetParameters, f"{NS}/mavros/param/set_parameters")
-            res = _call(
+            res = call_service(
                 node,
                 ros_set,
                 SetParameters.Request(parameters=[Parameter("MPC_XY_VEL_MAX", value=3.0).to_parameter_msg()]),
             )
             assert res.results[0].successful, res
-            assert _call(node, pull, ParamPull.Request(force_pull=True), timeout=60).success
+            assert call_service(node, pull, ParamPull.Request(force_pull=True), timeout=60).success
             now = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
             assert now == pytest.approx(3.0)
         finally:

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, ros_params, spin_until
+from graph_helpers import Graph, call_service, ros_params, spin_until
 from reliability_helpers import free_udp_ports
 
 pytestmark = pytest.mark.slow
@@ -80,13 +80,6 @@ def test_the_bridge_flies_the_sim_through_the_signed_link(tmp_path):
                 cmd_vel.publish(msg)
                 time.sleep(0.05)
 
-        def call(client, request, timeout=30.0):
-            assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-            future = client.call_async(request)
-            rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-            assert future.done(), client.srv_name
-            return future.result()
-
         streamer = threading.Thread(target=stream, daemon=True)
         streamer.start()
         try:
@@ -108,8 +101,8 @@ def test_the_bridge_flies_the_sim_through_the_signed_link(tmp_path):
             # the handshake through the signed link: OFFBOARD, armed, and it flies
             set_mode = node.create_client(SetMode, f"{NS}/mavros/set_mode")
             arming = node.create_client(CommandBool, f"{NS}/mavros/cmd/arming")
-            assert call(set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent
-            assert call(arming, CommandBool.Request(value=True)).success, logs()
+            assert call_service(node, set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent
+            assert call_service(node, arming, CommandBool.Request(value=True)).success, logs()
             assert spin_until(node, lambda: got["state"].armed and got["state"].mode == "OFFBOARD", 20), logs()
             assert spin_until(node, lambda: got.get("truth") is not None, 20), logs()
             x0 = got["truth"].pose.pose.position.x

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from graph_helpers import Graph, probe_node, ros_params, spin_until
+from graph_helpers import Graph, call_service, probe_node, ros_params, spin_until
 from reliability_helpers import free_udp_ports
 
 pytestmark = pytest.mark.slow
@@ -70,15 +70,6 @@ def test_offboard_waypoints_from_the_ground_and_auto_land(tmp_path):
                     setpoint.publish(msg)
                 time.sleep(0.05)
 
-        def call(client, request, timeout=30.0):
-            import rclpy
-
-            assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-            future = client.call_async(request)
-            rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-            assert future.done(), client.srv_name
-            return future.result()
-
         def position():
             p = got["pose"].pose.position
             return p.x, p.y, p.z
@@ -103,15 +94,15 @@ def test_offboard_waypoints_from_the_ground_and_auto_land(tmp_path):
             ]
             target[0] = waypoints[0]
             spin_until(node, lambda: False, 1.0)  # PX4 wants the stream first: OFFBOARD is refused without it
-            assert call(set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent, logs()
-            assert call(arming, CommandBool.Request(value=True)).success, logs()
+            assert call_service(node, set_mode, SetMode.Request(custom_mode="OFFBOARD")).mode_sent, logs()
+            assert call_service(node, arming, CommandBool.Request(value=True)).success, logs()
             assert spin_until(node, lambda: got["state"].armed and got["state"].mode == "OFFBOARD", 20), logs()
             for wp in waypoints:
                 target[0] = wp
                 assert spin_until(node, lambda wp=wp: near(wp), 40), f"waypoint {wp} not reached: {position()}"
             assert got["ext"].landed_state == ExtendedState.LANDED_STATE_IN_AIR, got["ext"]
 
-            assert call(set_mode, SetMode.Request(custom_mode="AUTO.LAND")).mode_sent, logs()
+            assert call_service(node, set_mode, SetMode.Request(custom_mode="AUTO.LAND")).mode_sent, logs()
             assert spin_until(node, lambda: got["state"].mode == "AUTO.LAND", 10), logs()
             assert spin_until(node, lambda: not got["state"].armed, 60), f"not disarmed after landing: {position()}"
             assert got["ext"].landed_state == ExtendedState.LANDED_STATE_ON_GROUND, got["ext"]
