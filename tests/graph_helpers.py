@@ -148,13 +148,6 @@ def graph_snapshot(node, fq_names: list[str], timeout: float = 60.0) -> dict:
     from rcl_interfaces.srv import GetParameters, ListParameters
     from rclpy.parameter import parameter_value_to_python
 
-    def call(client, request):
-        assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        assert future.done(), client.srv_name
-        return future.result()
-
     present = lambda: {f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()}  # noqa: E731
     assert spin_until(node, lambda: set(fq_names) <= present(), timeout), (fq_names, present())
     out = {}
@@ -183,9 +176,16 @@ def graph_snapshot(node, fq_names: list[str], timeout: float = 60.0) -> dict:
         params = None
         if f"{fq}/list_parameters" in services:
             names = sorted(
-                call(node.create_client(ListParameters, f"{fq}/list_parameters"), ListParameters.Request()).result.names
+                call_service(
+                    node, node.create_client(ListParameters, f"{fq}/list_parameters"), ListParameters.Request(), timeout
+                ).result.names
             )
-            values = call(node.create_client(GetParameters, f"{fq}/get_parameters"), GetParameters.Request(names=names))
+            values = call_service(
+                node,
+                node.create_client(GetParameters, f"{fq}/get_parameters"),
+                GetParameters.Request(names=names),
+                timeout,
+            )
             params = {k: parameter_value_to_python(v) for k, v in zip(names, values.values)}
         out[fq] = {"parameters": params, "publishers": pubs, "subscriptions": subs, "services": services}
     return out

@@ -1,5 +1,6 @@
 """Shared bits of the tests/test_reliability_*.py files: result notes for bench/reliability.md, UDP ports,
-the UDP sockets a process group has bound, probe QoS, a supervised ``up fly`` and the nodes it started."""
+the UDP sockets a process group has bound, probe QoS, a supervised ``up fly`` and the nodes it started, and a
+PX4 stand-in on the FCU end of a bridge's MAVLink link."""
 
 from __future__ import annotations
 
@@ -74,6 +75,56 @@ def alive(pid: int) -> bool:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
+
+
+class FcuStandIn:
+    """The FCU end of a bridge's link for tests without a simulator: real MAVLink 2 on loopback UDP, heartbeats as
+    PX4's (OFFBOARD, armed) from any system id, and every message the bridge sends kept in ``got``."""
+
+    def __init__(self, port: int, bridge_port: int):
+        from pymavlink.dialects.v20 import common as mav
+
+        self.mav = mav
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.setblocking(False)
+        self.peer = ("127.0.0.1", bridge_port)
+        self.rx = mav.MAVLink(None)
+        self.rx.robust_parsing = True
+        self.got: list = []
+
+    def heartbeat_bytes(self, sysid: int = 1) -> bytes:
+        mav = self.mav
+        packer = mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        base_mode = (
+            mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_SAFETY_ARMED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
+        )
+        offboard = 6 << 16  # PX4 main mode 6 in the custom mode's third byte
+        msg = mav.MAVLink_heartbeat_message(
+            mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, base_mode, offboard, mav.MAV_STATE_ACTIVE, 3
+        )
+        return msg.pack(packer)
+
+    def heartbeat(self, sysid: int = 1) -> None:
+        self.send(self.heartbeat_bytes(sysid))
+
+    def send(self, data: bytes) -> None:
+        self.sock.sendto(data, self.peer)
+
+    def pump(self) -> None:
+        """Parse whatever the bridge has sent since the last call."""
+        while True:
+            try:
+                data, _ = self.sock.recvfrom(65535)
+            except BlockingIOError:
+                return
+            self.got += self.rx.parse_buffer(data) or []
+
+    def of_type(self, name: str) -> list:
+        return [m for m in self.got if m.get_type() == name]
+
+    def close(self) -> None:
+        self.sock.close()
 
 
 def free_udp_ports(n: int) -> list[int]:

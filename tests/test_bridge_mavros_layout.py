@@ -3,14 +3,14 @@
 setpoint topics on the wire (a pymavlink socket stands in for the FCU), and the plugin topics carrying the sim's
 values (sim_node on a PX4 SITL port pair of its own)."""
 
+import contextlib
 import math
 import os
-import socket
 
 import pytest
 
-from graph_helpers import ROOT, Graph, call_service, spin_until
-from reliability_helpers import free_udp_ports
+from graph_helpers import ROOT, Graph, call_service, probe_node, spin_until
+from reliability_helpers import FcuStandIn, free_udp_ports
 
 pytestmark = pytest.mark.slow
 os.environ.setdefault("MAVLINK20", "1")
@@ -20,67 +20,13 @@ INSTANCE = 6  # the sim binds 14586 and sends to 14546 (other graph tests use 1 
 NS = "/mavros_layout"
 
 
-class FcuStandIn:
-    """The FCU end of the link: heartbeats as PX4's, records every message the bridge sends."""
-
-    def __init__(self, port: int, bridge_port: int):
-        from pymavlink.dialects.v20 import common as mav
-
-        self.mav = mav
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", port))
-        self.sock.setblocking(False)
-        self.peer = ("127.0.0.1", bridge_port)
-        self.tx = mav.MAVLink(None, srcSystem=1, srcComponent=1)
-        self.rx = mav.MAVLink(None)
-        self.rx.robust_parsing = True
-        self.got = []
-
-    def send(self, msg) -> None:
-        self.sock.sendto(msg.pack(self.tx), self.peer)
-
-    def heartbeat(self) -> None:
-        mav = self.mav
-        self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 1, 0, 3, 3))
-
-    def pump(self) -> None:
-        while True:
-            try:
-                data, _ = self.sock.recvfrom(65535)
-            except BlockingIOError:
-                return
-            self.got += self.rx.parse_buffer(data) or []
-
-    def of_type(self, name: str) -> list:
-        return [m for m in self.got if m.get_type() == name]
-
-
-def _probe(name: str):
-    import rclpy
-    from rclpy.node import Node
-
-    rclpy.init()
-    return Node(name)
-
-
-def _close(node) -> None:
-    import rclpy
-
-    node.destroy_node()
-    rclpy.try_shutdown()
-
-
-def _get_parameters(node, fq_node: str, names: list[str], timeout: float = 20.0) -> dict:
-    import rclpy
+def _get_parameters(node, fq_node: str, names: list[str]) -> dict:
     from rcl_interfaces.srv import GetParameters
     from rclpy.parameter import parameter_value_to_python
 
     client = node.create_client(GetParameters, f"{fq_node}/get_parameters")
-    assert client.wait_for_service(timeout_sec=timeout), fq_node
-    future = client.call_async(GetParameters.Request(names=names))
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    assert future.done(), fq_node
-    return {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+    reply = call_service(node, client, GetParameters.Request(names=names), timeout=20.0)
+    return {n: parameter_value_to_python(v) for n, v in zip(names, reply.values)}
 
 
 def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
@@ -89,13 +35,8 @@ def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
     from rclpy.qos import qos_profile_sensor_data
 
     fcu_port, bridge_port = free_udp_ports(2)
-    fcu = FcuStandIn(fcu_port, bridge_port)
-    with Graph(tmp_path) as g:
-        g.start(
-            "bridge",
-            "offboard_bridge",
-            "bridge_node",
-            "--ros-args",
+    with contextlib.closing(FcuStandIn(fcu_port, bridge_port)) as fcu, Graph(tmp_path) as g:
+        g.start_bridge(
             "-r",
             f"__ns:={NS}",
             "-r",
@@ -105,8 +46,7 @@ def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
             "--params-file",
             str(PX4_CONFIG),
         )
-        node = _probe("probe_layout")
-        try:
+        with probe_node("probe_layout") as node:
             plugins = {"sys", "time", "cmd", "local_position", "imu", "setpoint_velocity", "setpoint_position"}
             plugins |= {"setpoint_raw", "global_position", "home_position", "param"}
 
@@ -159,14 +99,11 @@ def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
             assert abs(q_ned[3]) == pytest.approx(math.sqrt(0.5), abs=1e-5)
             st = fcu.of_type("STATUSTEXT")[-1]
             assert st.severity == 6 and st.text.rstrip("\x00") == "hello FCU"
-        finally:
-            _close(node)
-            fcu.sock.close()
 
 
 def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_parameters(tmp_path):
-    from geometry_msgs.msg import TwistStamped
-    from mavros_msgs.msg import HomePosition, PositionTarget, State, StatusText
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from mavros_msgs.msg import AttitudeTarget, HomePosition, PositionTarget, State, StatusText, TimesyncStatus
     from mavros_msgs.srv import ParamPull, ParamSetV2, SetMode
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -180,14 +117,15 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
     from tf2_msgs.msg import TFMessage
 
     latched = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    tf_on = tmp_path / "tf_on.yaml"  # a MAVROS-style parameter file of its own: local_position broadcasts /tf
-    tf_on.write_text("/**/local_position:\n  ros__parameters:\n    tf.send: true\n")
+    # a MAVROS-style parameter file of its own: local_position broadcasts /tf; TIMESYNC at 20 Hz, the offset used
+    # after 20 samples (MAVROS: 500), round trips up to 50 ms accepted (a loaded test machine)
+    tf_on = tmp_path / "tf_on.yaml"
+    tf_on.write_text(
+        "/**/local_position:\n  ros__parameters:\n    tf.send: true\n"
+        "/**/time:\n  ros__parameters:\n    timesync_rate: 20.0\n    convergence_window: 20\n    max_rtt_sample: 50\n"
+    )
     with Graph(tmp_path) as g:
-        g.start(
-            "sim",
-            "uav_sim",
-            "sim_node",
-            "--ros-args",
+        g.start_sim(
             "-r",
             f"__ns:={NS}",
             "-p",
@@ -197,11 +135,7 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             "-p",
             "layout:=0",
         )
-        g.start(
-            "bridge",
-            "offboard_bridge",
-            "bridge_node",
-            "--ros-args",
+        g.start_bridge(
             "-r",
             f"__ns:={NS}",
             "-p",
@@ -209,27 +143,29 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             "--params-file",
             str(tf_on),
         )
-        node = _probe("probe_plugin_topics")
-        got: dict = {}
+        with probe_node("probe_plugin_topics") as node:
+            got: dict = {}
 
-        def keep(key):
-            return lambda m: got.setdefault(key, []).append(m)
+            def keep(key):
+                return lambda m: got.setdefault(key, []).append(m)
 
-        node.create_subscription(State, f"{NS}/mavros/state", keep("state"), latched)
-        node.create_subscription(HomePosition, f"{NS}/mavros/home_position/home", keep("home"), latched)
-        node.create_subscription(Odometry, f"{NS}/sim/ground_truth/odom", keep("truth"), qos_profile_sensor_data)
-        node.create_subscription(TFMessage, "/tf", keep("tf"), QoSProfile(depth=100))
-        for topic, msg_type in (
-            ("battery", BatteryState),
-            ("global_position/global", NavSatFix),
-            ("global_position/rel_alt", Float64),
-            ("global_position/compass_hdg", Float64),
-            ("statustext/recv", StatusText),
-            ("setpoint_raw/target_local", PositionTarget),
-            ("imu/data_raw", Imu),
-        ):
-            node.create_subscription(msg_type, f"{NS}/mavros/{topic}", keep(topic), qos_profile_sensor_data)
-        try:
+            node.create_subscription(State, f"{NS}/mavros/state", keep("state"), latched)
+            node.create_subscription(HomePosition, f"{NS}/mavros/home_position/home", keep("home"), latched)
+            node.create_subscription(Odometry, f"{NS}/sim/ground_truth/odom", keep("truth"), qos_profile_sensor_data)
+            node.create_subscription(TFMessage, "/tf", keep("tf"), QoSProfile(depth=100))
+            for topic, msg_type in (
+                ("battery", BatteryState),
+                ("global_position/global", NavSatFix),
+                ("global_position/rel_alt", Float64),
+                ("global_position/compass_hdg", Float64),
+                ("statustext/recv", StatusText),
+                ("setpoint_raw/target_local", PositionTarget),
+                ("setpoint_raw/target_attitude", AttitudeTarget),
+                ("imu/data_raw", Imu),
+                ("timesync_status", TimesyncStatus),
+                ("local_position/pose", PoseStamped),
+            ):
+                node.create_subscription(msg_type, f"{NS}/mavros/{topic}", keep(topic), qos_profile_sensor_data)
             assert spin_until(node, lambda: any(s.connected for s in got.get("state", [])), 60), g.log("bridge")
             wanted = (
                 "home",
@@ -290,6 +226,24 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             target = got["setpoint_raw/target_local"][-1]
             assert target.type_mask == 1479 and target.coordinate_frame == 1  # velocity + yaw rate, LOCAL_NED
             assert (target.velocity.x, target.velocity.y, target.velocity.z) == pytest.approx((1.0, 0.5, 0.2))
+            # an attitude setpoint (setpoint_raw/attitude -> SET_ATTITUDE_TARGET) comes back on target_attitude
+            # (ATTITUDE_TARGET), ENU/FLU again: level, yaw 0.3 rad from east, 0.2 rad/s about up
+            attitude = node.create_publisher(
+                AttitudeTarget, f"{NS}/mavros/setpoint_raw/attitude", qos_profile_sensor_data
+            )
+            a = AttitudeTarget(type_mask=AttitudeTarget.IGNORE_ROLL_RATE | AttitudeTarget.IGNORE_PITCH_RATE)
+            a.orientation.z, a.orientation.w = math.sin(0.15), math.cos(0.15)
+            a.body_rate.z = 0.2
+
+            def attitude_echoed():
+                attitude.publish(a)
+                return got.get("setpoint_raw/target_attitude")
+
+            assert spin_until(node, attitude_echoed, 20), g.log("bridge")[-2000:]
+            echo = got["setpoint_raw/target_attitude"][-1]
+            q = echo.orientation
+            assert (q.w, q.x, q.y, q.z) == pytest.approx((math.cos(0.15), 0.0, 0.0, math.sin(0.15)), abs=1e-5)
+            assert echo.body_rate.z == pytest.approx(0.2) and echo.type_mask & 3 == 3, echo
 
             # param/pull fills the param node's ROS parameters with the FCU's; param/set changes one on the FCU
             pull = node.create_client(ParamPull, f"{NS}/mavros/param/pull")
@@ -315,5 +269,21 @@ def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_pa
             assert call_service(node, pull, ParamPull.Request(force_pull=True), timeout=60).success
             now = _get_parameters(node, f"{NS}/mavros/param", ["MPC_XY_VEL_MAX"])["MPC_XY_VEL_MAX"]
             assert now == pytest.approx(3.0)
-        finally:
-            _close(node)
+
+            # timesync_mode MAVLINK (MAVROS's default) with TIMESYNC on: once the offset has converged, FCU data is
+            # stamped with its FCU time moved onto this clock, so a pose stamp less the offset falls on the sim's
+            # 50 ms steps to the microsecond (a receive-time stamp would not)
+            assert spin_until(node, lambda: len(got.get("timesync_status", [])) >= 60, 30), g.log("bridge")[-2000:]
+            status = got["timesync_status"]
+            assert all(0 <= s.round_trip_time_ms < 1000 for s in status), [s.round_trip_time_ms for s in status]
+            assert status[-1].estimated_offset_ns == pytest.approx(status[-1].observed_offset_ns, abs=25e6)
+            got["local_position/pose"] = []
+            assert spin_until(node, lambda: len(got["local_position/pose"]) >= 10, 20), g.log("bridge")[-2000:]
+            offsets = {s.estimated_offset_ns for s in got["timesync_status"]}
+
+            def on_the_fcu_steps(stamp) -> bool:
+                ns = stamp.sec * 10**9 + stamp.nanosec
+                return any(abs((ns - o + 25_000_000) % 50_000_000 - 25_000_000) < 20_000 for o in offsets)
+
+            poses = got["local_position/pose"][:10]
+            assert sum(on_the_fcu_steps(p.header.stamp) for p in poses) >= 9, [p.header.stamp for p in poses]

@@ -4,57 +4,14 @@ system id, bad CRC, garbage, a flood, then silence). What reaches the FCU is che
 
 import math
 import os
-import socket
 import time
 
 import pytest
 
 from graph_helpers import Graph, spin_until
-from reliability_helpers import free_udp_ports, group_pids, note, udp_binds
+from reliability_helpers import FcuStandIn, free_udp_ports, group_pids, note, udp_binds
 
 os.environ.setdefault("MAVLINK20", "1")
-
-
-class FakeFcu:
-    """A PX4 stand-in: heartbeats from (sysid, 1), records what the bridge sends."""
-
-    def __init__(self, port: int, bridge_port: int):
-        from pymavlink.dialects.v20 import common as mav
-
-        self.mav = mav
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", port))
-        self.sock.setblocking(False)
-        self.peer = ("127.0.0.1", bridge_port)
-        self.rx = mav.MAVLink(None)
-        self.rx.robust_parsing = True
-        self.got = []
-
-    def packer(self, sysid=1):
-        m = self.mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
-        return m
-
-    def heartbeat_bytes(self, sysid=1):
-        mav = self.mav
-        msg = mav.MAVLink_heartbeat_message(
-            mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 1 | 128 | 8, 6 << 16, mav.MAV_STATE_ACTIVE, 3
-        )
-        return msg.pack(self.packer(sysid))
-
-    def send(self, data: bytes):
-        self.sock.sendto(data, self.peer)
-
-    def pump(self):
-        while True:
-            try:
-                data, _ = self.sock.recvfrom(65535)
-            except BlockingIOError:
-                return
-            for m in self.rx.parse_buffer(data) or []:
-                self.got.append(m)
-
-    def setpoints(self):
-        return [m for m in self.got if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
 
 
 def bridge_and_probe(g, fcu_port: int, bridge_port: int, probe: str, *params: str):
@@ -65,15 +22,7 @@ def bridge_and_probe(g, fcu_port: int, bridge_port: int, probe: str, *params: st
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 
-    proc = g.start(
-        "bridge",
-        "offboard_bridge",
-        "bridge_node",
-        "--ros-args",
-        "-p",
-        f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}",
-        *params,
-    )
+    proc = g.start_bridge("-p", f"fcu_url:=udp://127.0.0.1:{bridge_port}@127.0.0.1:{fcu_port}", *params)
     rclpy.init()
     node = Node(probe)
     states: list[State] = []
@@ -92,7 +41,7 @@ def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
     from rclpy.qos import qos_profile_sensor_data
 
     fcu_port, bridge_port = free_udp_ports(2)
-    fcu = FakeFcu(fcu_port, bridge_port)
+    fcu = FcuStandIn(fcu_port, bridge_port)
     with Graph(tmp_path) as g:
         proc, node, states, cmd = bridge_and_probe(g, fcu_port, bridge_port, "probe_bridge", "-p", "conn_timeout:=2.0")
         raw = node.create_publisher(PositionTarget, "mavros/setpoint_raw/local", qos_profile_sensor_data)
@@ -144,7 +93,7 @@ def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
                 cmd.publish(big)
                 spin(0.05, hb=1)
             spin(0.5, hb=1)
-            sps = fcu.setpoints()
+            sps = fcu.of_type("SET_POSITION_TARGET_LOCAL_NED")
             for m in sps:
                 assert all(math.isfinite(v) for v in (m.vx, m.vy, m.vz, m.yaw_rate, m.x, m.y, m.z, m.yaw)), m
             assert sps and all(abs(m.vy) == 1e6 for m in sps), [(m.vx, m.vy, m.vz) for m in sps]
@@ -177,7 +126,7 @@ def test_bridge_bad_setpoints_and_bad_fcu_traffic(tmp_path):
         finally:
             node.destroy_node()
             rclpy.shutdown()
-            fcu.sock.close()
+            fcu.close()
 
 
 @pytest.mark.slow
@@ -190,7 +139,7 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
     from mavros_msgs.srv import CommandBool
 
     fcu_port, bridge_port = free_udp_ports(2)
-    fcu = FakeFcu(fcu_port, bridge_port)
+    fcu = FcuStandIn(fcu_port, bridge_port)
     with Graph(tmp_path) as g:
         # renamed as `./deltanav up` and launch do (a process-wide __node remap): the services' plugin nodes keep
         # their own names
@@ -221,12 +170,12 @@ def test_a_command_waiting_for_its_ack_does_not_hold_up_the_setpoints(tmp_path):
             spin(lambda: False, 0.5)
             names = [n for n, _ in node.get_node_names_and_namespaces()]
             assert names.count("uav_fcu") == 1 and names.count("cmd") == 1 and names.count("sys") == 1, names
-            before = len(fcu.setpoints())
+            before = len(fcu.of_type("SET_POSITION_TARGET_LOCAL_NED"))
             t0 = time.monotonic()
             call = arming.call_async(CommandBool.Request(value=True))
             assert spin(lambda: call.done(), 10), "the arming call never returned"
             waited = time.monotonic() - t0
-            during = len(fcu.setpoints()) - before
+            during = len(fcu.of_type("SET_POSITION_TARGET_LOCAL_NED")) - before
             asked = [m for m in fcu.got if m.get_type() == "COMMAND_LONG" and m.command == 400]
             assert asked, "no MAV_CMD_COMPONENT_ARM_DISARM reached the FCU"
             assert not call.result().success and waited >= 2.5, (call.result(), waited)

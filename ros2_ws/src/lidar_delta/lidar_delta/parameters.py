@@ -8,22 +8,8 @@ from uav_common.parameters import Param
 DELTA_NODE = (
     Param("num_beams", 360, "beams per scan (a scan with another count is dropped)", min=1, max=100_000),
     Param("range_max", 5.0, "m: ranges are clipped to this, no return reads as this", min=0.01, max=1000.0),
-    Param(
-        "max_pose_age",
-        0.1,
-        "s: the pose used for a scan must be this close to its stamp",
-        min=0.001,
-        max=10.0,
-        read_only=False,
-    ),
-    Param(
-        "max_wait",
-        0.05,
-        "s of wall time a scan waits for the odometry of its instant",
-        min=0.0,
-        max=10.0,
-        read_only=False,
-    ),
+    Param("max_pose_age", 0.1, "s: how close to a scan's stamp its pose must be", min=0.001, max=10.0, read_only=False),
+    Param("max_wait", 0.05, "s of wall time a scan waits for its odometry", min=0.0, max=10.0, read_only=False),
 )
 
 NODES = {"delta_node": DELTA_NODE}

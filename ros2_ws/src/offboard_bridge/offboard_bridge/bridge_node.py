@@ -30,8 +30,12 @@ the setpoint path keeps a single-threaded executor)
   ``mavros/param/pull`` ParamPull, ``mavros/param/set`` ParamSetV2; after a pull the ``mavros/param`` node's ROS
   parameters mirror the FCU's (``ros2 param set`` on one sends PARAM_SET)
 
-Deviations from MAVROS, documented: header stamps are the receive time on this node's clock unless the ``time``
-node's ``timesync_mode`` is PASSTHROUGH (no TIMESYNC offset estimate: MAVLINK and ONBOARD stamp as NONE); no geoid
+Time sync as MAVROS's ``time`` plugin: with ``timesync_mode`` MAVLINK and a ``timesync_rate``, TIMESYNC requests go
+out, ``mavros/timesync_status`` reports each answer, and FCU data is stamped with its FCU time plus the estimated
+offset once it has converged (:mod:`offboard_bridge.timesync`); PASSTHROUGH stamps with the FCU's time itself; the
+rest, and MAVLINK before convergence, with the receive time on this node's clock.
+
+Deviations from MAVROS, documented: the offset estimate has no clock-skew term; no geoid
 model, so altitudes are the FCU's AMSL values; ``/tf`` (with ``tf.send`` on) carries only the plugins' own
 transforms, built while someone subscribes; setpoints with NaN/inf in a used field are dropped here with a throttled warning
 (MAVROS would forward them). Setpoints beyond PX4's limits are passed on as MAVROS does; the autopilot (PX4, or the
@@ -53,7 +57,15 @@ from dataclasses import replace
 from functools import partial
 
 from geometry_msgs.msg import PoseStamped, TransformStamped, Twist, TwistStamped
-from mavros_msgs.msg import AttitudeTarget, ExtendedState, HomePosition, PositionTarget, State, StatusText
+from mavros_msgs.msg import (
+    AttitudeTarget,
+    ExtendedState,
+    HomePosition,
+    PositionTarget,
+    State,
+    StatusText,
+    TimesyncStatus,
+)
 from mavros_msgs.srv import (
     CommandBool,
     CommandInt,
@@ -90,6 +102,7 @@ from .fcu_link import (
 )
 from .fcu_params import FcuParams
 from .parameters import MAVROS_NODE, PLUGIN_NAMESPACE, PLUGIN_NODES
+from .timesync import TimesyncConfig
 
 _FRAMES = {
     "LOCAL_NED": FRAME_LOCAL_NED,
@@ -195,6 +208,9 @@ class BridgeNode(Node):
                     command_ack_timeout=self.cfg["cmd"]["command_ack_timeout"],
                     logger=_RosLogAdapter(self.get_logger()),
                     signing_key_file=v["fcu_signing_key_file"],
+                    timesync_rate=self._timesync_rate(),
+                    timesync=self._timesync_config(),
+                    clock_ns=lambda: self.get_clock().now().nanoseconds,
                 )
             except (ValueError, OSError) as e:
                 reason = getattr(e, "strerror", None) or str(e)
@@ -230,6 +246,7 @@ class BridgeNode(Node):
         self.pub_statustext = pub(StatusText, "mavros/statustext/recv", sensor)
         self.pub_target_local = pub(PositionTarget, "mavros/setpoint_raw/target_local", sensor)
         self.pub_target_attitude = pub(AttitudeTarget, "mavros/setpoint_raw/target_attitude", sensor)
+        self.pub_timesync = self.plugin_nodes["time"].create_publisher(TimesyncStatus, "timesync_status", sensor)
 
         sub = self.create_subscription
         sub(TwistStamped, "mavros/setpoint_velocity/cmd_vel", lambda m: self.on_cmd_vel(m.twist), sensor)
@@ -260,6 +277,7 @@ class BridgeNode(Node):
         self.link.on_local_position.append(self.publish_local_position)
         self.link.on_attitude.append(self.publish_imu)
         self.link.on_message.append(self.on_fcu_message)
+        self.link.on_timesync.append(self.publish_timesync_status)
         self.publish_state(self.link.state)  # latched "not connected" until the first heartbeat
         self.link.start()
         self.get_logger().info(
@@ -289,6 +307,24 @@ class BridgeNode(Node):
             self.link.heartbeat_rate = float(self.cfg["sys"]["heartbeat_rate"])
         elif plugin == "cmd":
             self.link.command_ack_timeout = float(self.cfg["cmd"]["command_ack_timeout"])
+        elif plugin == "time":
+            self.link.timesync_rate = self._timesync_rate()
+            self.link.timesync.config = self._timesync_config()
+
+    def _timesync_rate(self) -> float:
+        """TIMESYNC requests go out only in MAVLINK mode (MAVROS keeps its timer and sends nothing otherwise)."""
+        t = self.cfg["time"]
+        return float(t["timesync_rate"]) if t["timesync_mode"] == "MAVLINK" else 0.0
+
+    def _timesync_config(self) -> TimesyncConfig:
+        t = self.cfg["time"]
+        return TimesyncConfig(
+            convergence_window=t["convergence_window"],
+            max_rtt_sample=t["max_rtt_sample"],
+            max_deviation_sample=t["max_deviation_sample"],
+            max_consecutive_high_rtt=t["max_consecutive_high_rtt"],
+            max_consecutive_high_deviation=t["max_consecutive_high_deviation"],
+        )
 
     def destroy_node(self):
         try:
@@ -306,8 +342,12 @@ class BridgeNode(Node):
 
     def _header(self, msg, frame_id, fcu_seconds: float | None = None):
         """Stamp and frame. PASSTHROUGH stamps with the FCU's own time since boot (in lockstep that is the sim
-        time, which pairs each pose with its scan exactly); otherwise the receive time on this node's clock."""
-        if fcu_seconds is not None and self.cfg["time"]["timesync_mode"] == "PASSTHROUGH":
+        time, which pairs each pose with its scan exactly); MAVLINK with the FCU's time moved onto this node's clock
+        by the TIMESYNC offset, once it has converged; otherwise the receive time on this node's clock."""
+        mode = self.cfg["time"]["timesync_mode"]
+        if fcu_seconds is not None and mode == "MAVLINK":
+            fcu_seconds = self.link.timesync.to_local_seconds(fcu_seconds)
+        if fcu_seconds is not None and mode in ("PASSTHROUGH", "MAVLINK"):
             sec = int(fcu_seconds)
             msg.header.stamp.sec = sec
             msg.header.stamp.nanosec = int(round((fcu_seconds - sec) * 1e9)) % 1_000_000_000
@@ -315,6 +355,13 @@ class BridgeNode(Node):
             msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = frame_id
         return msg
+
+    def publish_timesync_status(self, sample) -> None:
+        m = self._header(TimesyncStatus(), "")
+        m.remote_timestamp_ns = max(0, sample.remote_ns)
+        m.observed_offset_ns, m.estimated_offset_ns = sample.observed_offset_ns, sample.estimated_offset_ns
+        m.round_trip_time_ms = sample.rtt_ns / 1e6
+        self.pub_timesync.publish(m)
 
     def publish_state(self, s: FcuState) -> None:
         m = self._header(State(), "")

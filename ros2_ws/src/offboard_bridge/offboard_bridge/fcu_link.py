@@ -26,6 +26,10 @@
   :attr:`FcuLink.stats` (``signing_unsigned``, ``signing_bad_signature``, ``signing_replayed``) and logged at most
   every 5 s.
 
+* Time sync (``timesync_rate`` > 0): TIMESYNC requests at that rate, as MAVROS's ``time`` plugin in its MAVLINK
+  mode, answered ones fed to :attr:`FcuLink.timesync` (:mod:`offboard_bridge.timesync`), whose offset maps FCU
+  times onto ``clock_ns``, the caller's clock; the FCU's own TIMESYNC requests are answered on that clock.
+
 A background thread (:meth:`start`) reads the link and sends MAVROS-like heartbeats (1 Hz, type
 ONBOARD_CONTROLLER). Callbacks run on that thread. Without :meth:`start`, call :meth:`poll` yourself.
 """
@@ -46,9 +50,11 @@ import numpy as np
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from uav_common.mavlink_datagram import parse_datagram  # noqa: E402
 from uav_common.mavlink_signing import MavlinkSigner  # noqa: E402
 
 from . import frames  # noqa: E402
+from .timesync import TimesyncConfig, TimesyncEstimator, TimesyncSample  # noqa: E402
 
 _log = logging.getLogger("offboard_bridge.fcu_link")
 
@@ -297,6 +303,9 @@ class FcuLink:
         logger: logging.Logger | None = None,
         signing_key_file: str = "",
         signing_link_id: int = 0,
+        timesync_rate: float = 0.0,
+        timesync: TimesyncConfig | None = None,
+        clock_ns=time.time_ns,
     ):
         self.url = parse_fcu_url(fcu_url)
         if self.url.ids is not None:
@@ -306,6 +315,9 @@ class FcuLink:
         self.conn_timeout = float(conn_timeout)
         self.heartbeat_rate = float(heartbeat_rate)
         self.command_ack_timeout = float(command_ack_timeout)
+        self.timesync_rate = float(timesync_rate)
+        self.timesync = TimesyncEstimator(timesync)
+        self.clock_ns = clock_ns
         self._logger = logger or _log
         self.signing = (
             MavlinkSigner(signing_key_file, name="fcu_signing_key_file", logger=self._logger)
@@ -341,9 +353,11 @@ class FcuLink:
         self.on_attitude: list = []  # callbacks(Attitude)
         self.on_extended_state: list = []  # callbacks(FcuState): every EXTENDED_SYS_STATE
         self.on_message: list = []  # callbacks(pymavlink message): every message of the target system, last
+        self.on_timesync: list = []  # callbacks(TimesyncSample): every answered TIMESYNC request
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._next_hb = 0.0
+        self._next_timesync = 0.0
         self._have_att_q = False
 
     # ------------------------------------------------------------------ lifecycle
@@ -375,6 +389,9 @@ class FcuLink:
             self._tx.heartbeat_send(
                 mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, mavlink2.MAV_STATE_ACTIVE
             )
+        if self.timesync_rate > 0 and now >= self._next_timesync:
+            self._next_timesync = now + 1.0 / self.timesync_rate
+            self._tx.timesync_send(0, self.clock_ns())
         data = self._transport.recv()
         if data:
             self._parse(data)
@@ -435,13 +452,8 @@ class FcuLink:
 
     def _parse(self, data: bytes) -> None:
         rx = self._rx
-        if self._transport.datagram:
-            rx.buf = bytearray()
-            rx.buf_index = 0
-            rx.expected_length = mavlink2.HEADER_LEN_V1 + 2
-            rx.have_prefix_error = False
         try:
-            msgs = rx.parse_buffer(data) or []
+            msgs = parse_datagram(rx, data) if self._transport.datagram else (rx.parse_buffer(data) or [])
         except Exception:
             self.stats["bad_data"] += 1
             return
@@ -513,11 +525,27 @@ class FcuLink:
             self._have_att_q = True
             q = frames.quat_ned_frd_to_enu_flu(np.array([msg.q1, msg.q2, msg.q3, msg.q4]))
             self._set_attitude(q, [msg.rollspeed, msg.pitchspeed, msg.yawspeed], msg.time_boot_ms)
+        elif t == "TIMESYNC":
+            self._on_timesync(msg)
         elif t == "ATTITUDE" and not self._have_att_q:
             r, p, y = frames.euler_ned_frd_to_enu_flu(msg.roll, msg.pitch, msg.yaw)
             self._set_attitude(
                 frames.quat_from_euler(r, p, y), [msg.rollspeed, msg.pitchspeed, msg.yawspeed], msg.time_boot_ms
             )
+
+    def _on_timesync(self, msg) -> None:
+        now_ns = self.clock_ns()
+        if msg.tc1 == 0:  # the FCU's request: answer on our clock (PX4 estimates its offset to the companion)
+            self._tx.timesync_send(now_ns, msg.ts1)
+            return
+        if msg.tc1 < 0:
+            return
+        sample: TimesyncSample = self.timesync.observe(msg.tc1, msg.ts1, now_ns)
+        if sample.reset:
+            self._logger.error("time sync: the FCU's clock jumped; the offset estimate starts over")
+        elif self.timesync.rtt_warning_due:
+            self._logger.warning("time sync: round trip too long for a usable sample (%.1f ms)", sample.rtt_ns / 1e6)
+        self._emit(self.on_timesync, sample)
 
     def _set_attitude(self, q_enu_flu, rates_frd, time_boot_ms) -> None:
         att = Attitude(

@@ -66,13 +66,18 @@ PLUGIN_NODES = {
         Param(
             "timesync_mode",
             "MAVLINK",
-            "stamps of FCU data: PASSTHROUGH: the FCU's time since boot as ROS time; NONE, MAVLINK, ONBOARD: the "
-            "receive time on this node's clock (no TIMESYNC offset estimate)",
+            "stamps of FCU data: MAVLINK: FCU time plus the TIMESYNC offset once it has converged (the receive time "
+            "before); PASSTHROUGH: the FCU's time since boot as ROS time; NONE, ONBOARD: the receive time",
             choices=TIMESYNC_MODES,
         ),
         Param("time_ref_source", "fcu", "accepted for MAVROS compatibility"),
         Param("system_time_rate", 0.0, "accepted for MAVROS compatibility (no SYSTEM_TIME sent)", min=0.0, max=100.0),
-        Param("timesync_rate", 0.0, "accepted for MAVROS compatibility (no TIMESYNC sent)", min=0.0, max=100.0),
+        Param("timesync_rate", 0.0, "Hz of TIMESYNC requests in MAVLINK mode (0: none, no offset)", min=0.0, max=100.0),
+        Param("convergence_window", 500, "TIMESYNC samples accepted before the offset is used", min=1, max=1_000_000),
+        Param("max_rtt_sample", 10, "ms: TIMESYNC samples with a longer round trip are refused", min=1, max=60_000),
+        Param("max_deviation_sample", 10, "ms: converged, samples this far off the offset are refused", min=1),
+        Param("max_consecutive_high_rtt", 10, "round-trip refusals in a row before a warning", min=0),
+        Param("max_consecutive_high_deviation", 10, "deviation refusals in a row before the offset resets", min=0),
     ),
     "cmd": (
         Param("command_ack_timeout", 5.0, "s a command waits for its COMMAND_ACK", min=0.1, max=600.0),
@@ -134,7 +139,15 @@ PLUGIN_NODES = {
 
 HONOURED = {
     "sys": ("conn_timeout", "heartbeat_rate"),
-    "time": ("timesync_mode",),
+    "time": (
+        "timesync_mode",
+        "timesync_rate",
+        "convergence_window",
+        "max_rtt_sample",
+        "max_deviation_sample",
+        "max_consecutive_high_rtt",
+        "max_consecutive_high_deviation",
+    ),
     "cmd": ("command_ack_timeout",),
     "local_position": ("frame_id", "tf.send", "tf.frame_id", "tf.child_frame_id"),
     "global_position": (

@@ -30,26 +30,12 @@ POLICY_NODE = (
         choices=WORLDS,
     ),
     Param("control_period", 0.05, "s per control step: the step id of a scan is its stamp / this", min=0.001, max=10.0),
-    Param(
-        "max_odom_age",
-        0.2,
-        "s: a scan whose odometry is further off than this gets a hold",
-        min=0.001,
-        max=10.0,
-        read_only=False,
-    ),
+    Param("max_odom_age", 0.2, "s: a scan with odometry off by more gets a hold", min=0.001, max=10.0, read_only=False),
     Param("deterministic", True, "act with the mean action (false: sample, as in training)", read_only=False),
     Param("offboard_handshake", True, "request OFFBOARD and arming through mavros/set_mode and mavros/cmd/arming"),
     Param("torch_threads", 1, "torch threads for inference", min=1, max=256),
-    Param(
-        "state_timeout",
-        3.0,
-        "s without mavros/state (wall and node clock) before the FCU link counts as lost",
-        min=0.1,
-        max=3600.0,
-        read_only=False,
-    ),
-    Param("max_wait", 0.05, "s of wall time a scan waits for the odometry of its instant", min=0.0, max=10.0),
+    Param("state_timeout", 3.0, "s without mavros/state before the link is lost", min=0.1, max=3600.0, read_only=False),
+    Param("max_wait", 0.05, "s of wall time a scan waits for its odometry", min=0.0, max=10.0),
 )
 
 TRAINER_SKIP = {"num_envs", "num_workers", "target_kl"}

@@ -257,12 +257,8 @@ def main(args=None) -> int:
         build_parser().error('give topics to record, or -a')
     out = opts.output or bag_io.default_bag_name()
     try:
-        check_free_space(
-            os.path.dirname(os.path.abspath(out)),
-            int(opts.min_free_mb * 2**20),
-            label='folder',
-            refusal='not recording',
-        )
+        folder = os.path.dirname(os.path.abspath(out))
+        check_free_space(folder, int(opts.min_free_mb * 2**20), label='folder', refusal='not recording')
         writer = bag_io.BagWriter(
             out,
             opts.storage,

@@ -110,7 +110,8 @@ def test_mavsdk_take_off_go_to_and_land_from_the_ground():
             assert wait_for(lambda: telemetry.landed_state() == LandedState.TAKING_OFF, 5.0)
             assert wait_for(lambda: telemetry.flight_mode() == FlightMode.HOLD, 15.0)
             assert telemetry.position().relative_altitude_m == pytest.approx(3.0, abs=0.15)
-            assert telemetry.in_air() and telemetry.landed_state() == LandedState.IN_AIR
+            # the mode comes in a HEARTBEAT, the landed state in an EXTENDED_SYS_STATE (5 Hz): either may come first
+            assert wait_for(lambda: telemetry.landed_state() == LandedState.IN_AIR, 2.0) and telemetry.in_air()
             assert sim.position()[2] == pytest.approx(3.0, abs=0.15)
 
             # go to a point 4 m east and 1 m north, 0.5 m higher

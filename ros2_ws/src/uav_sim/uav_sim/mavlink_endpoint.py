@@ -49,6 +49,7 @@ from collections import deque
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
+from uav_common.mavlink_datagram import parse_datagram
 from uav_common.mavlink_signing import MavlinkSigner
 
 from .flight_controller import GRAVITY
@@ -304,6 +305,9 @@ class MavlinkEndpoint:
         self._next_due: dict[str, float] = {}
         self._t0: float | None = None
         self._now = 0.0
+        self.clock_period = 0.0
+        """s the sim clock steps by (the runner sets its control period; see :meth:`clock_stepped`)."""
+        self._clock_step: tuple[float, float] | None = None  # (sim time, monotonic time) of the last clock step
         self._state: VehicleState | None = None
         self._previous_velocity: tuple[float, np.ndarray] | None = None  # (sim time, ENU velocity)
         self._acceleration = np.zeros(3)
@@ -355,6 +359,18 @@ class MavlinkEndpoint:
         )
 
     # ------------------------------------------------------------------ public
+
+    def clock_stepped(self, now: float) -> None:
+        """The sim clock has just moved on to ``now``. TIMESYNC answers then add the wall time since, up to one
+        ``clock_period``, so that a client's offset estimate sees a clock that runs on between steps, as PX4's does,
+        while the stamps of the telemetry stay the step times."""
+        self._clock_step = (now, time.monotonic())
+
+    def _timesync_ns(self, now: float) -> int:
+        within_step = 0.0
+        if self._clock_step is not None and self._clock_step[0] == now:
+            within_step = min(max(0.0, time.monotonic() - self._clock_step[1]), self.clock_period)
+        return int(round((max(0.0, now - (self._t0 or 0.0)) + within_step) * 1e9))
 
     def poll(self, now: float, vehicle_state: VehicleState) -> int:
         """Handle everything that arrived, then send the due telemetry. Returns messages handled."""
@@ -438,13 +454,8 @@ class MavlinkEndpoint:
         return handled
 
     def _handle_datagram(self, data: bytes, addr, now: float) -> int:
-        rx = self._rx
-        rx.buf = bytearray()
-        rx.buf_index = 0
-        rx.expected_length = mavlink2.HEADER_LEN_V1 + 2
-        rx.have_prefix_error = False
         try:
-            msgs = rx.parse_buffer(data) or []
+            msgs = parse_datagram(self._rx, data)
         except Exception as exc:  # pymavlink raises on some malformed input even in robust mode
             msgs = []
             self.stats["bad_data"] += 1
@@ -536,7 +547,7 @@ class MavlinkEndpoint:
                 self._handle_attitude_target(msg, now)
         elif mtype == "TIMESYNC":
             if msg.tc1 == 0:
-                self._tx.timesync_send(int(round(max(0.0, now - self._t0) * 1e9)), msg.ts1)
+                self._tx.timesync_send(self._timesync_ns(now), msg.ts1)
         elif mtype == "PARAM_REQUEST_LIST":
             if self._for_us(msg):
                 self._send_all_params()

@@ -142,6 +142,7 @@ class SimRunner:
                 rates=dict(DEFAULT_RATES_HZ, **TELEMETRY_EVERY_STEP),
                 signing=self.signing,
             )
+            self.endpoint.clock_period = self.sim.dt
         except OSError as e:
             self.sim.close()
             port = cfg.mavlink_local_port or PX4_OFFBOARD_LOCAL_PORT + cfg.mavlink_instance
@@ -161,6 +162,7 @@ class SimRunner:
                     logger=logger,
                     signing=self.signing,
                 )
+                self.gcs.clock_period = self.sim.dt
             except OSError as e:
                 self.endpoint.close()
                 self.sim.close()
@@ -210,6 +212,9 @@ class SimRunner:
         self.poll_mavlink()
         setpoint = self.commander.update(self.time, self.sim.state)
         self.time = round(self.time + self.sim.dt, 9)
+        for link in (self.endpoint, self.gcs):
+            if link is not None:
+                link.clock_stepped(self.time)
         if self.step_in_episode == 0 and not (self.commander.armed and start_allowed):
             return None
         outcome = self.sim.step(setpoint)
