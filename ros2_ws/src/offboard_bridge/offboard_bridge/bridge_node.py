@@ -102,7 +102,7 @@ from .fcu_link import (
 )
 from .fcu_params import FcuParams
 from .parameters import MAVROS_NODE, PLUGIN_NAMESPACE, PLUGIN_NODES
-from .timesync import TimesyncConfig
+from .timesync import DEFAULTS as TIMESYNC_DEFAULTS
 
 _FRAMES = {
     "LOCAL_NED": FRAME_LOCAL_NED,
@@ -209,7 +209,7 @@ class BridgeNode(Node):
                     logger=_RosLogAdapter(self.get_logger()),
                     signing_key_file=v["fcu_signing_key_file"],
                     timesync_rate=self._timesync_rate(),
-                    timesync=self._timesync_config(),
+                    timesync=self._timesync_settings(),
                     clock_ns=lambda: self.get_clock().now().nanoseconds,
                 )
             except (ValueError, OSError) as e:
@@ -309,22 +309,16 @@ class BridgeNode(Node):
             self.link.command_ack_timeout = float(self.cfg["cmd"]["command_ack_timeout"])
         elif plugin == "time":
             self.link.timesync_rate = self._timesync_rate()
-            self.link.timesync.config = self._timesync_config()
+            self.link.timesync.configure(**self._timesync_settings())
 
     def _timesync_rate(self) -> float:
         """TIMESYNC requests go out only in MAVLINK mode (MAVROS keeps its timer and sends nothing otherwise)."""
         t = self.cfg["time"]
         return float(t["timesync_rate"]) if t["timesync_mode"] == "MAVLINK" else 0.0
 
-    def _timesync_config(self) -> TimesyncConfig:
-        t = self.cfg["time"]
-        return TimesyncConfig(
-            convergence_window=t["convergence_window"],
-            max_rtt_sample=t["max_rtt_sample"],
-            max_deviation_sample=t["max_deviation_sample"],
-            max_consecutive_high_rtt=t["max_consecutive_high_rtt"],
-            max_consecutive_high_deviation=t["max_consecutive_high_deviation"],
-        )
+    def _timesync_settings(self) -> dict:
+        """The estimator's settings from the ``time`` node's parameters of the same names."""
+        return {k: v for k, v in self.cfg["time"].items() if k in TIMESYNC_DEFAULTS}
 
     def destroy_node(self):
         try:

@@ -54,7 +54,7 @@ from uav_common.mavlink_datagram import parse_datagram  # noqa: E402
 from uav_common.mavlink_signing import MavlinkSigner  # noqa: E402
 
 from . import frames  # noqa: E402
-from .timesync import TimesyncConfig, TimesyncEstimator, TimesyncSample  # noqa: E402
+from .timesync import TimesyncEstimator, TimesyncSample  # noqa: E402
 
 _log = logging.getLogger("offboard_bridge.fcu_link")
 
@@ -304,7 +304,7 @@ class FcuLink:
         signing_key_file: str = "",
         signing_link_id: int = 0,
         timesync_rate: float = 0.0,
-        timesync: TimesyncConfig | None = None,
+        timesync: dict | None = None,
         clock_ns=time.time_ns,
     ):
         self.url = parse_fcu_url(fcu_url)
@@ -316,7 +316,7 @@ class FcuLink:
         self.heartbeat_rate = float(heartbeat_rate)
         self.command_ack_timeout = float(command_ack_timeout)
         self.timesync_rate = float(timesync_rate)
-        self.timesync = TimesyncEstimator(timesync)
+        self.timesync = TimesyncEstimator(**(timesync or {}))
         self.clock_ns = clock_ns
         self._logger = logger or _log
         self.signing = (

@@ -17,44 +17,36 @@ reset, FCU data is stamped with its receive time. Unlike MAVROS's filter, no clo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import namedtuple
 
+DEFAULTS = {
+    "convergence_window": 500,  # accepted observations before the offset is used (50 s at 10 Hz)
+    "alpha": 0.003,  # the weight of a new observation once the running mean's (1 / n) falls below it
+    "max_rtt_sample": 10,  # ms: an observation with a longer round trip is refused
+    "max_deviation_sample": 10,  # ms: once converged, an observation further off the estimate is refused
+    "max_consecutive_high_rtt": 10,  # round-trip refusals in a row before a warning (the estimate is kept)
+    "max_consecutive_high_deviation": 10,  # deviation refusals in a row before the estimate starts over
+}
+"""The settings, MAVROS's ``time`` plugin parameters with its names and defaults (``alpha`` is deltanav's)."""
 
-@dataclass
-class TimesyncConfig:
-    """MAVROS's ``time`` plugin parameters, same names and defaults."""
-
-    convergence_window: int = 500
-    """Accepted observations before the offset is used (50 s at 10 Hz)."""
-    max_rtt_sample: int = 10
-    """ms: observations with a longer round trip are refused."""
-    max_deviation_sample: int = 10
-    """ms: once converged, observations further than this from the estimate are refused."""
-    max_consecutive_high_rtt: int = 10
-    """Refusals for round trip in a row before a warning (the estimate is kept)."""
-    max_consecutive_high_deviation: int = 10
-    """Refusals for deviation in a row before the estimate starts over."""
-    alpha: float = 0.003
-    """Weight of a new observation once the running mean's weight (1 / n) falls below it."""
-
-
-@dataclass
-class TimesyncSample:
-    """One answered request, as mavros_msgs/TimesyncStatus reports it."""
-
-    remote_ns: int
-    observed_offset_ns: int
-    estimated_offset_ns: int
-    rtt_ns: int
-    accepted: bool
-    reset: bool = False
+TimesyncSample = namedtuple(
+    "TimesyncSample", "remote_ns observed_offset_ns estimated_offset_ns rtt_ns accepted reset", defaults=(False,)
+)
+"""One answered request, as mavros_msgs/TimesyncStatus reports it; ``reset``: it started the estimate over."""
 
 
 class TimesyncEstimator:
-    def __init__(self, config: TimesyncConfig | None = None):
-        self.config = config or TimesyncConfig()
+    def __init__(self, **settings):
+        self.settings = dict(DEFAULTS)
+        self.configure(**settings)
         self.reset()
         self.resets = 0
+
+    def configure(self, **settings) -> None:
+        unknown = set(settings) - set(DEFAULTS)
+        if unknown:
+            raise ValueError(f"unknown time sync settings: {sorted(unknown)}")
+        self.settings.update(settings)
 
     def reset(self) -> None:
         self._offset = 0.0
@@ -64,7 +56,7 @@ class TimesyncEstimator:
 
     @property
     def converged(self) -> bool:
-        return self.accepted >= self.config.convergence_window
+        return self.accepted >= self.settings["convergence_window"]
 
     @property
     def offset_ns(self) -> int | None:
@@ -77,29 +69,30 @@ class TimesyncEstimator:
 
     def observe(self, tc1: int, ts1: int, now_ns: int) -> TimesyncSample:
         """Take the answer (``tc1`` the FCU's time, ``ts1`` the echoed request time) received at ``now_ns``."""
-        cfg = self.config
+        cfg = self.settings
         offset = (ts1 + now_ns) / 2.0 - tc1
         rtt = now_ns - ts1
-        sample = TimesyncSample(int(tc1), int(round(offset)), int(round(self._offset)), int(rtt), accepted=False)
-        if rtt < 0 or rtt > cfg.max_rtt_sample * 1e6:
+
+        def sample(accepted: bool, reset: bool = False) -> TimesyncSample:
+            return TimesyncSample(int(tc1), int(round(offset)), int(round(self._offset)), int(rtt), accepted, reset)
+
+        if rtt < 0 or rtt > cfg["max_rtt_sample"] * 1e6:
             self._high_rtt += 1
-            return sample
+            return sample(False)
         self._high_rtt = 0
-        if self.converged and abs(offset - self._offset) > cfg.max_deviation_sample * 1e6:
+        if self.converged and abs(offset - self._offset) > cfg["max_deviation_sample"] * 1e6:
             self._high_deviation += 1
-            if self._high_deviation > cfg.max_consecutive_high_deviation:
-                self.reset()
-                self.resets += 1
-                sample.reset = True
-            return sample
+            if self._high_deviation <= cfg["max_consecutive_high_deviation"]:
+                return sample(False)
+            self.reset()
+            self.resets += 1
+            return sample(False, reset=True)
         self._high_deviation = 0
         self.accepted += 1
-        self._offset += (offset - self._offset) * max(1.0 / self.accepted, cfg.alpha)
-        sample.accepted = True
-        sample.estimated_offset_ns = int(round(self._offset))
-        return sample
+        self._offset += (offset - self._offset) * max(1.0 / self.accepted, cfg["alpha"])
+        return sample(True)
 
     @property
     def rtt_warning_due(self) -> bool:
         """True on the observation that made the round-trip refusals exceed ``max_consecutive_high_rtt``."""
-        return self._high_rtt == self.config.max_consecutive_high_rtt + 1
+        return self._high_rtt == self.settings["max_consecutive_high_rtt"] + 1

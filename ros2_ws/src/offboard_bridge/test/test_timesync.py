@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from offboard_bridge.fcu_link import FcuLink
-from offboard_bridge.timesync import TimesyncConfig, TimesyncEstimator
+from offboard_bridge.timesync import TimesyncEstimator
 
 
 def exchanges(est, rng, n, offset_s, start_ns=10**12, period_ns=10**8, delays_ms=(0.1, 4.0)):
@@ -25,7 +25,7 @@ def exchanges(est, rng, n, offset_s, start_ns=10**12, period_ns=10**8, delays_ms
 
 def test_offset_converges_to_the_clock_difference_within_the_delay_asymmetry():
     rng = np.random.default_rng(3)
-    est = TimesyncEstimator(TimesyncConfig(convergence_window=50))
+    est = TimesyncEstimator(convergence_window=50)
     samples, _ = exchanges(est, rng, 49, offset_s=1234.5)
     assert all(s.accepted for s in samples) and est.offset_ns is None  # not used before the window is full
     assert est.to_local_seconds(1.0) is None
@@ -37,7 +37,7 @@ def test_offset_converges_to_the_clock_difference_within_the_delay_asymmetry():
 
 def test_long_round_trips_and_single_outliers_are_refused():
     rng = np.random.default_rng(4)
-    est = TimesyncEstimator(TimesyncConfig(convergence_window=20))
+    est = TimesyncEstimator(convergence_window=20)
     exchanges(est, rng, 30, offset_s=-7.0)
     before, accepted = est.offset_ns, est.accepted
     slow, t = exchanges(est, rng, 11, offset_s=-7.0, delays_ms=(20.0, 40.0))  # rtt 40-80 ms > max_rtt_sample
@@ -54,8 +54,7 @@ def test_long_round_trips_and_single_outliers_are_refused():
 
 def test_a_jump_of_the_fcu_clock_resets_the_estimate_and_it_converges_again():
     rng = np.random.default_rng(5)
-    cfg = TimesyncConfig(convergence_window=20, max_consecutive_high_deviation=10)
-    est = TimesyncEstimator(cfg)
+    est = TimesyncEstimator(convergence_window=20, max_consecutive_high_deviation=10)
     _, t = exchanges(est, rng, 40, offset_s=100.0)
     assert est.offset_ns == pytest.approx(100e9, abs=1e6)
     jumped, t = exchanges(est, rng, 11, offset_s=160.0, start_ns=t)  # the FCU rebooted: its clock 60 s back
@@ -94,9 +93,7 @@ def test_fcu_link_estimates_the_offset_of_an_fcu_over_loopback_and_answers_its_r
     thread = threading.Thread(target=run_fcu, daemon=True)
     thread.start()
     link = FcuLink(
-        f"udp://127.0.0.1:{link_port}@127.0.0.1:{fcu_port}",
-        timesync_rate=50.0,
-        timesync=TimesyncConfig(convergence_window=25),
+        f"udp://127.0.0.1:{link_port}@127.0.0.1:{fcu_port}", timesync_rate=50.0, timesync={"convergence_window": 25}
     ).start()
     samples = []
     link.on_timesync.append(samples.append)
