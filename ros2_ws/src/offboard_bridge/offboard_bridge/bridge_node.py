@@ -88,7 +88,7 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from uav_common.mavlink_signing import check_key_file
-from uav_common.node import config_check, declare_parameters, guard_parameters, new_executor, run_node, wanted
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
 
 from . import frames, telemetry
 from .fcu_link import (
@@ -794,7 +794,7 @@ class BridgeNode(Node):
         or silent FCU never stalls the setpoint stream (tests/test_reliability_bridge.py). rclpy's experimental
         EventsExecutor busy-looped at 100 % CPU without dispatching and ignored SIGTERM (rclpy 7.1.6). Returns the
         function that stops it (:func:`uav_common.node.spin_nodes` calls both)."""
-        services = new_executor(MultiThreadedExecutor, num_threads=4)
+        services = MultiThreadedExecutor(num_threads=4)
         for node in self.plugin_nodes.values():
             services.add_node(node)
         threading.Thread(target=services.spin, name="mavros-plugins", daemon=True).start()

@@ -27,7 +27,7 @@ import time
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from uav_common.node import config_check, declare_parameters, new_executor, run_node
+from uav_common.node import config_check, declare_parameters, run_node
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
 
 from .checkpoint import CheckpointError
@@ -131,7 +131,7 @@ def _train(node: TrainerNode) -> int:
     """Spin until the step budget is trained; the summary is written however the run ends."""
     finished = False
     try:
-        executor = new_executor()
+        executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.02)

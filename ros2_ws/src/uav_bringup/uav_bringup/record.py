@@ -244,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(args=None) -> int:
     import rclpy
-    from uav_common.node import new_executor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     argv = list(sys.argv if args is None else ['record', *args])
@@ -292,7 +292,7 @@ def main(args=None) -> int:
             progress_interval=opts.progress_interval,
             node_name=opts.node_name,
         )
-        executor = new_executor()
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         while stop['sig'] is None and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

@@ -15,7 +15,6 @@
 from __future__ import annotations
 
 import contextlib
-import signal
 import sys
 from typing import Any, Callable, Iterable
 
@@ -141,23 +140,11 @@ def wanted(publisher) -> bool:
     return publisher.get_subscription_count() > 0
 
 
-def new_executor(cls=None, **kwargs) -> rclpy.executors.Executor:
-    """An executor (default: single-threaded) built with SIGINT and SIGTERM held back until it is whole. A signal
-    inside rclpy's ``Executor.__init__`` would leave a half-built executor whose ``__del__`` prints a traceback on
-    the way out; held back, the signal arrives a moment later and stops the process as usual."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        return (cls or rclpy.executors.SingleThreadedExecutor)(**kwargs)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
 def spin_nodes(nodes: list[Node]) -> None:
     """Spin ``nodes`` on one single-threaded executor until shutdown. A node's ``start_helpers()``, where it has one,
     runs first and returns the function that stops what it started (executors of its own in other threads: work
     that blocks, kept off the shared executor)."""
-    executor = new_executor()
+    executor = rclpy.executors.SingleThreadedExecutor()
     stops = []
     try:
         for node in nodes:
