@@ -351,6 +351,8 @@ class BridgeNode(Node):
         return msg
 
     def publish_timesync_status(self, sample) -> None:
+        if not wanted(self.pub_timesync):
+            return
         m = self._header(TimesyncStatus(), "")
         m.remote_timestamp_ns = max(0, sample.remote_ns)
         m.observed_offset_ns, m.estimated_offset_ns = sample.observed_offset_ns, sample.estimated_offset_ns

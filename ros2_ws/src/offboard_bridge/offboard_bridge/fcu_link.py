@@ -54,7 +54,7 @@ from uav_common.mavlink_datagram import parse_datagram  # noqa: E402
 from uav_common.mavlink_signing import MavlinkSigner  # noqa: E402
 
 from . import frames  # noqa: E402
-from .timesync import TimesyncEstimator, TimesyncSample  # noqa: E402
+from .timesync import TimesyncEstimator  # noqa: E402
 
 _log = logging.getLogger("offboard_bridge.fcu_link")
 
@@ -540,7 +540,7 @@ class FcuLink:
             return
         if msg.tc1 < 0:
             return
-        sample: TimesyncSample = self.timesync.observe(msg.tc1, msg.ts1, now_ns)
+        sample = self.timesync.observe(msg.tc1, msg.ts1, now_ns)
         if sample.reset:
             self._logger.error("time sync: the FCU's clock jumped; the offset estimate starts over")
         elif self.timesync.rtt_warning_due:
