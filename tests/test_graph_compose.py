@@ -11,6 +11,9 @@ from graph_helpers import Graph, graph_snapshot, spin_until, start_profile
 pytestmark = pytest.mark.slow
 
 INSTANCE = 4  # MAVLink port pair of its own (other graph tests use 1 and 2)
+# the shipped gru_delta reaches the goal on this seed with 0 collisions (test_graph_fly); the baseline, flown here
+# before, once hit an obstacle within the 8 s window in CI and stalled against it
+SHIPPED_POLICY_SEED = 3_000_005
 NAMESPACE = "compose"
 VEHICLE_NODES = [f"/{NAMESPACE}/{n}" for n in ("bridge", "mavros/cmd", "mavros/sys", "delta", "policy")]
 
@@ -23,9 +26,8 @@ def _profile(compose: bool):
         {
             "namespace": NAMESPACE,
             "instance": INSTANCE,
-            "policy": "baseline",
-            "seed": 7,
-            "layout": 2,
+            "policy": "gru_delta",
+            "seed": SHIPPED_POLICY_SEED,
             "compose": compose,
         },
     )

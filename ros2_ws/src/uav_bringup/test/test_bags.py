@@ -302,9 +302,15 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     # a few ms after the last scan; a CI run failed when the bound was the last scan)
     stamps = [ts for _, ts, _ in bag]
     assert min(stamps) <= clocks[0] and clocks[-1] <= max(stamps) + 1
-    # nodes with use_sim_time follow the bag time: `now` at receipt ~ the recorded time of that scan
-    lag = [abs(r['now'] - scans[r['i']]) / 1e9 for r in got]
-    assert np.median(lag) < 0.05 and max(lag) < 0.25, (np.median(lag), max(lag))
+    # nodes with use_sim_time follow the bag time: `now` at receipt is the bag time the replay has reached at that
+    # moment. A scan received on time has `now` ~ its recorded time; one a stalled subscriber gets late, in a
+    # backlog, has `now` ahead of it by twice (rate 2) its lateness, read from its receive time against the
+    # on-time majority.
+    lag = (np.array([r['now'] for r in got]) / 1e9) - recorded
+    lateness = (recv - recorded / 2.0) - np.median(recv - recorded / 2.0)
+    assert np.median(np.abs(lag)) < 0.05, (np.median(np.abs(lag)), lag.max())
+    assert np.abs(lag - 2.0 * lateness).max() < 0.1, np.abs(lag - 2.0 * lateness).max()
+
 
 
 def test_record_sqlite3(procs, tmp_path):
