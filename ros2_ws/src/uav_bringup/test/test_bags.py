@@ -312,7 +312,6 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     assert np.abs(lag - 2.0 * lateness).max() < 0.1, np.abs(lag - 2.0 * lateness).max()
 
 
-
 def test_record_sqlite3(procs, tmp_path):
     out = tmp_path / 'sq_bag'
     record_bag(procs, 163, out, '--storage', 'sqlite3', stop='term')  # SIGTERM closes cleanly too

@@ -140,11 +140,11 @@ def wanted(publisher) -> bool:
     return publisher.get_subscription_count() > 0
 
 
-def spin_nodes(nodes: list[Node]) -> None:
-    """Spin ``nodes`` on one single-threaded executor until shutdown. A node's ``start_helpers()``, where it has one,
-    runs first and returns the function that stops what it started (executors of its own in other threads: work
-    that blocks, kept off the shared executor)."""
-    executor = rclpy.executors.SingleThreadedExecutor()
+def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = None) -> None:
+    """Spin ``nodes`` on one single-threaded executor (``executor``, or a new one) until shutdown. A node's
+    ``start_helpers()``, where it has one, runs first and returns the function that stops what it started
+    (executors of its own in other threads: work that blocks, kept off the shared executor)."""
+    executor = executor or rclpy.executors.SingleThreadedExecutor()
     stops = []
     try:
         for node in nodes:
@@ -179,9 +179,12 @@ def run_nodes(
     nodes: list[Node] = []
     code = 0
     try:
+        # the executor exists before any node says it is up: a SIGINT sent on that word, landing inside the
+        # executor's constructor, left a half-built executor whose __del__ printed an ignored AttributeError
+        executor = rclpy.executors.SingleThreadedExecutor() if spin is None else None
         for make in makers:
             nodes.append(make())
-        code = int((spin or spin_nodes)(nodes) or 0)
+        code = int((spin(nodes) if spin else spin_nodes(nodes, executor)) or 0)
     except ConfigError as e:
         half_built = getattr(e, "node", None)
         failed = makers[min(len(nodes), len(makers) - 1)]
