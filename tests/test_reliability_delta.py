@@ -14,10 +14,9 @@ N = 360
 
 
 def _t(sec: float):
-    from builtin_interfaces.msg import Time
+    from uav_common.node import stamp_from_seconds
 
-    s = int(math.floor(sec))
-    return Time(sec=s, nanosec=int(round((sec - s) * 1e9)) % 1_000_000_000)
+    return stamp_from_seconds(sec)
 
 
 def test_delta_node_bad_scans_odometry_and_stamps(tmp_path):

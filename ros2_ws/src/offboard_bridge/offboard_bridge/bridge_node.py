@@ -88,7 +88,7 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from uav_common.mavlink_signing import check_key_file
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_from_seconds, wanted
 
 from . import frames, telemetry
 from .fcu_link import (
@@ -342,9 +342,7 @@ class BridgeNode(Node):
         if fcu_seconds is not None and mode == "MAVLINK":
             fcu_seconds = self.link.timesync.to_local_seconds(fcu_seconds)
         if fcu_seconds is not None and mode in ("PASSTHROUGH", "MAVLINK"):
-            sec = int(fcu_seconds)
-            msg.header.stamp.sec = sec
-            msg.header.stamp.nanosec = int(round((fcu_seconds - sec) * 1e9)) % 1_000_000_000
+            msg.header.stamp = stamp_from_seconds(fcu_seconds)
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = frame_id

@@ -19,6 +19,7 @@ import sys
 from typing import Any, Callable, Iterable
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
@@ -131,6 +132,13 @@ def guard_parameters(node: Node, params: Iterable[Param], apply: Callable[[dict[
 def stamp_seconds(stamp) -> float:
     """A ``builtin_interfaces/Time`` as seconds (the key the nodes match scans, odometry and steps by)."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_from_seconds(seconds: float) -> Time:
+    """Seconds as a ``builtin_interfaces/Time``, to the nearest nanosecond. Rounded as a whole, so that 2.9999999999
+    is 3 s and 0 ns (rounding the fraction alone gives 10^9 ns, which wraps to 2 s if taken modulo a second)."""
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def wanted(publisher) -> bool:

@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_from_seconds, wanted
 from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
@@ -42,11 +42,6 @@ from .px4_commander import Px4Params
 from .sim_runner import RunnerConfig, SimRunner
 from .simulator import SimConfig
 from .world import WorldConfig
-
-
-def to_time_msg(t: float) -> Time:
-    sec = int(math.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
 def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> Quaternion:
@@ -240,7 +235,7 @@ class SimNode(Node):
         nodes that do use it). The bridge stamps this step's pose with its receive time (timesync NONE), which is
         never earlier: the delta and policy nodes find the odometry of a scan's instant as soon as it is in."""
         if self.clock_mode == "lockstep":
-            return to_time_msg(self.runner.time)
+            return stamp_from_seconds(self.runner.time)
         return self._tick_stamp if self._tick_stamp is not None else self._wall.now().to_msg()
 
     def _global_step(self) -> int:
