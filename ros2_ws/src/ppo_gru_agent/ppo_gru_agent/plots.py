@@ -177,6 +177,9 @@ def plot_learning_bands(
                     )
                     / 60.0
                 )
+            # updates that finished no episode (long episodes, one seed) have no value: left out, not averaged
+            known = ~np.all(np.isnan(ys), axis=0)
+            x, ys = np.asarray(x)[known], ys[:, known]
             color = SET_COLORS.get(name)
             ax.plot(
                 x,
