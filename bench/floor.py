@@ -65,9 +65,18 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
     )
     clock_remap = ["--ros-args", "-r", f"/clock:=/{NS}/clock"]
 
+    from uav_common.node import publisher_events
+
+    class StandIn(Node):
+        """Publishers made as the real nodes make them (no default QoS-event handlers)."""
+
+        def create_publisher(self, *args, **kwargs):
+            kwargs.setdefault("event_callbacks", publisher_events())
+            return super().create_publisher(*args, **kwargs)
+
     def node(name, sim_time=True, extra_remaps=()):
         args = clock_remap + [x for a, b in extra_remaps for x in ("-r", f"{a}:={b}")]
-        return Node(
+        return StandIn(
             name, namespace=f"/{NS}", cli_args=args, parameter_overrides=[Parameter("use_sim_time", value=sim_time)]
         )
 

@@ -88,7 +88,15 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from uav_common.mavlink_signing import check_key_file
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_from_seconds, wanted
+from uav_common.node import (
+    config_check,
+    declare_parameters,
+    guard_parameters,
+    publisher_events,
+    run_node,
+    stamp_from_seconds,
+    wanted,
+)
 
 from . import frames, telemetry
 from .fcu_link import (
@@ -228,7 +236,10 @@ class BridgeNode(Node):
         self.pub_tf = None  # created once a plugin's tf.send is on
 
         sensor = qos_profile_sensor_data
-        pub = self.create_publisher
+
+        def pub(msg_type, topic, qos):
+            return self.create_publisher(msg_type, topic, qos, event_callbacks=publisher_events())
+
         self.pub_state = pub(State, "mavros/state", STATE_QOS)
         self.pub_ext = pub(ExtendedState, "mavros/extended_state", STATE_QOS)
         self.pub_home = pub(HomePosition, "mavros/home_position/home", STATE_QOS)
@@ -413,7 +424,7 @@ class BridgeNode(Node):
             from tf2_msgs.msg import TFMessage  # only a node that broadcasts needs it
 
             self._tf_message = TFMessage
-            self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
+            self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS, event_callbacks=publisher_events())
         if not wanted(self.pub_tf):
             return
         t = TransformStamped()

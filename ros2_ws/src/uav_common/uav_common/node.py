@@ -22,6 +22,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -146,6 +147,14 @@ def wanted(publisher) -> bool:
     one nobody reads still costs its construction and serialisation. A subscriber not matched yet misses it, as it
     would miss anything published before it was discovered."""
     return publisher.get_subscription_count() > 0
+
+
+def publisher_events(**callbacks) -> PublisherEventCallbacks:
+    """A publisher's QoS-event callbacks: those given, without rclpy's default ones. Each event handler is a
+    waitable that the node's executor walks on every wake-up, so a node with many publishers pays for them on every
+    step; an incompatible QoS is still reported, by the default handler of the subscription on the other side
+    (rclpy and rclcpp subscriptions have one)."""
+    return PublisherEventCallbacks(use_default_callbacks=False, **callbacks)
 
 
 def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = None) -> None:

@@ -24,14 +24,21 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Odometry
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
-from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_from_seconds, wanted
+from uav_common.node import (
+    config_check,
+    declare_parameters,
+    guard_parameters,
+    publisher_events,
+    run_node,
+    stamp_from_seconds,
+    wanted,
+)
 from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
@@ -110,17 +117,25 @@ class SimNode(Node):
         guard_parameters(self, SIM_NODE, self._apply_parameters)
         self._wall = rclpy.clock.Clock()
         # a reliable subscriber on a best-effort sensor topic receives nothing: say so instead of staying silent
-        warn = PublisherEventCallbacks(incompatible_qos=self.on_incompatible_qos)
+        warn = publisher_events(incompatible_qos=self.on_incompatible_qos)
         self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data, event_callbacks=warn)
         self.odom_pub = self.create_publisher(
             Odometry, "sim/ground_truth/odom", qos_profile_sensor_data, event_callbacks=warn
         )
-        self.episode_pub = self.create_publisher(EpisodeEvent, "sim/episode", QoSProfile(depth=100))
+        self.episode_pub = self.create_publisher(
+            EpisodeEvent, "sim/episode", QoSProfile(depth=100), event_callbacks=publisher_events()
+        )
         self.clock_pub = self.create_publisher(
-            Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            Clock,
+            "/clock",
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
+            event_callbacks=publisher_events(),
         )
         self.goal_pub = self.create_publisher(
-            PoseStamped, "sim/goal", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            PoseStamped,
+            "sim/goal",
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+            event_callbacks=publisher_events(),
         )
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.latencies_ms: list[float] = []
