@@ -19,14 +19,8 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from rclpy.qos import QoSProfile
-from uav_common.node import (
-    config_check,
-    declare_parameters,
-    guard_parameters,
-    publisher_events,
-    run_node,
-    stamp_seconds,
-)
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
+from uav_common.node import publisher_events
 from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
 from .parameters import DELTA_NODE

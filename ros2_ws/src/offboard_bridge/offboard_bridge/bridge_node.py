@@ -88,15 +88,8 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from uav_common.mavlink_signing import check_key_file
-from uav_common.node import (
-    config_check,
-    declare_parameters,
-    guard_parameters,
-    publisher_events,
-    run_node,
-    stamp_from_seconds,
-    wanted,
-)
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
+from uav_common.node import publisher_events, stamp_from_seconds
 
 from . import frames, telemetry
 from .fcu_link import (

@@ -39,14 +39,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
-from uav_common.node import (
-    config_check,
-    declare_parameters,
-    guard_parameters,
-    publisher_events,
-    run_node,
-    stamp_seconds,
-)
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
+from uav_common.node import publisher_events
 from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy

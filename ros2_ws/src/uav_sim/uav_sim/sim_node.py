@@ -30,15 +30,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
-from uav_common.node import (
-    config_check,
-    declare_parameters,
-    guard_parameters,
-    publisher_events,
-    run_node,
-    stamp_from_seconds,
-    wanted,
-)
+from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
+from uav_common.node import publisher_events, stamp_from_seconds
 from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
