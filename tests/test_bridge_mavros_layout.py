@@ -100,6 +100,26 @@ def test_plugin_nodes_px4_config_and_setpoints_on_the_wire(tmp_path):
             st = fcu.of_type("STATUSTEXT")[-1]
             assert st.severity == 6 and st.text.rstrip("\x00") == "hello FCU"
 
+            # the FCU's STATUSTEXTs at several severities: each logged at its level and published on statustext/recv
+            recv = []
+            node.create_subscription(StatusText, f"{NS}/mavros/statustext/recv", recv.append, qos_profile_sensor_data)
+            packer = fcu.mav.MAVLink(None, srcSystem=1, srcComponent=1)
+            said = [(6, "info from the FCU"), (4, "warning from the FCU"), (2, "critical from the FCU")]
+
+            def tell():
+                fcu.heartbeat()
+                for severity, words in said:
+                    fcu.send(packer.statustext_encode(severity, words.encode()).pack(packer))
+                return {m.text for m in recv} >= {w for _, w in said}
+
+            assert spin_until(node, tell, 20), ([m.text for m in recv], g.log("bridge")[-2000:])
+            log = g.log("bridge")
+            assert "callback error" not in log, log[-2000:]
+            for level, words in (("INFO", "info"), ("WARN", "warning"), ("ERROR", "critical")):
+                assert any(
+                    f"[{level}]" in line and f"FCU: {words} from the FCU" in line for line in log.splitlines()
+                ), log[-2000:]
+
 
 def test_plugin_topics_carry_the_sims_values_and_the_param_plugin_mirrors_its_parameters(tmp_path):
     from geometry_msgs.msg import PoseStamped, TwistStamped

@@ -92,8 +92,10 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         # last setpoint the speed may dip while the vehicle turns onto it (CI: 1.10 m/s at the kill, 0.54 at
         # 0.3 s, then rising), but it does not stop.
         fast_until = [speed(m) for t, m in odom if t_kill + 0.3 < t < t_kill + 0.8]
+        around = [(round(t - t_kill, 2), round(speed(m), 2)) for t, m in odom if t_kill - 0.2 < t < t_kill + 1.2]
         assert fast_until and min(fast_until) > 0.3, (
-            f"it slowed down before COM_OF_LOSS_T ({v_kill:.2f} m/s at the kill)"
+            f"it slowed down before COM_OF_LOSS_T ({v_kill:.2f} m/s at the kill); ground-truth odometry received "
+            f"around the kill (s after it, m/s): {around}"
         )
         # the mode shows on the next heartbeat (1 Hz): 1 s + a control period + up to one heartbeat period
         assert t_pos <= 1.0 + 0.05 + 1.0 + 0.4, f"POSCTL seen {t_pos:.2f} s after the kill"

@@ -512,7 +512,16 @@ class BridgeNode(Node):
     def _on_statustext(self, msg) -> None:
         severity, text = telemetry.statustext(msg)
         level = _STATUSTEXT_LEVELS[severity] if 0 <= severity < len(_STATUSTEXT_LEVELS) else "info"
-        getattr(self.get_logger(), level)(f"FCU: {text}")
+        # one call site per level: rclpy refuses a call site whose severity changes between calls
+        log = self.get_logger()
+        if level == "error":
+            log.error(f"FCU: {text}")
+        elif level == "warning":
+            log.warning(f"FCU: {text}")
+        elif level == "debug":
+            log.debug(f"FCU: {text}")
+        else:
+            log.info(f"FCU: {text}")
         m = self._header(StatusText(), "")
         m.severity, m.text = severity, text
         self.pub_statustext.publish(m)
