@@ -84,9 +84,16 @@ def test_composed_fly_graph_flies_and_matches_the_separate_one(tmp_path):
             log = g.log(f"{NAMESPACE}.vehicle")
             assert ok, "no OFFBOARD+armed state:\n" + log[-3000:]
             assert spin_until(node, lambda: seen["events"], 5.0), "no sim/episode event after arming"
-            d0, t0 = seen["events"][-1].distance_to_goal, time.monotonic()
+            first, t0 = seen["events"][-1], time.monotonic()
+            n0 = len(seen["events"])
             spin_until(node, lambda: False, 8.0)
-            assert seen["events"][-1].distance_to_goal < d0 - 3.0, "the composed vehicle did not fly towards the goal"
+            window = seen["events"][n0:]
+            # it flew towards the goal: 3 m closer within the episode it was in, or that episode reached the goal
+            closer = [e.distance_to_goal for e in window if e.episode == first.episode]
+            reached = any(e.goal_reached for e in window if e.episode == first.episode)
+            assert reached or (closer and min(closer) < first.distance_to_goal - 3.0), (
+                "the composed vehicle did not fly towards the goal"
+            )
             assert g.procs[f"{NAMESPACE}.vehicle"].poll() is None, log[-3000:]
             assert time.monotonic() - t0 >= 8.0
         finally:

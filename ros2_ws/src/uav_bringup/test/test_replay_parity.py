@@ -346,11 +346,13 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     )
     assert len(pairs) >= COVERAGE * len(recorded), msg
     # The replayed node dropped only the scans the bag holds no odometry for (the sim scans before the bridge
-    # is connected), and registered every other one it was sent.
+    # is connected), and registered every other one it was sent, but for a scan whose odometry was lost on the way
+    # (best effort, as above: once one of 250 in CI)
     log = (logs / 'delta.log').read_text()
     counters = exit_counters(log)
     unposed = unposed_scans(flight[0])
-    assert counters['dropped_no_pose'] <= unposed, f'{unposed} scans without odometry in the bag\n{log[-2000:]}'
+    lost = max(1, int(0.01 * len(recorded)))
+    assert counters['dropped_no_pose'] <= unposed + lost, f'{unposed} scans without odometry in the bag\n{log[-2000:]}'
     assert counters['published'] + counters['dropped_no_pose'] == counters['scans'], log[-2000:]
     assert any(np.any(np.abs(np.nan_to_num(np.asarray(a.delta), posinf=0.0)) > 0.05) for a, _ in pairs), (
         'the flight produced no delta at all: a vacuous comparison'
