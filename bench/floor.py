@@ -65,31 +65,24 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
     )
     clock_remap = ["--ros-args", "-r", f"/clock:=/{NS}/clock"]
 
-    from uav_common.node import publisher_events
-
-    class StandIn(Node):
-        """Publishers made as the real nodes make them (no default QoS-event handlers)."""
-
-        def create_publisher(self, *args, **kwargs):
-            kwargs.setdefault("event_callbacks", publisher_events())
-            return super().create_publisher(*args, **kwargs)
+    from uav_common.node import lean_publisher  # publishers made as the real nodes make them
 
     def node(name, sim_time=True, extra_remaps=()):
         args = clock_remap + [x for a, b in extra_remaps for x in ("-r", f"{a}:={b}")]
-        return StandIn(
+        return Node(
             name, namespace=f"/{NS}", cli_args=args, parameter_overrides=[Parameter("use_sim_time", value=sim_time)]
         )
 
     class Sim:
         def __init__(self):
             self.n = node("sim", sim_time=False)
-            self.clock = self.n.create_publisher(
-                Clock, f"/{NS}/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self.clock = lean_publisher(
+                self.n, Clock, f"/{NS}/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
             )
-            self.scan_pub = self.n.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
-            self.n.create_publisher(Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)  # nobody listens
-            self.episode = self.n.create_publisher(EpisodeEvent, "sim/episode", QoSProfile(depth=100))
-            goal = self.n.create_publisher(PoseStamped, "sim/goal", latched)
+            self.scan_pub = lean_publisher(self.n, LaserScan, "scan", qos_profile_sensor_data)
+            lean_publisher(self.n, Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)  # nobody listens
+            self.episode = lean_publisher(self.n, EpisodeEvent, "sim/episode", QoSProfile(depth=100))
+            goal = lean_publisher(self.n, PoseStamped, "sim/goal", latched)
             goal.publish(PoseStamped())
             self.n.create_subscription(AgentStep, "agent/step", self.on_step, QoSProfile(depth=100))
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -138,16 +131,16 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
 
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # as the real bridge sets it in whatever process hosts it
             self.n = node("bridge")
-            self.n.create_publisher(State, "mavros/state", state_qos).publish(State(connected=True))
-            self.n.create_publisher(ExtendedState, "mavros/extended_state", state_qos)
-            self.odom = self.n.create_publisher(Odometry, "mavros/local_position/odom", qos_profile_sensor_data)
+            lean_publisher(self.n, State, "mavros/state", state_qos).publish(State(connected=True))
+            lean_publisher(self.n, ExtendedState, "mavros/extended_state", state_qos)
+            self.odom = lean_publisher(self.n, Odometry, "mavros/local_position/odom", qos_profile_sensor_data)
             for typ, topic in (
                 (PoseStamped, "pose"),
                 (TwistStamped, "velocity_local"),
                 (TwistStamped, "velocity_body"),
             ):
-                self.n.create_publisher(typ, f"mavros/local_position/{topic}", qos_profile_sensor_data)
-            self.n.create_publisher(Imu, "mavros/imu/data", qos_profile_sensor_data)
+                lean_publisher(self.n, typ, f"mavros/local_position/{topic}", qos_profile_sensor_data)
+            lean_publisher(self.n, Imu, "mavros/imu/data", qos_profile_sensor_data)
             self.n.create_subscription(
                 TwistStamped, "mavros/setpoint_velocity/cmd_vel", self.on_cmd, qos_profile_sensor_data
             )
@@ -198,7 +191,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
         def __init__(self):
             super().__init__()
             self.n = node("delta")
-            self.pub = self.n.create_publisher(ScanDelta, "scan_delta", qos_profile_sensor_data)
+            self.pub = lean_publisher(self.n, ScanDelta, "scan_delta", qos_profile_sensor_data)
             self.n.create_subscription(LaserScan, "scan", self.on_input, sensor_in)
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
             self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
@@ -214,10 +207,8 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
         def __init__(self):
             super().__init__()
             self.n = node("policy", extra_remaps=[("agent/policy", "/agent/policy")])
-            self.cmd = self.n.create_publisher(
-                TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data
-            )
-            self.step = self.n.create_publisher(AgentStep, "agent/step", QoSProfile(depth=100))
+            self.cmd = lean_publisher(self.n, TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+            self.step = lean_publisher(self.n, AgentStep, "agent/step", QoSProfile(depth=100))
             self.n.create_subscription(
                 State, "mavros/state", lambda m: None, QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             )
@@ -242,7 +233,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
     class Trainer:
         def __init__(self):
             self.n = node("trainer", sim_time=False)
-            self.n.create_publisher(PolicyWeights, "/agent/policy", latched).publish(PolicyWeights(version=1))
+            lean_publisher(self.n, PolicyWeights, "/agent/policy", latched).publish(PolicyWeights(version=1))
             qos = QoSProfile(depth=20000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
             self.n.create_subscription(AgentStep, f"/{NS}/agent/step", lambda m: None, qos)
             self.n.create_subscription(EpisodeEvent, f"/{NS}/sim/episode", lambda m: None, qos)

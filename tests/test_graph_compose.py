@@ -11,8 +11,8 @@ from graph_helpers import Graph, graph_snapshot, spin_until, start_profile
 pytestmark = pytest.mark.slow
 
 INSTANCE = 4  # MAVLink port pair of its own (other graph tests use 1 and 2)
-# the shipped gru_delta reaches the goal on this seed with 0 collisions (test_graph_fly); the baseline, flown here
-# before, once hit an obstacle within the 8 s window in CI and stalled against it
+# the shipped gru_delta reaches the goal on this seed with 0 collisions (test_graph_fly), so the 8 s window
+# measures flight towards the goal, not a stall against an obstacle
 SHIPPED_POLICY_SEED = 3_000_005
 NAMESPACE = "compose"
 VEHICLE_NODES = [f"/{NAMESPACE}/{n}" for n in ("bridge", "mavros/cmd", "mavros/sys", "delta", "policy")]

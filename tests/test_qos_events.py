@@ -1,5 +1,5 @@
 """A subscription whose QoS a publisher cannot serve is reported, though the nodes' publishers carry no default
-QoS-event handlers (uav_common.node.publisher_events): the subscription's side learns of it, and the sim says so
+QoS-event handlers (uav_common.node.lean_publisher): the subscription's side learns of it, and the sim says so
 for its sensor topics."""
 
 import pytest

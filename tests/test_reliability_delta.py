@@ -13,18 +13,13 @@ from reliability_helpers import count_lines, note
 N = 360
 
 
-def _t(sec: float):
-    from uav_common.node import stamp_from_seconds
-
-    return stamp_from_seconds(sec)
-
-
 def test_delta_node_bad_scans_odometry_and_stamps(tmp_path):
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import LaserScan
+    from uav_common.node import stamp_from_seconds
     from uav_interfaces.msg import ScanDelta
 
     with Graph(tmp_path) as g:
@@ -46,7 +41,7 @@ def test_delta_node_bad_scans_odometry_and_stamps(tmp_path):
 
         def odom(stamp, x, q=(0.0, 0.0, 0.0, 1.0)):
             m = Odometry()
-            m.header.stamp, m.header.frame_id, m.child_frame_id = _t(stamp), "map", "base_link"
+            m.header.stamp, m.header.frame_id, m.child_frame_id = stamp_from_seconds(stamp), "map", "base_link"
             m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = x, 0.0, 1.5
             o = m.pose.pose.orientation
             o.x, o.y, o.z, o.w = q
@@ -54,7 +49,7 @@ def test_delta_node_bad_scans_odometry_and_stamps(tmp_path):
 
         def scan(stamp, ranges=None, n=N, angle_min=-math.pi, inc=2 * math.pi / N):
             m = LaserScan()
-            m.header.stamp, m.header.frame_id = _t(stamp), "base_scan"
+            m.header.stamp, m.header.frame_id = stamp_from_seconds(stamp), "base_scan"
             m.angle_min, m.angle_increment = angle_min, inc
             m.angle_max = angle_min + inc * (n - 1)
             m.range_min, m.range_max = 0.06, 5.0

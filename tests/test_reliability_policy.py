@@ -16,12 +16,6 @@ pytestmark = pytest.mark.slow  # about 25 s
 N = 360
 
 
-def _t(sec: float):
-    from uav_common.node import stamp_from_seconds
-
-    return stamp_from_seconds(sec)
-
-
 def _sec(stamp) -> float:
     return round(stamp.sec + stamp.nanosec * 1e-9, 3)
 
@@ -35,6 +29,7 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
     from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import LaserScan
+    from uav_common.node import stamp_from_seconds
     from uav_interfaces.msg import AgentStep
 
     with Graph(tmp_path) as g:
@@ -78,7 +73,7 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
 
         def odom(stamp, x=None, q=(0.0, 0.0, 0.0, 1.0)):
             m = Odometry()
-            m.header.stamp, m.header.frame_id, m.child_frame_id = _t(stamp), "map", "base_link"
+            m.header.stamp, m.header.frame_id, m.child_frame_id = stamp_from_seconds(stamp), "map", "base_link"
             p = m.pose.pose.position
             p.x, p.y, p.z = sim["x"] if x is None else x, 0.0, 1.5
             o = m.pose.pose.orientation
@@ -88,7 +83,7 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
 
         def scan(stamp, ranges=None, n=N):
             m = LaserScan()
-            m.header.stamp, m.header.frame_id = _t(stamp), "base_scan"
+            m.header.stamp, m.header.frame_id = stamp_from_seconds(stamp), "base_scan"
             m.angle_min, m.angle_increment = -math.pi, 2 * math.pi / N
             m.range_min, m.range_max = 0.06, 5.0
             m.ranges = (np.full(n, 4.0, np.float32) if ranges is None else np.asarray(ranges, np.float32)).tolist()
@@ -97,7 +92,7 @@ def test_policy_node_bad_input_clock_jump_and_silent_state(tmp_path):
 
         def tick(with_scan=True, dt=0.05):
             sim["t"] += dt
-            clock_pub.publish(Clock(clock=_t(sim["t"])))
+            clock_pub.publish(Clock(clock=stamp_from_seconds(sim["t"])))
             if int(sim["t"] * 20) % 20 == 0:
                 state()
             if not with_scan:

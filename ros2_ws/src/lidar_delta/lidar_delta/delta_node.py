@@ -20,7 +20,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from rclpy.qos import QoSProfile
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
-from uav_common.node import publisher_events
+from uav_common.node import lean_publisher
 from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
 from .parameters import DELTA_NODE
@@ -40,9 +40,7 @@ class DeltaNode(Node):
         warm_up(geometry)  # the numba kernels, before the first scan arrives
         self._headers: dict[float, tuple] = {}
         self._warned: dict[str, float] = {}
-        self.pub = self.create_publisher(
-            ScanDelta, "scan_delta", qos_profile_sensor_data, event_callbacks=publisher_events()
-        )
+        self.pub = lean_publisher(self, ScanDelta, "scan_delta", qos_profile_sensor_data)
         # sensor QoS (best effort) with a deeper queue: a callback stalled by the machine's load loses no input
         sensor_in = QoSProfile(
             depth=20, reliability=qos_profile_sensor_data.reliability, durability=qos_profile_sensor_data.durability

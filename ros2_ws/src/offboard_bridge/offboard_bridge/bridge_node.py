@@ -89,7 +89,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from uav_common.mavlink_signing import check_key_file
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
-from uav_common.node import publisher_events, stamp_from_seconds
+from uav_common.node import lean_publisher, stamp_from_seconds
 
 from . import frames, telemetry
 from .fcu_link import (
@@ -231,7 +231,7 @@ class BridgeNode(Node):
         sensor = qos_profile_sensor_data
 
         def pub(msg_type, topic, qos):
-            return self.create_publisher(msg_type, topic, qos, event_callbacks=publisher_events())
+            return lean_publisher(self, msg_type, topic, qos)
 
         self.pub_state = pub(State, "mavros/state", STATE_QOS)
         self.pub_ext = pub(ExtendedState, "mavros/extended_state", STATE_QOS)
@@ -250,7 +250,7 @@ class BridgeNode(Node):
         self.pub_statustext = pub(StatusText, "mavros/statustext/recv", sensor)
         self.pub_target_local = pub(PositionTarget, "mavros/setpoint_raw/target_local", sensor)
         self.pub_target_attitude = pub(AttitudeTarget, "mavros/setpoint_raw/target_attitude", sensor)
-        self.pub_timesync = self.plugin_nodes["time"].create_publisher(TimesyncStatus, "timesync_status", sensor)
+        self.pub_timesync = lean_publisher(self.plugin_nodes["time"], TimesyncStatus, "timesync_status", sensor)
 
         sub = self.create_subscription
         sub(TwistStamped, "mavros/setpoint_velocity/cmd_vel", lambda m: self.on_cmd_vel(m.twist), sensor)
@@ -417,7 +417,7 @@ class BridgeNode(Node):
             from tf2_msgs.msg import TFMessage  # only a node that broadcasts needs it
 
             self._tf_message = TFMessage
-            self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS, event_callbacks=publisher_events())
+            self.pub_tf = lean_publisher(self, TFMessage, "/tf", TF_QOS)
         if not wanted(self.pub_tf):
             return
         t = TransformStamped()

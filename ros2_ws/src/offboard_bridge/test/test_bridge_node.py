@@ -87,7 +87,7 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
         res = offboard_then_arm()
         if not res.success:
             # PX4 denies arming when the offboard stream has paused for more than COM_OF_LOSS_T, and on a loaded
-            # machine this test's own 50 ms stream thread can stall that long (once in about 16 CI runs). A client
+            # machine this test's own 50 ms stream thread can stall that long. A client
             # retries then (the policy node's OffboardHandshake does), so the test retries once, for that reason only
             said = [text for _, text in list(sitl.commander.statustext)]
             assert said and "no offboard signal" in said[-1], f"arming denied: {res.result}, FCU said {said[-3:]}"

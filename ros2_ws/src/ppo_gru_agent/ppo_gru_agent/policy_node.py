@@ -40,7 +40,7 @@ from sensor_msgs.msg import LaserScan
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
-from uav_common.node import publisher_events
+from uav_common.node import lean_publisher
 from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy
@@ -98,15 +98,8 @@ class PolicyNode(Node):
             "weights_rejected": 0,
         }
 
-        self.cmd_pub = self.create_publisher(
-            TwistStamped,
-            "mavros/setpoint_velocity/cmd_vel",
-            qos_profile_sensor_data,
-            event_callbacks=publisher_events(),
-        )
-        self.step_pub = self.create_publisher(
-            AgentStep, "agent/step", QoSProfile(depth=100), event_callbacks=publisher_events()
-        )
+        self.cmd_pub = lean_publisher(self, TwistStamped, "mavros/setpoint_velocity/cmd_vel", qos_profile_sensor_data)
+        self.step_pub = lean_publisher(self, AgentStep, "agent/step", QoSProfile(depth=100))
         self.arming = self.create_client(CommandBool, "mavros/cmd/arming")
         self.set_mode = self.create_client(SetMode, "mavros/set_mode")
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)

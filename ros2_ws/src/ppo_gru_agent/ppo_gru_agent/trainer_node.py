@@ -27,7 +27,7 @@ import time
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from uav_common.node import config_check, declare_parameters, publisher_events, run_node
+from uav_common.node import config_check, declare_parameters, lean_publisher, run_node
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
 
 from .checkpoint import CheckpointError
@@ -72,9 +72,7 @@ class TrainerNode(Node):
                 raise ValueError(f"out {out!r}: {e}") from None
         depth = v["queue_depth"]
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.weights_pub = self.create_publisher(
-            PolicyWeights, "agent/policy", latched, event_callbacks=publisher_events()
-        )
+        self.weights_pub = lean_publisher(self, PolicyWeights, "agent/policy", latched)
         # reliable, deep: while an update runs the DDS readers keep the streams (nothing lost, nothing misaligned)
         qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
         for ns in namespaces:

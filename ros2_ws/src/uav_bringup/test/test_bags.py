@@ -289,8 +289,8 @@ def test_replay_rate_remap_clock(mcap_bag, procs, tmp_path):
     assert len(got) >= 0.98 * len(scans)  # best effort on loopback
     played = got[-1]['mono'] - got[0]['mono']
     expected = (scans[seq[-1]] - scans[seq[0]]) / 1e9 / 2.0
-    # receive times: a subscriber that stalls for a moment gets a backlog in a burst (once 1.22 s played for an
-    # expected 1.56 s), so the rate is read from the median interval and the span is held loosely
+    # receive times: a subscriber that stalls for a moment gets a backlog in a burst, which compresses the
+    # received span, so the rate is read from the median interval and the span is held loosely
     recv = np.array([r['mono'] for r in got])
     recorded = np.array([scans[i] for i in seq]) / 1e9
     assert np.median(np.diff(recv) / np.diff(recorded)) == pytest.approx(1 / 2.0, rel=0.15)

@@ -347,7 +347,7 @@ def test_replay_into_delta_node_reproduces_scan_delta(flight, replayed):
     assert len(pairs) >= COVERAGE * len(recorded), msg
     # The replayed node dropped only the scans the bag holds no odometry for (the sim scans before the bridge
     # is connected), and registered every other one it was sent, but for a scan whose odometry was lost on the way
-    # (best effort, as above: once one of 250 in CI)
+    # (best effort, as above: up to one in a hundred)
     log = (logs / 'delta.log').read_text()
     counters = exit_counters(log)
     unposed = unposed_scans(flight[0])

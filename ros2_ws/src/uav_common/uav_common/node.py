@@ -149,12 +149,14 @@ def wanted(publisher) -> bool:
     return publisher.get_subscription_count() > 0
 
 
-def publisher_events(**callbacks) -> PublisherEventCallbacks:
-    """A publisher's QoS-event callbacks: those given, without rclpy's default ones. Each event handler is a
-    waitable that the node's executor walks on every wake-up, so a node with many publishers pays for them on every
-    step; an incompatible QoS is still reported, by the default handler of the subscription on the other side
-    (rclpy and rclcpp subscriptions have one)."""
-    return PublisherEventCallbacks(use_default_callbacks=False, **callbacks)
+def lean_publisher(node: Node, msg_type, topic: str, qos, **event_callbacks):
+    """``node.create_publisher`` without rclpy's default QoS-event handlers, with those ``event_callbacks`` given
+    (``incompatible_qos=...``, as ``PublisherEventCallbacks`` names them). Each event handler is a waitable that the
+    node's executor walks on every wake-up, so a node with many publishers pays for them on every step; an
+    incompatible QoS is still reported, by the default handler of the subscription on the other side (rclpy and
+    rclcpp subscriptions have one)."""
+    events = PublisherEventCallbacks(use_default_callbacks=False, **event_callbacks)
+    return node.create_publisher(msg_type, topic, qos, event_callbacks=events)
 
 
 def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = None) -> None:

@@ -31,7 +31,7 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
-from uav_common.node import publisher_events, stamp_from_seconds
+from uav_common.node import lean_publisher, stamp_from_seconds
 from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
@@ -110,26 +110,14 @@ class SimNode(Node):
         guard_parameters(self, SIM_NODE, self._apply_parameters)
         self._wall = rclpy.clock.Clock()
         # a reliable subscriber on a best-effort sensor topic receives nothing: say so instead of staying silent
-        warn = publisher_events(incompatible_qos=self.on_incompatible_qos)
-        self.scan_pub = self.create_publisher(LaserScan, "scan", qos_profile_sensor_data, event_callbacks=warn)
-        self.odom_pub = self.create_publisher(
-            Odometry, "sim/ground_truth/odom", qos_profile_sensor_data, event_callbacks=warn
-        )
-        self.episode_pub = self.create_publisher(
-            EpisodeEvent, "sim/episode", QoSProfile(depth=100), event_callbacks=publisher_events()
-        )
-        self.clock_pub = self.create_publisher(
-            Clock,
-            "/clock",
-            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
-            event_callbacks=publisher_events(),
-        )
-        self.goal_pub = self.create_publisher(
-            PoseStamped,
-            "sim/goal",
-            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL),
-            event_callbacks=publisher_events(),
-        )
+        warn = {"incompatible_qos": self.on_incompatible_qos}
+        self.scan_pub = lean_publisher(self, LaserScan, "scan", qos_profile_sensor_data, **warn)
+        self.odom_pub = lean_publisher(self, Odometry, "sim/ground_truth/odom", qos_profile_sensor_data, **warn)
+        self.episode_pub = lean_publisher(self, EpisodeEvent, "sim/episode", QoSProfile(depth=100))
+        clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.clock_pub = lean_publisher(self, Clock, "/clock", clock_qos)
+        goal_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.goal_pub = lean_publisher(self, PoseStamped, "sim/goal", goal_qos)
         self.create_service(Trigger, "sim/reset", self.on_reset)
         self.latencies_ms: list[float] = []
         self._tick_stamp: Time | None = None
