@@ -89,7 +89,7 @@ def test_kill_policy_and_bridge_in_flight(tmp_path):
         t_still = odom[-1][0] - t_kill
         # moving on the last setpoint until COM_OF_LOSS_T (1 s), braking after it. A hold brakes at the 3 m/s^2
         # acceleration limit, so even from the 2 m/s speed limit it would stop by 0.67 s, inside this window; on the
-        # last setpoint the speed may dip while the vehicle turns onto it (CI: 1.10 m/s at the kill, 0.54 at
+        # last setpoint the speed may dip while the vehicle turns onto it (for example 1.10 m/s at the kill, 0.54 at
         # 0.3 s, then rising), but it does not stop.
         fast_until = [speed(m) for t, m in odom if t_kill + 0.3 < t < t_kill + 0.8]
         around = [(round(t - t_kill, 2), round(speed(m), 2)) for t, m in odom if t_kill - 0.2 < t < t_kill + 1.2]

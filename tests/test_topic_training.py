@@ -63,8 +63,8 @@ def _check_updates_aligned(out: Path) -> None:
         assert r["consecutive_step_ids"] and r["event_is_step_plus_one"] and r["misaligned"] == 0, r
     # a step whose value/log-prob the trainer cannot reproduce (e.g. the node's memory reset at a moment the
     # trainer did not see) is counted, breaks its sequence and is never trained on; it must stay rare. The counters
-    # are cumulative: a start-up burst (15 before the first update once, composed, beside a training run) is
-    # allowed, none after it beyond 1 % of the steps
+    # are cumulative: a start-up burst before the first update (seen composed, on a loaded machine) is allowed,
+    # none after it beyond 1 % of the steps
     first = recs[0]["counters"].get("unverified", 0)
     assert first <= 32, recs[0]
     for r in recs[1:]:

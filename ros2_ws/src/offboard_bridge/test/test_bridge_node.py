@@ -98,7 +98,7 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
         x0 = got["odom"].pose.pose.position.x
         vel[0] = 1.0
         # conditions, not sleeps: with the bridge and this client in one process the odometry can lag the SITL
-        # (1 s once in CI), so it is compared with the truth once the vehicle stands still
+        # by up to a second on a loaded machine, so it is compared with the truth once the vehicle stands still
         assert ks.wait_for(lambda: got["odom"].pose.pose.position.x - x0 > 1.0, 8.0), "did not move east"
         assert ks.wait_for(lambda: abs(got["odom"].twist.twist.linear.x - 1.0) < 0.15, 4.0), "not at the setpoint"
         vel[0] = 0.0
