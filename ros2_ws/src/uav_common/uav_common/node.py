@@ -15,7 +15,9 @@
 from __future__ import annotations
 
 import contextlib
+import signal
 import sys
+import threading
 from typing import Any, Callable, Iterable
 
 import rclpy
@@ -177,6 +179,14 @@ def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = No
             stop()
 
 
+def stop_on_sigterm_as_on_sigint() -> None:
+    """SIGTERM raises KeyboardInterrupt in the main thread, as SIGINT does; call it before ``rclpy.init``, which
+    keeps this handler and chains its own to it. rclpy's handler alone wakes the executors first and shuts the
+    context down after: an executor woken in between finds the context still valid and waits again, and one with
+    no timer of its own (the bridge's setpoint executor with no FCU traffic) never wakes to see it shut down."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
 def run_node(
     make_node: Callable[[], Node], args: list[str] | None = None, spin: Callable[[Node], int | None] | None = None
 ) -> int:
@@ -194,6 +204,8 @@ def run_nodes(
     """:func:`run_node` for several nodes in one process (a component container): built in order, spun together
     (default :func:`spin_nodes`: one executor), destroyed in reverse order. A :class:`ConfigError` of any of them
     stops them all with exit code 2."""
+    if spin is None and threading.current_thread() is threading.main_thread():
+        stop_on_sigterm_as_on_sigint()
     rclpy.init(args=args)
     nodes: list[Node] = []
     code = 0
