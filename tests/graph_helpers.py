@@ -70,6 +70,23 @@ class Graph:
         self.stop()
 
 
+def start_process(cmd: list[str], **popen_kwargs) -> subprocess.Popen:
+    """``cmd`` in a process group of its own, stdout and stderr together as text on ``proc.stdout``."""
+    return subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True, **popen_kwargs
+    )
+
+
+def exit_code_within(proc: subprocess.Popen, timeout: float) -> int | None:
+    """``proc``'s exit code, or None when it outlasts ``timeout`` (its process group is then killed)."""
+    try:
+        return proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        return None
+
+
 def interrupt(proc: subprocess.Popen, timeout: float = 30.0) -> None:
     """Ctrl-C for ``proc``'s process group (started with ``start_new_session``), SIGKILL if it outlasts ``timeout``."""
     if proc.poll() is None:

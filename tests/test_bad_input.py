@@ -9,8 +9,6 @@ from __future__ import annotations
 import os
 import re
 import signal
-import socket
-import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -18,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from graph_helpers import exit_code_within, start_process
+from kinematic_sitl import free_udp_port
 from bad_input_table import CASES, CLI_EXECUTABLES, DESIGN, NODE_EXECUTABLES, Case, docs_section, replace_section
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,12 +25,6 @@ INSTALL = ROOT / "ros2_ws" / "install"
 PARALLEL = 4
 STARTED_AFTER_S = 8.0
 """An accepted value whose process gives no ready line counts as started when it is still running after this."""
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def write_scan_bag(path: Path, n: int = 10) -> Path:
@@ -93,9 +87,7 @@ def run_case(case: Case, tmp: Path) -> str | None:
     tmp.mkdir(parents=True, exist_ok=True)
     cmd = command(case, tmp)
     env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0")
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp, env=env, start_new_session=True
-    )
+    proc = start_process(cmd, cwd=tmp, env=env)
     lines: list[str] = []
 
     def read():
@@ -114,18 +106,9 @@ def run_case(case: Case, tmp: Path) -> str | None:
             started = proc.poll() is None
             if started:
                 os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                rc = proc.wait(30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                rc = proc.wait()
+            rc = exit_code_within(proc, 30)
         else:
-            try:
-                rc = proc.wait(90)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-                rc = None
+            rc = exit_code_within(proc, 90)
     out = "".join(lines)
     where = f"{case.id()}\n$ {' '.join(cmd)}\n{out[-3000:]}"
     if "Traceback (most recent call last)" in out:
@@ -215,13 +198,7 @@ def test_a_refused_run_time_change_leaves_the_node_unchanged(tmp_path):
 
     ns = f"bad_input_{os.getpid()}"
     exe = INSTALL / "lidar_delta" / "lib" / "lidar_delta" / "delta_node"
-    proc = subprocess.Popen(
-        [str(exe), "--ros-args", "-r", f"__ns:=/{ns}"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
+    proc = start_process([str(exe), "--ros-args", "-r", f"__ns:=/{ns}"])
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("bad_input_client", context=ctx)

@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
-import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from graph_helpers import exit_code_within, start_process
+from kinematic_sitl import free_udp_port
 
 pytestmark = pytest.mark.slow
 
@@ -22,31 +22,15 @@ AT_ONCE = 4
 ROUNDS = 3
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _start_and_stop(delay_s: float) -> tuple[float, int | None, str]:
-    url = f"udp://127.0.0.1:{_free_udp_port()}@127.0.0.1:{_free_udp_port()}"
-    proc = subprocess.Popen(
-        [str(BRIDGE), "--ros-args", "-p", f"fcu_url:={url}"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-        env=dict(os.environ, PYTHONUNBUFFERED="1"),
+    url = f"udp://127.0.0.1:{free_udp_port()}@127.0.0.1:{free_udp_port()}"
+    proc = start_process(
+        [str(BRIDGE), "--ros-args", "-p", f"fcu_url:={url}"], env=dict(os.environ, PYTHONUNBUFFERED="1")
     )
     line = proc.stdout.readline()  # the bridge's first log line: rclpy is up, the node is being built
     time.sleep(delay_s)
     os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        rc = proc.wait(15)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-        rc = None
+    rc = exit_code_within(proc, 15)
     return delay_s, rc, line + proc.stdout.read()
 
 
