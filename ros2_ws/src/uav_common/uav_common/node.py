@@ -179,12 +179,22 @@ def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = No
             stop()
 
 
+_stopping = False  # the nodes of this process are being destroyed: a signal no longer interrupts
+
+
+def _interrupt_unless_stopping(signum, frame) -> None:
+    if not _stopping:
+        raise KeyboardInterrupt
+
+
 def stop_on_sigterm_as_on_sigint() -> None:
-    """SIGTERM raises KeyboardInterrupt in the main thread, as SIGINT does; call it before ``rclpy.init``, which
-    keeps this handler and chains its own to it. rclpy's handler alone wakes the executors first and shuts the
-    context down after: an executor woken in between finds the context still valid and waits again, and one with
-    no timer of its own (the bridge's setpoint executor with no FCU traffic) never wakes to see it shut down."""
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    """SIGTERM raises KeyboardInterrupt in the main thread, as SIGINT does, until the nodes are being destroyed;
+    call it before ``rclpy.init``, which keeps this handler and chains its own to it. rclpy's handler alone wakes
+    the executors first and shuts the context down after: an executor woken in between finds the context still
+    valid and waits again, and one with no timer of its own (the bridge's setpoint executor with no FCU traffic)
+    never wakes to see it shut down. A SIGTERM that comes during the clean-up (the supervisor's, after its
+    SIGINT) only shuts the context down, as rclpy's handler does, so the clean-up runs to its end."""
+    signal.signal(signal.SIGTERM, _interrupt_unless_stopping)
 
 
 def run_node(
@@ -204,6 +214,7 @@ def run_nodes(
     """:func:`run_node` for several nodes in one process (a component container): built in order, spun together
     (default :func:`spin_nodes`: one executor), destroyed in reverse order. A :class:`ConfigError` of any of them
     stops them all with exit code 2."""
+    global _stopping
     if spin is None and threading.current_thread() is threading.main_thread():
         stop_on_sigterm_as_on_sigint()
     rclpy.init(args=args)
@@ -231,6 +242,7 @@ def run_nodes(
             raise
         # else: SIGTERM shut the context down while spin was building its wait set (rclpy#398): a clean stop
     finally:
+        _stopping = True
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
