@@ -215,6 +215,7 @@ def run_nodes(
     (default :func:`spin_nodes`: one executor), destroyed in reverse order. A :class:`ConfigError` of any of them
     stops them all with exit code 2."""
     global _stopping
+    _stopping = False  # a process may run nodes more than once (tests)
     if spin is None and threading.current_thread() is threading.main_thread():
         stop_on_sigterm_as_on_sigint()
     rclpy.init(args=args)
