@@ -253,9 +253,12 @@ def main(argv=None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     rclpy.init()
+    from uav_common.node import shed_event_handlers
+
     stand_ins = make_nodes(args.nodes.split(","), args.counter, args.port, args.obs_dim)
     executor = SingleThreadedExecutor()
     for s in stand_ins:
+        shed_event_handlers(s.n)  # as run_nodes does for the real nodes
         executor.add_node(s.n)
     try:
         executor.spin()

@@ -20,7 +20,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from rclpy.qos import QoSProfile
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
-from uav_common.node import lean_publisher
+from uav_common.node import float32_field, lean_publisher
 from uav_interfaces.msg import EpisodeEvent, ScanDelta
 
 from .parameters import DELTA_NODE
@@ -116,8 +116,8 @@ class DeltaNode(Node):
         g = self.stream.geometry
         out.angle_min, out.angle_increment = float(g.angle_min), float(g.angle_increment)
         out.range_min, out.range_max = float(range_min), float(g.range_max)
-        out.ranges = result.ranges.astype("float32").tolist()
-        out.delta = result.delta.astype("float32").tolist()
+        out.ranges = float32_field(result.ranges)
+        out.delta = float32_field(result.delta)
         out.ego_motion = Pose2D(
             x=float(result.ego_motion[0]), y=float(result.ego_motion[1]), theta=float(result.ego_motion[2])
         )

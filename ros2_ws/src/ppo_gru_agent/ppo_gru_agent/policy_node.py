@@ -40,7 +40,7 @@ from sensor_msgs.msg import LaserScan
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights, ScanDelta
 
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, stamp_seconds
-from uav_common.node import lean_publisher
+from uav_common.node import float32_field, lean_publisher
 from uav_sim.observation import ActionLimits, action_to_velocity_command
 
 from .checkpoint import AwaitingWeights, CheckpointError, LearnedPolicy
@@ -300,8 +300,8 @@ class PolicyNode(Node):
         rec.header.stamp = stamp
         rec.step = int(round(t / self.control_dt))
         rec.policy_version = self.policy_version
-        rec.observation = obs.tolist()
-        rec.action = np.asarray(sample, dtype=np.float32).tolist()  # unclipped; the vehicle flew clip(sample)
+        rec.observation = float32_field(obs)
+        rec.action = float32_field(sample)  # unclipped; the vehicle flew clip(sample)
         rec.log_prob, rec.value, rec.active = float(logp), float(value), bool(flying)
         self.step_pub.publish(rec)
         self.counters["answered"] += 1

@@ -14,20 +14,24 @@
 
 from __future__ import annotations
 
+import array
 import contextlib
 import signal
 import sys
 import threading
 from typing import Any, Callable, Iterable
 
+import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration, Infinite
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, LivelinessPolicy, ReliabilityPolicy
 
 from .parameters import ConfigError, Param, by_name
 
@@ -137,6 +141,13 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def float32_field(values) -> array.array:
+    """A ``float32[]`` message field from any array of numbers: rosidl's setter checks every element of a list in
+    Python (tens of microseconds for a scan), but only the typecode of an ``array('f')``. Values are cast as
+    numpy's ``astype(float32)`` casts them (out of range: +-inf, NaN stays NaN)."""
+    return array.array("f", np.asarray(values, dtype=np.float32).tobytes())
+
+
 def stamp_from_seconds(seconds: float) -> Time:
     """Seconds as a ``builtin_interfaces/Time``, to the nearest nanosecond. Rounded as a whole, so that 2.9999999999
     is 3 s and 0 ns (rounding the fraction alone gives 10^9 ns, which wraps to 2 s if taken modulo a second)."""
@@ -159,6 +170,43 @@ def lean_publisher(node: Node, msg_type, topic: str, qos, **event_callbacks):
     rclcpp subscriptions have one)."""
     events = PublisherEventCallbacks(use_default_callbacks=False, **event_callbacks)
     return node.create_publisher(msg_type, topic, qos, event_callbacks=events)
+
+
+def accepts_every_publisher(qos) -> bool:
+    """A subscription QoS that no publisher's QoS is incompatible with (best effort, volatile, no deadline,
+    automatic liveliness with no lease): an incompatible-QoS event can never fire on it."""
+    return (
+        qos.reliability == ReliabilityPolicy.BEST_EFFORT
+        and qos.durability == DurabilityPolicy.VOLATILE
+        and qos.deadline in (Duration(), Infinite)
+        and qos.liveliness in (LivelinessPolicy.AUTOMATIC, LivelinessPolicy.SYSTEM_DEFAULT)
+        and qos.liveliness_lease_duration in (Duration(), Infinite)
+    )
+
+
+def shed_event_handlers(node: Node) -> int:
+    """Remove the QoS-event handlers of ``node`` that :func:`lean_publisher` cannot reach, as :func:`run_nodes` does
+    for every node it builds: those of rclpy's own ``/parameter_events`` publisher, and those of each subscription
+    that accepts every publisher (``/clock``'s and the sensor-QoS inputs), whose incompatible-QoS event cannot
+    fire and whose incompatible-type event the publisher's side reports too. Reliable and transient-local
+    subscriptions keep theirs: a best-effort publisher never reaches them, and they say so. Returns how many went."""
+    removed = 0
+
+    def shed(entity) -> None:
+        nonlocal removed
+        for handler in list(entity.event_handlers):
+            entity.event_handlers.remove(handler)  # destroy_* walks this list to remove them again
+            node.remove_waitable(handler)
+            handler.destroy()
+            removed += 1
+
+    for publisher in node.publishers:
+        if publisher.topic_name == "/parameter_events":
+            shed(publisher)
+    for subscription in node.subscriptions:
+        if accepts_every_publisher(subscription.qos_profile):
+            shed(subscription)
+    return removed
 
 
 def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = None) -> None:
@@ -227,6 +275,7 @@ def run_nodes(
         executor = rclpy.executors.SingleThreadedExecutor() if spin is None else None
         for make in makers:
             nodes.append(make())
+            shed_event_handlers(nodes[-1])
         code = int((spin(nodes) if spin else spin_nodes(nodes, executor)) or 0)
     except ConfigError as e:
         half_built = getattr(e, "node", None)

@@ -31,7 +31,7 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from builtin_interfaces.msg import Time
 from uav_common.node import config_check, declare_parameters, guard_parameters, run_node, wanted
-from uav_common.node import lean_publisher, stamp_from_seconds
+from uav_common.node import float32_field, lean_publisher, stamp_from_seconds
 from uav_common.parameters import check_writable
 from uav_interfaces.msg import AgentStep, EpisodeEvent
 
@@ -291,7 +291,7 @@ class SimNode(Node):
         scan.time_increment = 0.0
         scan.scan_time = float(r.sim.dt)
         scan.range_min, scan.range_max = float(lc.range_min), float(lc.range_max)
-        scan.ranges = ranges.astype(np.float32).tolist()
+        scan.ranges = float32_field(ranges)
         self.scan_pub.publish(scan)
         self._scan_wall = time.time()  # the clock of the kernel's receive stamps
         if not wanted(self.odom_pub):  # the ground truth is for tests and bags; nothing on a lane's step reads it
