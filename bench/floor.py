@@ -2,8 +2,8 @@
 
 One lane of the ``train`` profile in lockstep (namespace ``uav0``, ``/clock`` remapped to ``/uav0/clock``) moves,
 per env step, the messages below; these stand-in nodes create the same publishers and subscriptions (types, QoS,
-depths, names, ``use_sim_time`` where the real node has it) and move messages of the same sizes in the same order,
-but compute nothing:
+depths, names, ``use_sim_time`` where the real node has it: bridge and policy) and move messages of the same sizes
+in the same order, but compute nothing:
 
 * sim: ``sim/episode`` (EpisodeEvent), ``/uav0/clock``, ``scan`` (LaserScan, 360 beams), one UDP datagram to the
   bridge standing in for the MAVLink telemetry; it takes step k+1 when ``agent/step`` k arrives;
@@ -190,7 +190,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
     class Delta(WaitsForOdometry):
         def __init__(self):
             super().__init__()
-            self.n = node("delta")
+            self.n = node("delta", sim_time=False)
             self.pub = lean_publisher(self.n, ScanDelta, "scan_delta", qos_profile_sensor_data)
             self.n.create_subscription(LaserScan, "scan", self.on_input, sensor_in)
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)

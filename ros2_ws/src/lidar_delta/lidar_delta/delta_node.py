@@ -1,5 +1,8 @@
 """``delta_node``: ``scan`` + ``mavros/local_position/odom`` -> ``scan_delta`` (uav_interfaces/ScanDelta).
 
+The node reads no clock: its output carries its input's stamps and its wait for odometry runs on the wall clock,
+so it needs no ``use_sim_time`` (the profiles start it without; /clock would only cost a callback per step).
+
 Bad input follows :mod:`lidar_delta.stream` (dropped and counted, or NaN/negative beams read as no return);
 each kind of problem gets its own warning, at most one per 5 s, with the counters.
 """

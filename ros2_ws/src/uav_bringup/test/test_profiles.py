@@ -52,6 +52,10 @@ def test_train_namespaces_ports_clocks_and_one_trainer():
         assert prof.node(f'uav{k}/bridge').parameters['fcu_url'] == f'udp://127.0.0.1:{14540 + k}@127.0.0.1:{14580 + k}'
         for name in ('sim', 'bridge', 'delta', 'policy'):
             assert ('/clock', f'/uav{k}/clock') in prof.node(f'uav{k}/{name}').remappings
+        # the delta node reads no clock: no /clock subscription on a lane's step
+        assert 'use_sim_time' not in prof.node(f'uav{k}/delta').parameters
+        assert prof.node(f'uav{k}/bridge').parameters['use_sim_time'] is True
+        assert prof.node(f'uav{k}/policy').parameters['use_sim_time'] is True
         assert ('agent/policy', '/agent/policy') in prof.node(f'uav{k}/policy').remappings
     assert len(ports) == 6
     trainer = prof.node('trainer')
@@ -94,7 +98,7 @@ def test_mavlink_and_replay():
         '/uav1/scan',
         '/clock',
     ]
-    assert r.node('policy').parameters['use_sim_time'] is True
+    assert r.node('policy').parameters['use_sim_time'] is True and 'use_sim_time' not in r.node('delta').parameters
     assert not any(n.package == 'uav_sim' for n in r.nodes)
     with pytest.raises(ProfileError, match='needs a bag'):
         build('replay')

@@ -342,6 +342,13 @@ def _odometry_wait(clock: str) -> dict:
     return {'max_wait': LOCKSTEP_MAX_WAIT} if clock == 'lockstep' else {}
 
 
+def _delta(ns: str, clock: str, remappings: list | None = None) -> NodeSpec:
+    """The delta node of a vehicle, without use_sim_time in every clock mode: it reads no clock (its output carries
+    its input's stamps, its wait for odometry runs on the wall clock), and /clock would cost it a callback per step.
+    The remappings still name its vehicle's clock, for whoever sets use_sim_time on it."""
+    return NodeSpec('lidar_delta', 'delta_node', 'delta', ns, _odometry_wait(clock), remappings or [])
+
+
 def _build_fly(o) -> list[NodeSpec]:
     ns = _validate_ns(o['namespace'])
     st = {'use_sim_time': o['clock'] == 'lockstep'}
@@ -354,7 +361,7 @@ def _build_fly(o) -> list[NodeSpec]:
             ns,
             {'fcu_url': fcu_url_for(o['instance']), **st, **_timesync(o['clock'])},
         ),
-        NodeSpec('lidar_delta', 'delta_node', 'delta', ns, {**st, **_odometry_wait(o['clock'])}),
+        _delta(ns, o['clock']),
         NodeSpec(
             'ppo_gru_agent',
             'policy_node',
@@ -399,7 +406,7 @@ def _build_replay(o) -> list[NodeSpec]:
             + shlex.split(o['replay_args']),
             ends_run=True,
         ),
-        NodeSpec('lidar_delta', 'delta_node', 'delta', ns, dict(st)),
+        _delta(ns, 'realtime'),  # the replay's pace: no odometry wait of lockstep's length
         NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], **st}),
     ] + _recorder(o, ns)
 
@@ -445,7 +452,7 @@ def _build_train(o) -> list[NodeSpec]:
             ),
         ]
         if with_delta:
-            nodes.append(NodeSpec('lidar_delta', 'delta_node', 'delta', ns, {**st, **_odometry_wait(o['clock'])}, clk))
+            nodes.append(_delta(ns, o['clock'], clk))
         nodes.append(
             NodeSpec(
                 'ppo_gru_agent',
