@@ -7,6 +7,9 @@
 * :func:`guard_parameters`: a set-parameters callback that checks a run-time change the same way and refuses it
   with the reason, leaving the node as it was.
 * :func:`wanted`: a publisher has subscribers (telemetry nobody reads is not built).
+* :func:`lean_publisher`, :func:`shed_event_handlers`: no QoS-event handler where it can report nothing, since
+  each one is a waitable the executor walks on every wake-up; :func:`float32_field`: a ``float32[]`` field without
+  rosidl's per-element check.
 * :func:`run_node`: init, spin, a clean stop on SIGINT / SIGTERM, exit code 2 and one log line on a
   :class:`ConfigError`; :func:`run_nodes`: the same for several nodes on one executor (a component container,
   ``uav_bringup container``).
