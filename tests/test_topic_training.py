@@ -61,15 +61,12 @@ def _check_updates_aligned(out: Path) -> None:
         assert r["published_version"] == r["update"] + 1
         # step ids: consecutive inside every sequence, reward from EpisodeEvent(step + 1), nothing misaligned
         assert r["consecutive_step_ids"] and r["event_is_step_plus_one"] and r["misaligned"] == 0, r
-    # a step whose value/log-prob the trainer cannot reproduce (e.g. the node's memory reset at a moment the
-    # trainer did not see) is counted, breaks its sequence and is never trained on; it must stay rare. The counters
-    # are cumulative: a start-up burst before the first update (seen composed, on a loaded machine) is allowed,
-    # none after it beyond 1 % of the steps
-    first = recs[0]["counters"].get("unverified", 0)
-    assert first <= 32, recs[0]
-    for r in recs[1:]:
+    # a step whose value/log-prob the trainer cannot reproduce (e.g. a message lost on the way) is counted, breaks
+    # its sequence and is never trained on; it must stay rare, from the first update on (the counters are
+    # cumulative). A memory reset is not such a step: the trainer takes the closer of its two candidates
+    for r in recs:
         c = r["counters"]
-        assert c.get("unverified", 0) - first <= max(2, 0.01 * c.get("steps_received", 0)), r
+        assert c.get("unverified", 0) <= max(2, 0.01 * c.get("steps_received", 0)), r
 
 
 @pytest.mark.slow

@@ -16,8 +16,9 @@ Recurrent state (the policy node does not send it): the builder keeps, per vehic
 version it published (:class:`PolicyBank`) and re-runs the policy node's own computation step by step
 (``LearnedPolicy.step`` with that step's version: normaliser + ``model.step``), from the vehicle's recurrent
 state before the step. Each step is *verified*: the recomputed value and the log-prob of the reported action
-must equal what the node reported (to float32 precision). Candidates are the tracked state, then zeros (the
-node reset its memory: an episode start; that step gets ``starts = 1``). A step matching neither (a lost
+must equal what the node reported (to float32 precision). Candidates are the tracked state and zeros (the
+node reset its memory: an episode start; that step gets ``starts = 1``); the closer one wins, since with weights
+whose outputs barely depend on the memory both can come within the tolerance at a reset. A step matching neither (a lost
 message, a node restart, a version we do not know) leaves the vehicle *unsynced* until a step verifies from
 zeros, i.e. the node's next memory reset. So the initial state of every training sequence is exactly the
 behaviour policy's, and a misalignment cannot go unnoticed: an obs/action/log-prob from another step would
@@ -137,8 +138,13 @@ class PolicyBank:
         return float(value[0]), logp, new_state, x[0]
 
 
-def _close(a: float, b: float, atol: float) -> bool:
-    return abs(a - b) <= atol + 1e-4 * abs(b)
+def _mismatch(value: float, value_node: float, logp: float, logp_node: float, atol: float) -> float:
+    """How far a recomputed step is from the node's, as a fraction of the tolerance (<= 1: verified): ``atol`` on
+    the value, 5 x ``atol`` on the log-prob, each plus 1e-4 relative."""
+    return max(
+        abs(value - value_node) / (atol + 1e-4 * abs(value_node)),
+        abs(logp - logp_node) / (atol * 5 + 1e-4 * abs(logp_node)),
+    )
 
 
 class Lane:
@@ -214,16 +220,25 @@ class TopicRolloutBuilder:
             ln.state = None
             self._break(ln)
             return
+        # the closest candidate within the tolerance, not the first: at a memory reset the tracked state can come
+        # within it too (an untrained network's outputs barely depend on its memory), and keeping it would fail
+        # the next step. A tracked state within 1 % of the tolerance is the node's without trying zeros.
         cands = ([ln.state] if ln.state is not None else []) + [pol.model.initial_state(1)]
+        best = None
         for i, cand in enumerate(cands):
             value, logp, new_state, x = self.bank.evaluate(pol, m.observation, cand, m.action)
-            if _close(value, m.value, self.atol) and _close(logp, m.log_prob, self.atol * 5):
-                start = i == len(cands) - 1  # verified from zeros: the node reset its memory here
-                if ln.state is None:
-                    c["synced"] += 1
-                elif start:
-                    c["memory_resets"] += 1
+            err = _mismatch(value, m.value, logp, m.log_prob, self.atol)
+            if err <= 1.0 and (best is None or err < best[0]):
+                best = (err, i, cand, new_state, x)
+            if best is not None and best[0] < 0.01:
                 break
+        if best is not None:
+            _, i, cand, new_state, x = best
+            start = i == len(cands) - 1  # verified from zeros: the node reset its memory here
+            if ln.state is None:
+                c["synced"] += 1
+            elif start:
+                c["memory_resets"] += 1
         else:
             if ln.state is not None:
                 c["unverified"] += 1

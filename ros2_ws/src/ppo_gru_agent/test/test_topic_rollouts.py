@@ -149,3 +149,25 @@ def test_decode_message_takes_each_field_of_the_ros_message_as_its_annotated_typ
     event.reward_smoothness = -0.25
     assert decode_message(EventMsg, event) == EventMsg(13, 2, 1.5, False, True, False, 4, 7.5, -0.25)
     assert type(decode_message(EventMsg, event).collisions) is int
+
+
+def test_a_memory_reset_is_seen_though_the_tracked_state_also_fits():
+    """At a reset both candidates can come within the tolerance (here a loose one; in a real run, weights whose
+    outputs barely depend on the memory): zeros reproduce the node exactly, so zeros must win, or the steps after it
+    are tracked from the wrong memory (unverified a step later, or trained on from the wrong initial state)."""
+    rng = np.random.default_rng(3)
+    b = TopicRolloutBuilder(seq_len=4, gamma=0.99, gae_lambda=0.95, reward_scale=1.0, atol=0.5)
+    p1 = make_policy(1)
+    b.set_policy(1, p1)
+    v = FakeVehicle(make_policy(1), 1, rng, ep_len=9)
+    v.policy.model.load_state_dict(p1.model.state_dict())
+    for _ in range(40):
+        st, ev = v.step()
+        b.add_step("a", st)
+        b.add_event("a", ev)
+    assert b.counters["synced"] == 1 and b.counters["memory_resets"] == 4  # the node reset at steps 9, 18, 27, 36
+    batch = b.build()
+    with torch.no_grad():
+        mean, value, _ = p1.model.forward_sequence(batch["obs"], batch["init_states"], batch["starts"])
+        logp = p1.model.distribution(mean).log_prob(batch["actions"]).sum(-1)
+    assert torch.allclose(logp, batch["logprobs"], atol=1e-5) and torch.allclose(value, batch["values"], atol=1e-5)
