@@ -46,6 +46,20 @@ class FakeVehicle:
         return st, ev
 
 
+def fly(builder, vehicle, steps, lane="a"):
+    for _ in range(steps):
+        st, ev = vehicle.step()
+        builder.add_step(lane, st)
+        builder.add_event(lane, ev)
+
+
+def replayed(policy, batch):
+    """Log-probs and values of the batch recomputed from its stored initial states and start flags."""
+    with torch.no_grad():
+        mean, value, _ = policy.model.forward_sequence(batch["obs"], batch["init_states"], batch["starts"])
+        return policy.model.distribution(mean).log_prob(batch["actions"]).sum(-1), value
+
+
 def test_streams_become_exact_sequences_with_gaps_stale_versions_and_late_resets():
     rng = np.random.default_rng(0)
     b = TopicRolloutBuilder(seq_len=8, gamma=0.99, gae_lambda=0.95, reward_scale=1.0)
@@ -81,9 +95,7 @@ def test_streams_become_exact_sequences_with_gaps_stale_versions_and_late_resets
     assert (batch["event_ids"] == batch["step_ids"] + 1).all()
     assert b.misaligned == 0 and batch["versions"] == [1]
     # the stored initial states + start flags reproduce the behaviour log-probs exactly (ratio 1 at epoch 0)
-    with torch.no_grad():
-        mean, value, _ = p1.model.forward_sequence(batch["obs"], batch["init_states"], batch["starts"])
-        logp = p1.model.distribution(mean).log_prob(batch["actions"]).sum(-1)
+    logp, value = replayed(p1, batch)
     assert torch.allclose(logp, batch["logprobs"], atol=1e-4)
     assert torch.allclose(value, batch["values"], atol=1e-4)
     assert batch["starts"].sum() > 5
@@ -104,24 +116,16 @@ def test_then_new_version_steps_verify_and_train():
     b.set_policy(1, p1)
     v = FakeVehicle(make_policy(1), 1, rng, ep_len=10)
     v.policy.model.load_state_dict(p1.model.state_dict())
-    for _ in range(15):
-        st, ev = v.step()
-        b.add_step("a", st)
-        b.add_event("a", ev)
+    fly(b, v, 15)
     b.build()
     b.set_policy(2, p2)
     v2 = make_policy(2)
     v2.model.load_state_dict(p2.model.state_dict())
     v.swap(v2, 2)  # mid-episode: the memory made by version 1 carries on under version 2
-    for _ in range(20):
-        st, ev = v.step()
-        b.add_step("a", st)
-        b.add_event("a", ev)
+    fly(b, v, 20)
     batch = b.build()
     assert batch["versions"] == [2] and b.counters["unverified"] == 0
-    with torch.no_grad():
-        mean, _, _ = p2.model.forward_sequence(batch["obs"], batch["init_states"], batch["starts"])
-        logp = p2.model.distribution(mean).log_prob(batch["actions"]).sum(-1)
+    logp, _ = replayed(p2, batch)
     assert torch.allclose(logp, batch["logprobs"], atol=1e-4)
 
 
@@ -131,8 +135,6 @@ def test_sample_is_unclipped_and_step_is_unchanged():
     a, v, lp, sample = p.step_sample(np.zeros(OBS, np.float32))
     assert (np.abs(a) <= 1).all() and (sample > 1).all()
     assert np.allclose(np.clip(sample, -1, 1), a)
-    with torch.no_grad():
-        pass
     assert len(p.step(np.zeros(OBS, np.float32))) == 3
 
 
@@ -161,13 +163,8 @@ def test_a_memory_reset_is_seen_though_the_tracked_state_also_fits():
     b.set_policy(1, p1)
     v = FakeVehicle(make_policy(1), 1, rng, ep_len=9)
     v.policy.model.load_state_dict(p1.model.state_dict())
-    for _ in range(40):
-        st, ev = v.step()
-        b.add_step("a", st)
-        b.add_event("a", ev)
+    fly(b, v, 40)
     assert b.counters["synced"] == 1 and b.counters["memory_resets"] == 4  # the node reset at steps 9, 18, 27, 36
     batch = b.build()
-    with torch.no_grad():
-        mean, value, _ = p1.model.forward_sequence(batch["obs"], batch["init_states"], batch["starts"])
-        logp = p1.model.distribution(mean).log_prob(batch["actions"]).sum(-1)
+    logp, value = replayed(p1, batch)
     assert torch.allclose(logp, batch["logprobs"], atol=1e-5) and torch.allclose(value, batch["values"], atol=1e-5)
