@@ -16,10 +16,10 @@ Recurrent state (the policy node does not send it): the builder keeps, per vehic
 version it published (:class:`PolicyBank`) and re-runs the policy node's own computation step by step
 (``LearnedPolicy.step`` with that step's version: normaliser + ``model.step``), from the vehicle's recurrent
 state before the step. Each step is *verified*: the recomputed value and the log-prob of the reported action
-must equal what the node reported (to float32 precision). Candidates are the tracked state and zeros (the
-node reset its memory: an episode start; that step gets ``starts = 1``); the closer one wins, since with weights
-whose outputs barely depend on the memory both can come within the tolerance at a reset. A step matching neither (a lost
-message, a node restart, a version we do not know) leaves the vehicle *unsynced* until a step verifies from
+must equal what the node reported, within ``atol`` (the same computation gives the same floats; the tolerance
+is for a machine where it does not). Candidates are the tracked state and zeros (the node reset its memory: an
+episode start; that step gets ``starts = 1``); the closer one wins, since with weights whose outputs barely
+depend on the memory both can come within the tolerance at a reset. A step matching neither (a lost message, a node restart, a version we do not know) leaves the vehicle *unsynced* until a step verifies from
 zeros, i.e. the node's next memory reset. So the initial state of every training sequence is exactly the
 behaviour policy's, and a misalignment cannot go unnoticed: an obs/action/log-prob from another step would
 not verify.

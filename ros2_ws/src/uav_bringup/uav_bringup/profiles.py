@@ -342,7 +342,7 @@ def _odometry_wait(clock: str) -> dict:
     return {'max_wait': LOCKSTEP_MAX_WAIT} if clock == 'lockstep' else {}
 
 
-def _delta(ns: str, clock: str, remappings: list | None = None) -> NodeSpec:
+def _delta(ns: str, clock: str = 'realtime', remappings: list | None = None) -> NodeSpec:
     """The delta node of a vehicle, without use_sim_time in every clock mode: it reads no clock (its output carries
     its input's stamps, its wait for odometry runs on the wall clock), and /clock would cost it a callback per step.
     The remappings still name its vehicle's clock, for whoever sets use_sim_time on it."""
@@ -406,7 +406,7 @@ def _build_replay(o) -> list[NodeSpec]:
             + shlex.split(o['replay_args']),
             ends_run=True,
         ),
-        _delta(ns, 'realtime'),  # the replay's pace: no odometry wait of lockstep's length
+        _delta(ns),  # at the replay's pace: no odometry wait of lockstep's length
         NodeSpec('ppo_gru_agent', 'policy_node', 'policy', ns, {'policy': o['policy'], **st}),
     ] + _recorder(o, ns)
 
