@@ -13,8 +13,9 @@ in the same order, but compute nothing:
 * policy: on scan_delta + odometry, ``cmd_vel`` then ``agent/step`` (the observation of the variant's size);
 * trainer: subscribes ``agent/step`` and ``sim/episode`` of the lane (reliable, deep), publishes ``/agent/policy``.
 
-``python bench/floor.py --nodes sim,bridge,... --counter FILE --port P --obs-dim D`` runs the named stand-ins in one
-process on one executor; the sim writes its step count into ``FILE`` (8 bytes, memory-mapped: no system call per
+``python bench/floor.py --nodes sim,bridge,... --counter FILE --port P --obs-dim D [--executor rclpy|cached]`` runs
+the named stand-ins in one process on one executor (rclpy's ``SingleThreadedExecutor``, or the
+``CachedWaitSetExecutor`` the real nodes spin on); the sim writes its step count into ``FILE`` (8 bytes, memory-mapped: no system call per
 step) for ``bench/run.py floor``, which starts the processes in a layout and reads their CPU time.
 """
 
@@ -39,6 +40,7 @@ LAYOUTS = {
     "one_process": [["sim", "bridge", "delta", "policy", "trainer"]],
 }
 """Process layouts: each as the real lane runs (``up train``, ``up train --compose``), and everything in one."""
+EXECUTORS = ("rclpy", "cached")
 
 
 def stamp_key(stamp) -> int:
@@ -194,7 +196,12 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.pub = lean_publisher(self.n, ScanDelta, "scan_delta", qos_profile_sensor_data)
             self.n.create_subscription(LaserScan, "scan", self.on_input, sensor_in)
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
-            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
+            self.n.create_subscription(
+                EpisodeEvent,
+                __import__("os").environ.get("FLOOR_EP", "sim/episode"),
+                lambda m: None,
+                QoSProfile(depth=100),
+            )
 
         def handle(self, key, scan):
             out = ScanDelta()
@@ -214,7 +221,12 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             )
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
             self.n.create_subscription(PoseStamped, "sim/goal", lambda m: None, latched)
-            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
+            self.n.create_subscription(
+                EpisodeEvent,
+                __import__("os").environ.get("FLOOR_EP", "sim/episode"),
+                lambda m: None,
+                QoSProfile(depth=100),
+            )
             self.n.create_subscription(PolicyWeights, "agent/policy", lambda m: None, latched)
             self.n.create_subscription(ScanDelta, "scan_delta", self.on_input, sensor_in)
             self.obs = array.array("f", [0.5] * obs_dim)
@@ -248,15 +260,22 @@ def main(argv=None) -> int:
     ap.add_argument("--counter", type=Path, required=True, help="8-byte file the sim writes its step count into")
     ap.add_argument("--port", type=int, required=True, help="UDP port of the bridge (the sim's is port + 1)")
     ap.add_argument("--obs-dim", type=int, required=True, help="floats in AgentStep.observation")
+    ap.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="rclpy",
+        help="rclpy: its SingleThreadedExecutor (the floor of rclpy itself); cached: the nodes' CachedWaitSetExecutor",
+    )
     args = ap.parse_args(argv)
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     rclpy.init()
+    from uav_common.executor import CachedWaitSetExecutor
     from uav_common.node import shed_event_handlers
 
     stand_ins = make_nodes(args.nodes.split(","), args.counter, args.port, args.obs_dim)
-    executor = SingleThreadedExecutor()
+    executor = CachedWaitSetExecutor() if args.executor == "cached" else SingleThreadedExecutor()
     for s in stand_ins:
         shed_event_handlers(s.n)  # as run_nodes does for the real nodes
         executor.add_node(s.n)

@@ -712,7 +712,9 @@ def bench_topics(quick: bool) -> dict:
     return out
 
 
-def _floor_rate(layout: list[list[str]], warmup: float, window: float, tmp: Path, port: int) -> dict:
+def _floor_rate(
+    layout: list[list[str]], warmup: float, window: float, tmp: Path, port: int, executor: str = "rclpy"
+) -> dict:
     """One lane's message pattern between stand-in nodes (bench/floor.py) in the given process layout: lockstep
     steps/s and the CPU per step of each process and in all."""
     import signal
@@ -737,6 +739,8 @@ def _floor_rate(layout: list[list[str]], warmup: float, window: float, tmp: Path
                     str(port),
                     "--obs-dim",
                     str(obs_dim),
+                    "--executor",
+                    executor,
                 ],
                 start_new_session=True,
                 stdout=subprocess.DEVNULL,
@@ -779,18 +783,20 @@ def _floor_rate(layout: list[list[str]], warmup: float, window: float, tmp: Path
 @benchmark("floor")
 def bench_floor(quick: bool) -> dict:
     """The floor rclpy and DDS impose on one lane: its per-step message pattern between nodes that do no work
-    (bench/floor.py), separate processes, composed as ``up train --compose`` runs them, and all in one process;
-    beside it, the real lane (``train`` profile, one sim) separate and composed, in the same run."""
+    (bench/floor.py), separate processes, composed as ``up train --compose`` runs them, and all in one process, on
+    rclpy's executor (``floor_*``) and on the nodes' own (``floor_*_cached``); beside it, the real lane (``train``
+    profile, one sim) separate and composed, in the same run. The ratio is against rclpy's floor."""
     import tempfile
 
-    from floor import LAYOUTS
+    from floor import EXECUTORS, LAYOUTS
 
     tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-floor-"))
     warmup, window = (3.0, 8.0) if quick else (5.0, 20.0)
-    out: dict = {
-        f"floor_{name}": _floor_rate(layout, warmup, window, tmp, 24600 + 10 * i)
-        for i, (name, layout) in enumerate(LAYOUTS.items())
-    }
+    out: dict = {}
+    for i, (name, layout) in enumerate(LAYOUTS.items()):
+        for j, executor in enumerate(EXECUTORS):
+            key = f"floor_{name}" if executor == "rclpy" else f"floor_{name}_{executor}"
+            out[key] = _floor_rate(layout, warmup, window, tmp, 24600 + 20 * i + 10 * j, executor)
     lane_window = 20.0 if quick else 45.0
     for kind, compose in (("separate", False), ("composed", True)):
         lane = out[f"lane_{kind}"] = _topic_rate(1, lane_window, tmp, compose)
@@ -800,6 +806,9 @@ def bench_floor(quick: bool) -> dict:
             out[f"lane_cpu_ms_per_env_step_{kind}"] = round(total, 2)
             out[f"floor_cpu_ms_per_step_{kind}"] = floor["cpu_ms_per_step"]
             out[f"ratio_lane_vs_floor_{kind}"] = round(total / floor["cpu_ms_per_step"], 2)
+            cached = out.get(f"floor_{kind}_cached", {})
+            if "cpu_ms_per_step" in cached:
+                out[f"ratio_lane_vs_cached_floor_{kind}"] = round(total / cached["cpu_ms_per_step"], 2)
     out["targets"] = {"lane_cpu_ms_per_env_step_composed": "<= 5 ms", "ratio_lane_vs_floor_composed": "<= 2"}
     return out
 

@@ -27,6 +27,7 @@ import time
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from uav_common.executor import CachedWaitSetExecutor
 from uav_common.node import config_check, declare_parameters, lean_publisher, run_node
 from uav_interfaces.msg import AgentStep, EpisodeEvent, PolicyWeights
 
@@ -131,7 +132,7 @@ def _train(node: TrainerNode) -> int:
     """Spin until the step budget is trained; the summary is written however the run ends."""
     finished = False
     try:
-        executor = rclpy.executors.SingleThreadedExecutor()
+        executor = CachedWaitSetExecutor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.02)

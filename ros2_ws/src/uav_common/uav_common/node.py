@@ -36,6 +36,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, LivelinessPolicy, ReliabilityPolicy
 
+from .executor import CachedWaitSetExecutor
 from .parameters import ConfigError, Param, by_name
 
 _INT64_MAX = 2**63 - 1
@@ -213,10 +214,10 @@ def shed_event_handlers(node: Node) -> int:
 
 
 def spin_nodes(nodes: list[Node], executor: rclpy.executors.Executor | None = None) -> None:
-    """Spin ``nodes`` on one single-threaded executor (``executor``, or a new one) until shutdown. A node's
+    """Spin ``nodes`` on one single-threaded executor (``executor``, or a new :class:`CachedWaitSetExecutor`) until shutdown. A node's
     ``start_helpers()``, where it has one, runs first and returns the function that stops what it started
     (executors of its own in other threads: work that blocks, kept off the shared executor)."""
-    executor = executor or rclpy.executors.SingleThreadedExecutor()
+    executor = executor or CachedWaitSetExecutor()
     stops = []
     try:
         for node in nodes:
@@ -275,7 +276,7 @@ def run_nodes(
     try:
         # the executor exists before any node says it is up: a SIGINT sent on that word, landing inside the
         # executor's constructor, left a half-built executor whose __del__ printed an ignored AttributeError
-        executor = rclpy.executors.SingleThreadedExecutor() if spin is None else None
+        executor = CachedWaitSetExecutor() if spin is None else None
         for make in makers:
             nodes.append(make())
             shed_event_handlers(nodes[-1])
