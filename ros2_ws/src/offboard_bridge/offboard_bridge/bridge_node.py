@@ -806,12 +806,19 @@ class BridgeNode(Node):
         FCU's answer, so the plugin nodes get a multi-threaded executor of their own in another thread, and a slow
         or silent FCU never stalls the setpoint stream (tests/test_reliability_bridge.py). rclpy's experimental
         EventsExecutor busy-looped at 100 % CPU without dispatching and ignored SIGTERM (rclpy 7.1.6). Returns the
-        function that stops it (:func:`uav_common.node.spin_nodes` calls both)."""
+        function that stops it and the FCU reader (:func:`uav_common.node.spin_nodes` calls both when the spin
+        ends): a signal has shut the context down by then, and a reader still running would fail on every message
+        while the other nodes of a container are destroyed."""
         services = MultiThreadedExecutor(num_threads=4)
         for node in self.plugin_nodes.values():
             services.add_node(node)
         threading.Thread(target=services.spin, name="mavros-plugins", daemon=True).start()
-        return lambda: services.shutdown(timeout_sec=1.0)
+
+        def stop() -> None:
+            services.shutdown(timeout_sec=1.0)
+            self.link.stop_reading()
+
+        return stop
 
 
 def _parameter_value(value) -> ParameterValue:

@@ -367,10 +367,14 @@ class FcuLink:
         self._thread.start()
         return self
 
-    def close(self) -> None:
+    def stop_reading(self) -> None:
+        """End the reader thread: no callback runs after this returns (sending still works)."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+
+    def close(self) -> None:
+        self.stop_reading()
         self._transport.close()
 
     def _run(self) -> None:

@@ -17,7 +17,8 @@ version it published (:class:`PolicyBank`) and re-runs the policy node's own com
 (``LearnedPolicy.step`` with that step's version: normaliser + ``model.step``), from the vehicle's recurrent
 state before the step. Each step is *verified*: the recomputed value and the log-prob of the reported action
 must equal what the node reported, within ``atol`` (the same computation gives the same floats; the tolerance
-is for a machine where it does not). Candidates are the tracked state and zeros (the node reset its memory: an
+is for a node on another machine, whose kernels may sum in another order: ATen's scalar kernels against its AVX2
+ones differ by at most 5e-7 on the value and 2e-6 on the log-prob over 200-step memories, 200x inside it). Candidates are the tracked state and zeros (the node reset its memory: an
 episode start; that step gets ``starts = 1``); the closer one wins, since with weights whose outputs barely
 depend on the memory both can come within the tolerance at a reset. A step matching neither (a lost message, a node restart, a version we do not know) leaves the vehicle *unsynced* until a step verifies from
 zeros, i.e. the node's next memory reset. So the initial state of every training sequence is exactly the
@@ -140,10 +141,10 @@ class PolicyBank:
 
 def _mismatch(value: float, value_node: float, logp: float, logp_node: float, atol: float) -> float:
     """How far a recomputed step is from the node's, as a fraction of the tolerance (<= 1: verified): ``atol`` on
-    the value, 5 x ``atol`` on the log-prob, each plus 1e-4 relative."""
+    the value, 5 x ``atol`` on the log-prob, each plus 1e-5 relative."""
     return max(
-        abs(value - value_node) / (atol + 1e-4 * abs(value_node)),
-        abs(logp - logp_node) / (atol * 5 + 1e-4 * abs(logp_node)),
+        abs(value - value_node) / (atol + 1e-5 * abs(value_node)),
+        abs(logp - logp_node) / (atol * 5 + 1e-5 * abs(logp_node)),
     )
 
 
@@ -173,7 +174,7 @@ class TopicRolloutBuilder:
         gae_lambda: float,
         reward_scale: float,
         max_policy_lag: int = 0,
-        atol: float = 2e-3,
+        atol: float = 1e-4,
         keep_versions: int = 8,
     ):
         self.seq_len, self.gamma, self.gae_lambda, self.reward_scale = seq_len, gamma, gae_lambda, reward_scale
