@@ -196,12 +196,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.pub = lean_publisher(self.n, ScanDelta, "scan_delta", qos_profile_sensor_data)
             self.n.create_subscription(LaserScan, "scan", self.on_input, sensor_in)
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
-            self.n.create_subscription(
-                EpisodeEvent,
-                __import__("os").environ.get("FLOOR_EP", "sim/episode"),
-                lambda m: None,
-                QoSProfile(depth=100),
-            )
+            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
 
         def handle(self, key, scan):
             out = ScanDelta()
@@ -221,12 +216,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             )
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
             self.n.create_subscription(PoseStamped, "sim/goal", lambda m: None, latched)
-            self.n.create_subscription(
-                EpisodeEvent,
-                __import__("os").environ.get("FLOOR_EP", "sim/episode"),
-                lambda m: None,
-                QoSProfile(depth=100),
-            )
+            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
             self.n.create_subscription(PolicyWeights, "agent/policy", lambda m: None, latched)
             self.n.create_subscription(ScanDelta, "scan_delta", self.on_input, sensor_in)
             self.obs = array.array("f", [0.5] * obs_dim)
