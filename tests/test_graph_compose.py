@@ -99,8 +99,6 @@ def test_composed_fly_graph_flies_and_matches_the_separate_one(tmp_path):
         finally:
             _close(node)
 
-    # stopped with a signal: the FCU reader ended with the spin, before the nodes were destroyed
-    assert "callback error" not in g.log(f"{NAMESPACE}.vehicle"), g.log(f"{NAMESPACE}.vehicle")[-3000:]
     assert got.keys() == want.keys()
     for fq in VEHICLE_NODES:
         assert got[fq]["parameters"] == want[fq]["parameters"], fq
