@@ -5,7 +5,7 @@ per env step, the messages below; these stand-in nodes create the same publisher
 depths, names, ``use_sim_time`` where the real node has it: bridge and policy) and move messages of the same sizes
 in the same order, but compute nothing:
 
-* sim: ``sim/episode`` (EpisodeEvent), ``/uav0/clock``, ``scan`` (LaserScan, 360 beams), one UDP datagram to the
+* sim: ``sim/episode`` (EpisodeEvent; ``sim/episode_end`` exists, the floor has no episode ends), ``/uav0/clock``, ``scan`` (LaserScan, 360 beams), one UDP datagram to the
   bridge standing in for the MAVLink telemetry; it takes step k+1 when ``agent/step`` k arrives;
 * bridge: on that datagram (in a reader thread, as FcuLink) ``mavros/local_position/odom``; on ``cmd_vel`` one UDP
   datagram back (the setpoint); its other MAVROS publishers exist and stay silent, nobody subscribes;
@@ -84,6 +84,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.scan_pub = lean_publisher(self.n, LaserScan, "scan", qos_profile_sensor_data)
             lean_publisher(self.n, Odometry, "sim/ground_truth/odom", qos_profile_sensor_data)  # nobody listens
             self.episode = lean_publisher(self.n, EpisodeEvent, "sim/episode", QoSProfile(depth=100))
+            lean_publisher(self.n, EpisodeEvent, "sim/episode_end", QoSProfile(depth=10))  # no episode ends here
             goal = lean_publisher(self.n, PoseStamped, "sim/goal", latched)
             goal.publish(PoseStamped())
             self.n.create_subscription(AgentStep, "agent/step", self.on_step, QoSProfile(depth=100))
@@ -196,7 +197,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             self.pub = lean_publisher(self.n, ScanDelta, "scan_delta", qos_profile_sensor_data)
             self.n.create_subscription(LaserScan, "scan", self.on_input, sensor_in)
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
-            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
+            self.n.create_subscription(EpisodeEvent, "sim/episode_end", lambda m: None, QoSProfile(depth=10))
 
         def handle(self, key, scan):
             out = ScanDelta()
@@ -216,7 +217,7 @@ def make_nodes(names: list[str], counter: Path, port: int, obs_dim: int):
             )
             self.n.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
             self.n.create_subscription(PoseStamped, "sim/goal", lambda m: None, latched)
-            self.n.create_subscription(EpisodeEvent, "sim/episode", lambda m: None, QoSProfile(depth=100))
+            self.n.create_subscription(EpisodeEvent, "sim/episode_end", lambda m: None, QoSProfile(depth=10))
             self.n.create_subscription(PolicyWeights, "agent/policy", lambda m: None, latched)
             self.n.create_subscription(ScanDelta, "scan_delta", self.on_input, sensor_in)
             self.obs = array.array("f", [0.5] * obs_dim)

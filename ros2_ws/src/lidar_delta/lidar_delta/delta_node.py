@@ -1,4 +1,5 @@
-"""``delta_node``: ``scan`` + ``mavros/local_position/odom`` -> ``scan_delta`` (uav_interfaces/ScanDelta).
+"""``delta_node``: ``scan`` + ``mavros/local_position/odom`` -> ``scan_delta`` (uav_interfaces/ScanDelta); an event
+on ``sim/episode_end`` (the vehicle was moved to a new start) starts a new stream.
 
 The node reads no clock: its output carries its input's stamps and its wait for odometry runs on the wall clock,
 so it needs no ``use_sim_time`` (the profiles start it without; /clock would only cost a callback per step).
@@ -50,7 +51,7 @@ class DeltaNode(Node):
         )
         self.create_subscription(LaserScan, "scan", self.on_scan, sensor_in)
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
-        self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
+        self.create_subscription(EpisodeEvent, "sim/episode_end", self.on_episode, QoSProfile(depth=10))
         self.wall = rclpy.clock.Clock()
         self._flush_timer = None
         self._start_flush_timer()

@@ -4,7 +4,7 @@ Listens to ``scan_delta`` (delta variants) or ``scan`` (raw variants), ``mavros/
 ``mavros/state`` and ``sim/goal``; answers every observation with a velocity setpoint on
 ``mavros/setpoint_velocity/cmd_vel`` (stamped with the scan's stamp) and an ``agent/step`` record; performs the
 OFFBOARD handshake through ``mavros/set_mode`` and ``mavros/cmd/arming``; resets its recurrent state when
-``sim/episode`` reports an episode end; hot-swaps weights from ``agent/policy``.
+``sim/episode_end`` reports an episode end; hot-swaps weights from ``agent/policy``.
 
 Bad input and faults (the rules live in :mod:`ppo_gru_agent.onboard`): bad odometry is dropped (the last good
 one is kept), a scan without odometry of its instant, with the wrong beam count or giving a non-finite action
@@ -20,7 +20,7 @@ order, so replaying a recorded flight (``uav_bringup replay``) reproduces the re
 a queue (in order, none overwritten) for the odometry of their instant; the odometry used is the first one
 stamped at or after the scan (the newest one if none comes within ``max_wait``); the vehicle state is the
 ``mavros/state`` in force at the scan's stamp; the recurrent state is reset at the first flying scan stamped
-at or after the ``sim/episode`` event that ended the episode.
+at or after the ``sim/episode_end`` event that ended the episode.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ class PolicyNode(Node):
         )
         self.create_subscription(Odometry, "mavros/local_position/odom", self.on_odom, sensor_in)
         self.create_subscription(PoseStamped, "sim/goal", self.on_goal, latched)
-        self.create_subscription(EpisodeEvent, "sim/episode", self.on_episode, QoSProfile(depth=100))
+        self.create_subscription(EpisodeEvent, "sim/episode_end", self.on_episode, QoSProfile(depth=10))
         self.create_subscription(PolicyWeights, "agent/policy", self.on_weights, latched)
         if self.delta_lidar:
             self.create_subscription(ScanDelta, "scan_delta", self.on_scan_delta, sensor_in)

@@ -89,7 +89,7 @@ def test_mavlink_and_replay():
     assert build('mavlink').node('bridge').parameters['fcu_url'] == profiles.DEFAULT_FCU_URL
     r = build('replay', bag='runs/x/bag', use_sim_time=True)
     assert [n.label for n in r.nodes] == ['replay', 'delta', 'policy']
-    inputs = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode']
+    inputs = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode_end']
     assert r.node('replay').arguments == ['runs/x/bag', '--topics', *inputs, '--clock'] and r.node('replay').ends_run
     assert build('replay', bag='b', replay_topics='').node('replay').arguments == ['b']  # every topic
     assert build('replay', bag='b', namespace='uav1', replay_topics='scan /clock').node('uav1/replay').arguments == [

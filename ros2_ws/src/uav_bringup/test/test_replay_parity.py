@@ -6,7 +6,7 @@ policy listening on the side with its setpoints remapped away) is recorded with 
 are compared, message by message matched by header stamp, with the recorded outputs:
 
 * ``scan`` + ``mavros/local_position/odom`` -> a fresh delta_node reproduces the recorded ``scan_delta``;
-* ``scan``/``scan_delta`` + odom + ``mavros/state`` + ``sim/goal`` + ``sim/episode`` -> fresh policy nodes
+* ``scan``/``scan_delta`` + odom + ``mavros/state`` + ``sim/goal`` + ``sim/episode_end`` -> fresh policy nodes
   (baseline, and a GRU-delta checkpoint) reproduce the recorded ``mavros/setpoint_velocity/cmd_vel``;
 * ``./deltanav up replay --bag BAG`` (player + delta + policy, no sim) runs end to end;
 * ``replay`` given a bad bag (missing, empty, truncated, foreign, no metadata, corrupt metadata) fails
@@ -37,12 +37,13 @@ RECORDED = [
     '/learned/cmd_vel',
     '/sim/goal',
     '/sim/episode',
+    '/sim/episode_end',
     '/mavros/state',
     '/clock',
     '/agent/step',
     '/learned/step',
 ]
-POLICY_INPUTS = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode']
+POLICY_INPUTS = ['/scan', '/mavros/local_position/odom', '/mavros/state', '/sim/goal', '/sim/episode_end']
 FLY_S = 6.0  # of OFFBOARD flight recorded
 WARMUP = 3  # first matched messages skipped: the fresh node has no previous scan / pose before the bag's start
 # Wait up to 0.3 s (default 0.05) for the odometry of a scan's instant, live and on replay: on this shared,

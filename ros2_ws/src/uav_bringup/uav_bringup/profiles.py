@@ -253,10 +253,10 @@ _OPT_POLICY = Option(
 )
 _OPT_RECORD = Option('record', bool, False, 'also start the recorder (uav_bringup record)')
 RECORD_TOPICS = (
-    'scan scan_delta sim/ground_truth/odom sim/episode sim/goal mavros/state mavros/local_position/odom '
+    'scan scan_delta sim/ground_truth/odom sim/episode sim/episode_end sim/goal mavros/state mavros/local_position/odom '
     'mavros/setpoint_velocity/cmd_vel agent/step /clock'
 )
-REPLAY_INPUTS = 'scan mavros/local_position/odom mavros/state sim/goal sim/episode'
+REPLAY_INPUTS = 'scan mavros/local_position/odom mavros/state sim/goal sim/episode_end'
 _OPT_RECORD_TOPICS = Option(
     'record_topics',
     str,

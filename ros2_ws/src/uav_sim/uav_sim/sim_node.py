@@ -114,6 +114,9 @@ class SimNode(Node):
         self.scan_pub = lean_publisher(self, LaserScan, "scan", qos_profile_sensor_data, **warn)
         self.odom_pub = lean_publisher(self, Odometry, "sim/ground_truth/odom", qos_profile_sensor_data, **warn)
         self.episode_pub = lean_publisher(self, EpisodeEvent, "sim/episode", QoSProfile(depth=100))
+        # the ends alone, for the onboard nodes that only reset on them: every step's event costs each reader a
+        # delivery and the sim's publish more per reader
+        self.episode_end_pub = lean_publisher(self, EpisodeEvent, "sim/episode_end", QoSProfile(depth=10))
         clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.clock_pub = lean_publisher(self, Clock, "/clock", clock_qos)
         goal_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -275,6 +278,8 @@ class SimNode(Node):
         # this step's pose and attitude go out first: the delta and policy nodes wait for them, and over MAVLink
         # and the bridge they take longer than the scan over DDS
         self.runner.poll_mavlink()
+        if ev.terminated or ev.truncated:
+            self.episode_end_pub.publish(ev)
         self.episode_pub.publish(ev)
         self._publish_observation(ranges)
 
