@@ -39,6 +39,13 @@ def wait_until(predicate, timeout=5.0) -> bool:
     return predicate()
 
 
+def node_on(make_executor, context, name):
+    node = Node(name, context=context)
+    executor = make_executor(context=context)
+    executor.add_node(node)
+    return node, executor
+
+
 def stop(executor, thread, nodes):
     executor.shutdown()
     thread.join(5.0)
@@ -49,9 +56,7 @@ def stop(executor, thread, nodes):
 
 @pytest.mark.parametrize("make_executor", EXECUTORS)
 def test_every_kind_of_entity_is_served(context, make_executor):
-    node = Node("served", context=context)
-    ex = make_executor(context=context)
-    ex.add_node(node)
+    node, ex = node_on(make_executor, context, "served")
     got = {"msgs": [], "timer": 0, "guard": 0, "response": None, "qos_event": 0}
     node.create_subscription(Int32, "numbers", lambda m: got["msgs"].append(m.data), 100)
     pub = node.create_publisher(Int32, "numbers", 100)
@@ -88,9 +93,7 @@ def test_every_kind_of_entity_is_served(context, make_executor):
 
 @pytest.mark.parametrize("make_executor", EXECUTORS)
 def test_entities_made_and_destroyed_while_spinning(context, make_executor):
-    node = Node("changing", context=context)
-    ex = make_executor(context=context)
-    ex.add_node(node)
+    node, ex = node_on(make_executor, context, "changing")
     pub = node.create_publisher(Int32, "numbers", 10)
     first, second = [], []
     sub = node.create_subscription(Int32, "numbers", lambda m: first.append(m.data), 10)
@@ -119,9 +122,7 @@ def test_entities_made_and_destroyed_while_spinning(context, make_executor):
 
 @pytest.mark.parametrize("make_executor", EXECUTORS)
 def test_a_coroutine_callback_awaits_a_service_call(context, make_executor):
-    node = Node("awaiting", context=context)
-    ex = make_executor(context=context)
-    ex.add_node(node)
+    node, ex = node_on(make_executor, context, "awaiting")
     # the subscription's coroutine holds the default (mutually exclusive) group while it awaits: the service and
     # the response are served from another group
     others = ReentrantCallbackGroup()
@@ -148,9 +149,7 @@ def test_a_coroutine_callback_awaits_a_service_call(context, make_executor):
 
 @pytest.mark.parametrize("make_executor", EXECUTORS)
 def test_spin_once_with_a_timeout_returns_after_it(context, make_executor):
-    node = Node("idle", context=context)
-    ex = make_executor(context=context)
-    ex.add_node(node)
+    node, ex = node_on(make_executor, context, "idle")
     t0 = time.monotonic()
     ex.spin_once(timeout_sec=0.2)
     assert 0.15 < time.monotonic() - t0 < 2.0
@@ -162,9 +161,7 @@ def test_spin_once_with_a_timeout_returns_after_it(context, make_executor):
 
 
 def test_the_entities_are_gathered_again_only_when_they_change(context):
-    node = Node("steady", context=context)
-    ex = CachedWaitSetExecutor(context=context)
-    ex.add_node(node)
+    node, ex = node_on(CachedWaitSetExecutor, context, "steady")
     pub = node.create_publisher(Int32, "numbers", 10)
     got = []
     node.create_subscription(Int32, "numbers", lambda m: got.append(m.data), 100)
