@@ -79,6 +79,7 @@ from mavros_msgs.srv import (
 )
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -276,12 +277,12 @@ class BridgeNode(Node):
         ):
             self.plugin_nodes[plugin].create_service(srv_type, name, callback, callback_group=group)
 
-        self.link.on_state.append(self.publish_state)
-        self.link.on_extended_state.append(self.publish_extended_state)
-        self.link.on_local_position.append(self.publish_local_position)
-        self.link.on_attitude.append(self.publish_imu)
-        self.link.on_message.append(self.on_fcu_message)
-        self.link.on_timesync.append(self.publish_timesync_status)
+        self.link.on_state.append(self._while_up(self.publish_state))
+        self.link.on_extended_state.append(self._while_up(self.publish_extended_state))
+        self.link.on_local_position.append(self._while_up(self.publish_local_position))
+        self.link.on_attitude.append(self._while_up(self.publish_imu))
+        self.link.on_message.append(self._while_up(self.on_fcu_message))
+        self.link.on_timesync.append(self._while_up(self.publish_timesync_status))
         self.publish_state(self.link.state)  # latched "not connected" until the first heartbeat
         self.link.start()
         self.get_logger().info(
@@ -323,6 +324,19 @@ class BridgeNode(Node):
     def _timesync_settings(self) -> dict:
         """The estimator's settings from the ``time`` node's parameters of the same names."""
         return {k: v for k, v in self.cfg["time"].items() if k in TIMESYNC_DEFAULTS}
+
+    def _while_up(self, callback):
+        """``callback`` for the FCU reader, quiet once the context is shut down: a signal shuts it down before the
+        spin ends and the reader is stopped, and what comes in between cannot be published anyway."""
+
+        def from_fcu(value) -> None:
+            try:
+                callback(value)
+            except RCLError:
+                if self.context.ok():
+                    raise
+
+        return from_fcu
 
     def destroy_node(self):
         try:
