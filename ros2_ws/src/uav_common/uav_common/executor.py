@@ -4,8 +4,8 @@ On every wake-up, rclpy's ``SingleThreadedExecutor`` (Jazzy, rclpy 7.1) walks ev
 each callback group whether it may run, enters each handle through an ``ExitStack``, allocates a new wait set and
 then searches the ready lists entity by entity; and every callback it runs triggers its guard condition, which
 wakes it once more for nothing. A composed vehicle (bridge, delta and policy: their subscriptions, timers, the
-parameter services of three nodes) has about 80 entities, so that bookkeeping costs more than the callbacks of
-a lockstep step.
+parameter services of three nodes) has about 80 entities, so that bookkeeping is a large share of the work of
+a lockstep step (docs/performance.md, "The executor").
 
 This executor gathers the entities once into a plan and gathers them again only after a node created or
 destroyed one (rclpy calls ``wake()`` on the node's executor then), or a node was added or removed. Each wait
