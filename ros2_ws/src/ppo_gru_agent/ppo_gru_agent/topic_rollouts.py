@@ -18,12 +18,13 @@ version it published (:class:`PolicyBank`) and re-runs the policy node's own com
 state before the step. Each step is *verified*: the recomputed value and the log-prob of the reported action
 must equal what the node reported, within ``atol`` (the same computation gives the same floats; the tolerance
 is for a node on another machine, whose kernels may sum in another order: ATen's scalar kernels against its AVX2
-ones differ by at most 5e-7 on the value and 2e-6 on the log-prob over 200-step memories, 200x inside it). Candidates are the tracked state and zeros (the node reset its memory: an
-episode start; that step gets ``starts = 1``); the closer one wins, since with weights whose outputs barely
-depend on the memory both can come within the tolerance at a reset. A step matching neither (a lost message, a node restart, a version we do not know) leaves the vehicle *unsynced* until a step verifies from
-zeros, i.e. the node's next memory reset. So the initial state of every training sequence is exactly the
-behaviour policy's, and a misalignment cannot go unnoticed: an obs/action/log-prob from another step would
-not verify.
+ones differ by at most 5e-7 on the value and 2e-6 on the log-prob over 200-step memories, 200x inside it).
+Candidates are the tracked state and zeros (the node reset its memory: an episode start; that step gets
+``starts = 1``); the closer one wins, since with weights whose outputs barely depend on the memory both can come
+within the tolerance at a reset. A step matching neither (a lost message, a node restart, a version we do not
+know) leaves the vehicle *unsynced* until a step verifies from zeros, i.e. the node's next memory reset. So the
+initial state of every training sequence is exactly the behaviour policy's, and a misalignment cannot go
+unnoticed: an obs/action/log-prob from another step would not verify.
 
 Stale policy versions: a transition whose action came from a version older than ``current - max_policy_lag``
 is **dropped** (counted in ``dropped_stale``; default lag 0: only the version being trained on). Its step is

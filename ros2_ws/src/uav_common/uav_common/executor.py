@@ -45,6 +45,7 @@ class _Plan:
     guard_handles: list = field(default_factory=list)  # the nodes' and the executor's own
     waitables: list = field(default_factory=list)  # (waitable, node)
     wait_set: object = None
+    changes: int = 0  # the executor's change count when the entities were gathered
 
 
 class CachedWaitSetExecutor(SingleThreadedExecutor):
@@ -52,27 +53,24 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
 
     def __init__(self, *, context=None) -> None:
         super().__init__(context=context)
-        self._plan: _Plan | None = None  # None: gather again before the next wait (set from any thread)
+        self._plan: _Plan | None = None  # None: gather again before the next wait
+        self._changes = 0  # bumped on every change (from any thread); a plan is for the count it was gathered at
         self._held: _Plan | None = None  # the plan whose handles are entered until it is let go of
         self._spinning = False
         self.plans_built = 0  # how often the entities were gathered (tests, diagnostics)
 
     # any change of the nodes or their entities: gather again before the next wait
     def wake(self) -> None:
-        self._plan = None
+        self._changes += 1
         super().wake()
 
     def add_node(self, node) -> bool:
-        self._plan = None
+        self._changes += 1
         return super().add_node(node)
 
     def remove_node(self, node) -> None:
-        self._plan = None
+        self._changes += 1
         super().remove_node(node)
-
-    def shutdown(self, timeout_sec: float | None = None) -> bool:
-        self._plan = None
-        return super().shutdown(timeout_sec)
 
     def spin(self) -> None:
         self._spinning = True
@@ -91,6 +89,8 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
     def _current_plan(self) -> _Plan | None:
         """The plan for the next wait, its handles entered while spinning; None if one is gone (gather again)."""
         plan = self._plan
+        if plan is not None and plan.changes != self._changes:
+            plan = None  # a change since it was gathered (perhaps while it was being gathered)
         if plan is not None and (plan is self._held or not self._spinning):
             return plan
         self._let_go()
@@ -103,7 +103,7 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
         return plan
 
     def _build_plan(self) -> _Plan:
-        plan = _Plan()
+        plan = _Plan(changes=self._changes)
         counts = dict(subscriptions=0, guard_conditions=0, timers=0, clients=0, services=0, events=0)
         for node in self.get_nodes():
             for sub in node.subscriptions:
