@@ -692,8 +692,9 @@ def _topic_rate(n_sims: int, window: float, tmp: Path, compose: bool = False) ->
 
 @benchmark("topics")
 def bench_topics(quick: bool) -> dict:
-    """Training over topics (``train`` profile, lockstep) for N = 1, 2, 4 sims next to the in-process trainer, same
-    run; CPU per env step of each node kind and the serialisation cost of each message: where the time goes."""
+    """Training over topics (``train`` profile, lockstep) for N = 1, 2, 4 sims, and N = 2 with each vehicle composed,
+    next to the in-process trainer, same run; CPU per env step of each node kind and the serialisation cost of each
+    message: where the time goes."""
     import tempfile
 
     tmp = Path(tempfile.mkdtemp(prefix="deltanav-bench-topics-"))
@@ -702,11 +703,12 @@ def bench_topics(quick: bool) -> dict:
     out: dict = {"in_process_steps_per_s": inproc["steps_per_s"]}
     for n in (1, 2, 4):
         out[f"n{n}"] = _topic_rate(n, window, tmp)
-    for n in (1, 2, 4):
-        r = out[f"n{n}"]
+    out["n2_composed"] = _topic_rate(2, window, tmp, compose=True)  # as `up train --sims 2 --compose` runs it
+    for key in ("n1", "n2", "n4", "n2_composed"):
+        r = out[key]
         if "env_steps_per_s" in r:
-            out[f"ratio_topics_n{n}_vs_in_process"] = r["trained_steps_per_s"] / inproc["steps_per_s"]
-            out[f"ratio_topics_env_n{n}_vs_in_process"] = r["env_steps_per_s"] / inproc["steps_per_s"]
+            out[f"ratio_topics_{key}_vs_in_process"] = r["trained_steps_per_s"] / inproc["steps_per_s"]
+            out[f"ratio_topics_env_{key}_vs_in_process"] = r["env_steps_per_s"] / inproc["steps_per_s"]
     out["serialisation"] = _serialisation_costs(500 if quick else 2000)
     out["targets"] = {"ratio_topics_n2_vs_in_process": ">= 0.25, or an analysis why not"}
     return out
@@ -862,7 +864,11 @@ TARGET_FIGURES = (  # (benchmark, figure, target, "min" = at least / "max" = at 
     ("inference", "ratio_gru_vs_lstm_median", 0.6, "max", "GRU / LSTM step latency (batch 1)"),
     ("inference", "gru_delta.median_ms", 1.0, "max", "gru_delta step latency (ms)"),
     ("graph", "latency_ms_p99", 10.0, "max", "graph scan-to-setpoint p99 (ms)"),
+    ("graph", "composed_latency_ms_p99", 5.0, "max", "graph scan-to-setpoint p99, composed (ms)"),
     ("topics", "ratio_topics_n2_vs_in_process", 0.25, "min", "topic training (2 sims) / in-process"),
+    ("topics", "ratio_topics_n2_composed_vs_in_process", 0.10, "min", "topic training (2 composed) / in-process"),
+    ("floor", "lane_cpu_ms_per_env_step_composed", 5.0, "max", "lane CPU per env step, composed (ms)"),
+    ("floor", "ratio_lane_vs_floor_composed", 2.0, "max", "lane / rclpy's floor, composed"),
 )
 
 

@@ -195,7 +195,8 @@ def build_model(
     """Instantiate the model and normaliser a verified checkpoint describes; refuse any shape mismatch."""
     try:
         cfg = ModelConfig.from_dict(meta["model"])
-        model = RecurrentActorCritic(cfg)
+        with torch.device("meta"):  # shapes only: the weights come from the checkpoint, the random init is skipped
+            model = RecurrentActorCritic(cfg)
     except Exception as e:
         raise CheckpointError(f"{source}: bad model description: {e}") from None
     want = model.state_dict()
@@ -208,7 +209,7 @@ def build_model(
             raise CheckpointError(f"{source}: wrong shape for {k}: {tuple(got[k].shape)} != expected {tuple(v.shape)}")
         if not torch.isfinite(got[k]).all():
             raise CheckpointError(f"{source}: non-finite values in {k}")
-    model.load_state_dict({k: got[k].to(v.dtype) for k, v in want.items()})
+    model.load_state_dict({k: got[k].to(v.dtype) for k, v in want.items()}, assign=True)
     model.eval()
     try:
         nm = meta["obs_norm"]

@@ -179,3 +179,56 @@ def test_the_entities_are_gathered_again_only_when_they_change(context):
         assert wait_until(lambda: ex.plans_built == built + 1)
     finally:
         stop(ex, thread, [node])
+
+
+@pytest.mark.parametrize("make_executor", EXECUTORS)
+def test_a_callbacks_exception_leaves_spin_once(context, make_executor):
+    node, ex = node_on(make_executor, context, "failing")
+    pub = node.create_publisher(Int32, "numbers", 10)
+
+    def on_number(msg):
+        raise RuntimeError(f"bad number {msg.data}")
+
+    node.create_subscription(Int32, "numbers", on_number, 10)
+    try:
+        assert wait_until(lambda: pub.get_subscription_count() == 1)
+        pub.publish(Int32(data=7))
+        with pytest.raises(RuntimeError, match="bad number 7"):
+            for _ in range(50):
+                ex.spin_once(timeout_sec=0.1)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+
+
+def test_a_plain_callback_wakes_the_executor_once(context):
+    """rclpy's handler triggers the executor's guard condition twice per callback, so each message costs a second
+    wait that finds nothing ready; a plain callback called in place costs the one wait that found its message."""
+    node, ex = node_on(CachedWaitSetExecutor, context, "quiet")
+    pub = node.create_publisher(Int32, "numbers", 10)
+    got = []
+    node.create_subscription(Int32, "numbers", lambda m: got.append(m.data), 100)
+    waits = []
+    wait = ex._wait
+
+    def counted(*args, **kwargs):
+        ready = wait(*args, **kwargs)
+        waits.append(len(ready or ()))
+        return ready
+
+    ex._wait = counted
+    thread = spin_in_thread(ex)
+    try:
+        assert wait_until(lambda: pub.get_subscription_count() == 1)
+        assert wait_until(lambda: len(waits) >= 1)
+        for i in range(40):
+            n = len(waits)
+            pub.publish(Int32(data=i))
+            assert wait_until(lambda: len(got) == i + 1)
+            assert wait_until(lambda: len(waits) > n)
+            time.sleep(0.005)
+        empty = waits.count(0)
+        assert got == list(range(40))
+        assert empty <= 10, f"{empty} of {len(waits)} waits found nothing ready"
+    finally:
+        stop(ex, thread, [node])

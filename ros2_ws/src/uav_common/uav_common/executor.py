@@ -12,8 +12,13 @@ destroyed one (rclpy calls ``wake()`` on the node's executor then), or a node wa
 reuses the plan's wait set and finds the ready entities by handle pointer. Its handles are entered (marked in use,
 so rclpy defers their destruction) once for as long as ``spin()`` uses the plan, and per wait otherwise; a plan is
 let go of only in the spinning thread, between waits, so nothing is destroyed while it is waited on. Callbacks run
-through rclpy's own handlers (``_make_handler`` and the ``_take_*`` methods), in rclpy's order: waitables, timers,
-subscriptions, guard conditions, clients, services.
+in rclpy's order: waitables, timers, subscriptions, guard conditions, clients, services.
+
+A plain (not ``async``) subscription or timer callback is called in place (:class:`_DirectCall`): the same take,
+callback group and work-tracker calls as rclpy's handler, without its ``Task``, its coroutine and its two triggers
+of the executor's guard condition, each of which woke the next wait for nothing (rclpy's wait set leaves out an
+entity while its handler runs and the trigger adds it back; the plan's wait set never leaves one out). Every other
+callback runs through rclpy's own handlers (``_make_handler`` and the ``_take_*`` methods).
 
 What the plan does not cover goes to rclpy's implementation unchanged: a wait for a subset of nodes, a timeout
 given as a ``TimeoutObject`` (``spin_until_future_complete``), and any task in progress (a coroutine callback, a
@@ -23,6 +28,7 @@ single-threaded executor. The plan assumes one executor per node, as rclpy does.
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass, field
 
@@ -30,6 +36,7 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ConditionReachedException, ExternalShutdownException, ShutdownException
 from rclpy.executors import SingleThreadedExecutor, TimeoutException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
 
 
 @dataclass
@@ -178,7 +185,12 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 continue
             for entity, node, take in ready:
                 if entity.callback_group.can_execute(entity):
-                    yield self._make_handler(entity, node, take), entity, node
+                    direct = take in (self._take_subscription, self._take_timer)
+                    if direct and not inspect.iscoroutinefunction(entity.callback):
+                        entity._executor_event = True
+                        yield _DirectCall(self, entity), entity, node
+                    else:
+                        yield self._make_handler(entity, node, take), entity, node
             return
         if self._is_shutdown:
             raise ShutdownException()
@@ -231,6 +243,53 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
         finally:
             if enter:
                 _leave(plan.handles)
+
+
+class _DirectCall:
+    """A ready subscription's or timer's plain callback, called in place of rclpy's handler ``Task``; an exception
+    raised by the callback leaves ``spin_once`` as it does from rclpy's handler."""
+
+    __slots__ = ("executor", "entity")
+
+    def __init__(self, executor: CachedWaitSetExecutor, entity) -> None:
+        self.executor, self.entity = executor, entity
+
+    def __call__(self) -> None:
+        ex, entity = self.executor, self.entity
+        group = entity.callback_group
+        if ex._is_shutdown or not group.beginning_execution(entity):
+            entity._executor_event = False
+            return
+        try:
+            with ex._work_tracker:
+                args = _take(entity)
+                entity._executor_event = False
+                if args is not None:
+                    entity.callback(*args)
+        finally:
+            group.ending_execution(entity)
+
+    def exception(self) -> None:
+        return None
+
+    def result(self) -> None:
+        return None
+
+
+def _take(entity) -> tuple | None:
+    """A subscription's message (and info) or a timer's call, as rclpy's ``_take_*`` take them: the arguments of
+    the callback, or None when there is nothing to run (no message, or the entity was destroyed)."""
+    try:
+        with entity.handle:
+            if isinstance(entity, Subscription):
+                info = entity.handle.take_message(entity.msg_type, entity.raw)
+                if info is None:
+                    return None
+                return (info[0],) if entity._callback_type is Subscription.CallbackType.MessageOnly else info
+            entity.handle.call_timer()
+            return ()
+    except InvalidHandle:
+        return None
 
 
 def _lookup(entities: dict, pointers, take) -> list:
