@@ -26,7 +26,7 @@ from safetensors.torch import load as st_load
 from safetensors.torch import save as st_save
 from uav_common.cli import check_free_space
 
-from .model import ModelConfig, RecurrentActorCritic
+from .model import ModelConfig, RecurrentActorCritic, RolloutSampler
 from .normalizer import RunningNormalizer
 
 FORMAT = "deltanav-ppo-gru/1"
@@ -311,18 +311,14 @@ class LearnedPolicy:
             )
         x = torch.as_tensor(self.obs_norm(obs)).unsqueeze(0)
         mean, value, self._state = self.model.step(x, self._state)
-        dist = self.model.distribution(mean)
+        # the distribution's numbers in numpy, bit for bit (RolloutSampler); the std is read per step, since the
+        # model may be a training one that changes between steps
+        sampler, mean = RolloutSampler(self.model, self._gen), mean.numpy()
         if self.deterministic:
-            a = mean
+            a, logp = mean, sampler.log_prob(mean, mean)
         else:
-            a = mean + dist.stddev * torch.randn(mean.shape, generator=self._gen)
-        logp = float(dist.log_prob(a).sum())
-        return (
-            a.clamp(-1.0, 1.0)[0].numpy().astype(np.float32),
-            float(value[0]),
-            logp,
-            a[0].numpy().astype(np.float32),
-        )
+            a, logp = sampler.sample(mean)
+        return (np.clip(a, -1.0, 1.0)[0].astype(np.float32), float(value[0]), float(logp[0]), a[0].astype(np.float32))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.step(obs)[0]

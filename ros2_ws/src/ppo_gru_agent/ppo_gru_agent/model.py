@@ -140,7 +140,9 @@ class RecurrentActorCritic(nn.Module):
         the state to zero before this observation). Returns ``(mean [B, A], value [B], new_state [B, S])``."""
         if episode_start is not None:
             state = state * (1.0 - episode_start.to(state.dtype)).unsqueeze(-1)
-        x = self.encoder(obs)
+        x = obs
+        for layer in self.encoder:  # the layers' own functions: at batch 1, nn.Module's call costs as much as them
+            x = _linear(layer, x) if isinstance(layer, nn.Linear) else torch.relu(x)
         # One step of the layer's own weights through ATen's cell kernel: on CPU, nn.LSTM's sequence kernel
         # (oneDNN) costs ~150 us per call at batch 1-8, the cell ~30-50 us; the arithmetic is the same.
         rnn, h = self.rnn, self.cfg.rnn_hidden
@@ -150,7 +152,7 @@ class RecurrentActorCritic(nn.Module):
             new_state = torch.cat([core, cell], dim=-1)
         else:
             core = new_state = torch.gru_cell(x, state, *weights)
-        return self.actor_mean(core), self.critic(core).squeeze(-1), new_state
+        return _linear(self.actor_mean, core), _linear(self.critic, core).squeeze(-1), new_state
 
     def forward_sequence(self, obs: torch.Tensor, state: torch.Tensor, episode_starts: torch.Tensor):
         """A batch of sequences. ``obs [T, B, D]``, ``state [B, S]`` (state before step 0),
@@ -183,6 +185,11 @@ class RecurrentActorCritic(nn.Module):
     def distribution(self, mean: torch.Tensor) -> "DiagGaussian":
         """Diagonal Gaussian around ``mean`` with the shared clamped std."""
         return DiagGaussian(mean, self.log_std().exp().expand_as(mean))
+
+
+def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    """``layer(x)``, the same kernel without the module call."""
+    return nn.functional.linear(x, layer.weight, layer.bias)
 
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -229,7 +236,11 @@ class RolloutSampler:
         standard normals, scaled then shifted, as ATen does) and its log-density summed over the action."""
         noise = torch.randn(mean.shape, generator=self.generator).numpy()
         action = noise * self.std + mean
-        return action, gaussian_log_density(action, mean, self.var, self.log_std).sum(-1)
+        return action, self.log_prob(action, mean)
+
+    def log_prob(self, action: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        """The summed log-density ``[B]`` of ``action [B, A]`` around ``mean [B, A]``, as ``DiagGaussian`` gives it."""
+        return gaussian_log_density(action, mean, self.var, self.log_std).sum(-1)
 
 
 def count_parameters(model: nn.Module) -> dict[str, int]:

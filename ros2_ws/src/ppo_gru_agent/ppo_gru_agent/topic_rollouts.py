@@ -53,6 +53,7 @@ import numpy as np
 import torch
 
 from .checkpoint import LearnedPolicy
+from .model import RolloutSampler
 from .ppo import compute_gae
 
 
@@ -135,9 +136,8 @@ class PolicyBank:
         """What the node computed for ``obs`` from ``state``: ``(value, log_prob(action), new_state, norm_obs)``."""
         x = torch.as_tensor(policy.obs_norm(np.asarray(obs, np.float32).reshape(-1))).unsqueeze(0)
         mean, value, new_state = policy.model.step(x, state)
-        dist = policy.model.distribution(mean)
-        logp = float(dist.log_prob(torch.as_tensor(action, dtype=torch.float32).reshape(1, -1)).sum())
-        return float(value[0]), logp, new_state, x[0]
+        logp = RolloutSampler(policy.model).log_prob(np.asarray(action, np.float32).reshape(1, -1), mean.numpy())
+        return float(value[0]), float(logp[0]), new_state, x[0]
 
 
 def _mismatch(value: float, value_node: float, logp: float, logp_node: float, atol: float) -> float:
