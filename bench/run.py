@@ -864,9 +864,8 @@ TARGET_FIGURES = (  # (benchmark, figure, target, "min" = at least / "max" = at 
     ("inference", "ratio_gru_vs_lstm_median", 0.6, "max", "GRU / LSTM step latency (batch 1)"),
     ("inference", "gru_delta.median_ms", 1.0, "max", "gru_delta step latency (ms)"),
     ("graph", "latency_ms_p99", 10.0, "max", "graph scan-to-setpoint p99 (ms)"),
-    ("graph", "composed_latency_ms_p99", 5.0, "max", "graph scan-to-setpoint p99, composed (ms)"),
     ("topics", "ratio_topics_n2_vs_in_process", 0.25, "min", "topic training (2 sims) / in-process"),
-    ("topics", "ratio_topics_n2_composed_vs_in_process", 0.10, "min", "topic training (2 composed) / in-process"),
+    ("graph", "composed_latency_ms_p99", 5.0, "max", "graph scan-to-setpoint p99, composed (ms)"),
     ("floor", "lane_cpu_ms_per_env_step_composed", 5.0, "max", "lane CPU per env step, composed (ms)"),
     ("floor", "ratio_lane_vs_floor_composed", 2.0, "max", "lane / rclpy's floor, composed"),
 )

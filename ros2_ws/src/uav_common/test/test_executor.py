@@ -183,13 +183,12 @@ def test_the_entities_are_gathered_again_only_when_they_change(context):
 
 @pytest.mark.parametrize("make_executor", EXECUTORS)
 def test_a_callbacks_exception_leaves_spin_once(context, make_executor):
-    node, ex = node_on(make_executor, context, "failing")
-    pub = node.create_publisher(Int32, "numbers", 10)
-
     def on_number(msg):
         raise RuntimeError(f"bad number {msg.data}")
 
+    node, ex = node_on(make_executor, context, "failing")
     node.create_subscription(Int32, "numbers", on_number, 10)
+    pub = node.create_publisher(Int32, "numbers", 10)
     try:
         assert wait_until(lambda: pub.get_subscription_count() == 1)
         pub.publish(Int32(data=7))
