@@ -826,9 +826,22 @@ class BridgeNode(Node):
         services = MultiThreadedExecutor(num_threads=4)
         for node in self.plugin_nodes.values():
             services.add_node(node)
-        threading.Thread(target=services.spin, name="mavros-plugins", daemon=True).start()
+        serving = threading.Event()
+        serving.set()
+
+        def serve() -> None:
+            while serving.is_set() and services.context.ok():
+                services.spin_once(timeout_sec=0.2)
+
+        thread = threading.Thread(target=serve, name="mavros-plugins", daemon=True)
+        thread.start()
 
         def stop() -> None:
+            # out of the wait first: rclpy's shutdown() destroys the executor's guard conditions without waiting
+            # for a thread still spinning it, which then fails on the destroyed guard
+            serving.clear()
+            services.wake()
+            thread.join(timeout=2.0)
             services.shutdown(timeout_sec=1.0)
             self.link.stop_reading()
 

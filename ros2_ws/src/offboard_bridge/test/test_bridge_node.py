@@ -47,7 +47,14 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
     for plugin in bridge.plugin_nodes.values():  # the services' nodes (bridge_node's main spins them apart)
         ex.add_node(plugin)
     ex.add_node(client)
-    th = threading.Thread(target=ex.spin, daemon=True)
+    spinning = threading.Event()
+    spinning.set()
+
+    def spin():
+        while spinning.is_set():
+            ex.spin_once(timeout_sec=0.2)
+
+    th = threading.Thread(target=spin, daemon=True)
     th.start()
     got = {"state": None, "odom": None}
     client.create_subscription(State, "mavros/state", lambda m: got.__setitem__("state", m), STATE_QOS)
@@ -115,8 +122,10 @@ def test_bridge_node_offboard_handshake(bridge_switch_interval):
         assert ks.wait_for(lambda: got["state"].mode == "POSCTL", 4.0)
     finally:
         stop.set()
+        spinning.clear()  # out of the executor before its shutdown destroys what the wait uses, and its nodes go
+        ex.wake()
+        th.join(timeout=5.0)
         ex.shutdown()
-        th.join(timeout=5.0)  # the spin thread is out of the executor before its nodes go
         bridge.destroy_node()
         client.destroy_node()
         rclpy.try_shutdown(context=ctx)

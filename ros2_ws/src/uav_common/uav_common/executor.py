@@ -262,8 +262,10 @@ class _DirectCall:
             return
         try:
             with ex._work_tracker:
-                args = _take(entity)
-                entity._executor_event = False
+                try:
+                    args = _take(entity)
+                finally:
+                    entity._executor_event = False  # rclpy's fallback wait leaves out an entity while this is set
                 if args is not None:
                     entity.callback(*args)
         finally:
