@@ -275,6 +275,7 @@ class LearnedPolicy:
         self.env_kwargs: dict[str, Any] = dict(meta.get("policy_env_kwargs", {}))
         self.source = source
         self._gen = torch.Generator().manual_seed(int(meta.get("seed", 0)))
+        self._sampler: tuple | None = None  # (log-std tensor, its version, RolloutSampler)
         self.reset()
 
     @classmethod
@@ -292,6 +293,15 @@ class LearnedPolicy:
 
     def reset(self) -> None:
         self._state = self.model.initial_state(1)
+
+    def sampler(self) -> RolloutSampler:
+        """The action distribution's sampler (numpy, bit for bit ``DiagGaussian``'s numbers), built again only when
+        the model's log-std changed: a training model's optimiser step or a weight load changes it in place, and
+        that bumps the tensor's version."""
+        p = self.model.actor_logstd
+        if self._sampler is None or self._sampler[0] is not p or self._sampler[1] != p._version:
+            self._sampler = (p, p._version, RolloutSampler(self.model, self._gen))
+        return self._sampler[2]
 
     def step(self, obs: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Advance one step. Returns ``(action in [-1,1]^A, value, log_prob of the unclipped action)``."""
@@ -311,9 +321,7 @@ class LearnedPolicy:
             )
         x = torch.as_tensor(self.obs_norm(obs)).unsqueeze(0)
         mean, value, self._state = self.model.step(x, self._state)
-        # the distribution's numbers in numpy, bit for bit (RolloutSampler); the std is read per step, since the
-        # model may be a training one that changes between steps
-        sampler, mean = RolloutSampler(self.model, self._gen), mean.numpy()
+        sampler, mean = self.sampler(), mean.numpy()
         if self.deterministic:
             a, logp = mean, sampler.log_prob(mean, mean)
         else:

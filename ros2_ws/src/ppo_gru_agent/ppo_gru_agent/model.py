@@ -141,7 +141,7 @@ class RecurrentActorCritic(nn.Module):
         if episode_start is not None:
             state = state * (1.0 - episode_start.to(state.dtype)).unsqueeze(-1)
         x = obs
-        for layer in self.encoder:  # the layers' own functions: at batch 1, nn.Module's call costs as much as them
+        for layer in self.encoder:  # the layers' own functions: at batch 1 nn.Module's call overhead is worth saving
             x = _linear(layer, x) if isinstance(layer, nn.Linear) else torch.relu(x)
         # One step of the layer's own weights through ATen's cell kernel: on CPU, nn.LSTM's sequence kernel
         # (oneDNN) costs ~150 us per call at batch 1-8, the cell ~30-50 us; the arithmetic is the same.

@@ -53,7 +53,6 @@ import numpy as np
 import torch
 
 from .checkpoint import LearnedPolicy
-from .model import RolloutSampler
 from .ppo import compute_gae
 
 
@@ -136,7 +135,7 @@ class PolicyBank:
         """What the node computed for ``obs`` from ``state``: ``(value, log_prob(action), new_state, norm_obs)``."""
         x = torch.as_tensor(policy.obs_norm(np.asarray(obs, np.float32).reshape(-1))).unsqueeze(0)
         mean, value, new_state = policy.model.step(x, state)
-        logp = RolloutSampler(policy.model).log_prob(np.asarray(action, np.float32).reshape(1, -1), mean.numpy())
+        logp = policy.sampler().log_prob(np.asarray(action, np.float32).reshape(1, -1), mean.numpy())
         return float(value[0]), float(logp[0]), new_state, x[0]
 
 

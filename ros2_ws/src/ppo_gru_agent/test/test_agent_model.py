@@ -114,3 +114,23 @@ def test_rollout_sampler_is_diag_gaussian_bit_for_bit(batch, action_dim):
         assert action.dtype == np.float32 and log_prob.dtype == np.float32
         np.testing.assert_array_equal(action, want.numpy())
         np.testing.assert_array_equal(log_prob, dist.log_prob(want).sum(-1).detach().numpy())
+
+
+def test_a_policy_over_a_training_model_follows_its_log_std():
+    """LearnedPolicy keeps its sampler while the model's log-std stays as it is, and builds it again after an
+    in-place change (an optimiser step on a training model, as train.py's evaluation policy wraps one)."""
+    from ppo_gru_agent.checkpoint import LearnedPolicy
+    from ppo_gru_agent.normalizer import RunningNormalizer
+
+    m = RecurrentActorCritic(ModelConfig(obs_dim=5, mlp_hidden=(8,), rnn_hidden=4))
+    policy = LearnedPolicy(m, RunningNormalizer(5), {"seed": 2}, deterministic=True)
+    obs = np.linspace(-1, 1, 5).astype(np.float32)
+    first = policy.sampler()
+    assert policy.sampler() is first
+    logp = policy.step_sample(obs)[2]
+    with torch.no_grad():
+        m.actor_logstd.add_(-0.5)
+    assert policy.sampler() is not first
+    policy.reset()
+    fresh = LearnedPolicy(m, RunningNormalizer(5), {"seed": 2}, deterministic=True)
+    assert policy.step_sample(obs)[2] == fresh.step_sample(obs)[2] != logp

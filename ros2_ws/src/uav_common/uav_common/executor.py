@@ -37,6 +37,7 @@ from rclpy.executors import ConditionReachedException, ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor, TimeoutException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 
 
 @dataclass
@@ -185,8 +186,7 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 continue
             for entity, node, take in ready:
                 if entity.callback_group.can_execute(entity):
-                    direct = take in (self._take_subscription, self._take_timer)
-                    if direct and not inspect.iscoroutinefunction(entity.callback):
+                    if isinstance(entity, (Subscription, Timer)) and not inspect.iscoroutinefunction(entity.callback):
                         entity._executor_event = True
                         yield _DirectCall(self, entity), entity, node
                     else:
